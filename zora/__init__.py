@@ -1,0 +1,78 @@
+"""ZORA: a toolbox for self-organising, agent-based simulations in architectural design.
+
+The user's vocabulary lives here; everything else is an implementation module.
+
+>>> import zora
+>>> m = zora.Model(dt=1e-3)
+>>> a = m.add(zora.Particle(position=(0, 0, 0), fixed=True))
+>>> b = m.add(zora.Particle(position=(1.5, 0, 0)))
+>>> s = m.add(zora.Spring(a, b, stiffness=50.0, rest_length=1.0))
+>>> m.run(steps=10).steps
+10
+"""
+
+from zora.core import (
+    Binding,
+    Change,
+    Component,
+    Group,
+    Property,
+    SimulationDiverged,
+    StaleHandleError,
+    ZoraError,
+    bind,
+)
+from zora.model import Model, RunResult
+from zora.physics import (
+    INTEGRATORS,
+    Block,
+    Body,
+    GlobalRelation,
+    Gravity,
+    LocalRelation,
+    Magnet,
+    Particle,
+    ParticleGroup,
+    Plane,
+    Relation,
+    RigidBody,
+    Spring,
+    SpringGroup,
+    State,
+    ViscousDrag,
+    World,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "INTEGRATORS",
+    "Binding",
+    "Block",
+    "Body",
+    "Change",
+    "Component",
+    "GlobalRelation",
+    "Gravity",
+    "Group",
+    "LocalRelation",
+    "Magnet",
+    "Model",
+    "Particle",
+    "ParticleGroup",
+    "Plane",
+    "Property",
+    "Relation",
+    "RigidBody",
+    "RunResult",
+    "SimulationDiverged",
+    "Spring",
+    "SpringGroup",
+    "StaleHandleError",
+    "State",
+    "ViscousDrag",
+    "World",
+    "ZoraError",
+    "__version__",
+    "bind",
+]

@@ -1,0 +1,20 @@
+"""The errors ZORA raises for things a user can get wrong."""
+
+from __future__ import annotations
+
+
+class ZoraError(Exception):
+    """Base class of ZORA's user-facing errors (reported in one line by the CLI)."""
+
+
+class StaleHandleError(ZoraError, LookupError):
+    """A handle to a component that was removed from its model was used."""
+
+
+class SimulationDiverged(ZoraError, FloatingPointError):
+    """A non-finite value appeared; the model keeps the last good state."""
+
+    def __init__(self, message: str, step: int, component: str) -> None:
+        super().__init__(message)
+        self.step = step
+        self.component = component

@@ -1,0 +1,226 @@
+"""The root of the model tree: the world, the clock, the random generator, the update cycle.
+
+One step (see docs/architecture.md):
+
+1. the world compiles rows and adjacency if the structure changed;
+2. every relation adds its forces; the integrator advances bodies (``substeps`` times);
+3. agents (components with an ``update(dt)`` method) run their rules in tree order;
+   structural edits they make are queued;
+4. the queued edits are applied in the order they were made;
+5. step observers are notified.
+
+A step is deterministic: randomness comes only from ``model.rng``, seeded by ``seed``.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from zora.core.component import Component
+from zora.core.errors import SimulationDiverged
+from zora.core.group import Group
+from zora.core.properties import Property
+from zora.physics.integrators import INTEGRATORS
+from zora.physics.world import World
+
+
+@dataclass
+class RunResult:
+    """What ``Model.run`` did: steps taken, whether it settled, the final energy, speed."""
+
+    steps: int
+    time: float
+    stable: bool
+    kinetic_energy: float
+    wall_seconds: float
+
+    @property
+    def steps_per_second(self) -> float:
+        return self.steps / self.wall_seconds if self.wall_seconds > 0 else float("inf")
+
+
+class Model(Group, type_name="zora.Model"):
+    """The root group: owns the world (arrays), the clock and the seeded random generator."""
+
+    world: World
+    rng: np.random.Generator
+
+    dt = Property("float", 1e-3, unit="s", min=1e-9, max=10.0, doc="time step")
+    integrator = Property("choice", "semi-implicit-euler", choices=tuple(INTEGRATORS),
+                          doc="time integration scheme")
+    substeps = Property("int", 1, min=1, max=10_000, doc="integration substeps per step")
+    seed = Property("int", 0, min=0, doc="seed of the model's random generator")
+    time = Property("float", 0.0, unit="s", min=0.0, readonly=True, doc="simulated time")
+    step_count = Property("int", 0, min=0, readonly=True, doc="steps taken")
+
+    def __init__(self, name: str = "model", dt: float = 1e-3,
+                 integrator: str = "semi-implicit-euler", substeps: int = 1, seed: int = 0,
+                 **props: Any) -> None:
+        self.world = World()
+        self._next_uid = 1
+        self._deferring = False
+        self._edits: list[tuple[Callable[[Any], None], Any]] = []
+        self._agents: list[Component] = []
+        self._agents_version = -1
+        self._step_observers: list[Callable[[Model], None]] = []
+        super().__init__(name, dt=dt, integrator=integrator, substeps=substeps, seed=seed,
+                         **props)
+        self._model = self
+        self._uid = 0
+        self.rng = np.random.Generator(np.random.PCG64(seed))
+
+    # -- the tree -----------------------------------------------------------------------------
+
+    def _adopt(self, node: Component) -> None:
+        if node._uid is None:
+            node._uid = self._next_uid
+            self._next_uid += 1
+        else:
+            self._next_uid = max(self._next_uid, node._uid + 1)
+        node._attach(self)
+
+    def _release(self, node: Component) -> None:
+        """Called for each component leaving the tree, before its ``_detach``."""
+
+    def _queue_edit(self, edit: Callable[[Any], None], arg: Any) -> None:
+        self._edits.append((edit, arg))
+
+    def defer(self, edit: Callable[[], None]) -> None:
+        """Run ``edit()`` after the agents of this step (now, if no step is running)."""
+        if self._deferring:
+            self._edits.append((lambda _: edit(), None))
+        else:
+            edit()
+
+    def agents(self) -> list[Component]:
+        """Components with an ``update(dt)`` method, in tree order."""
+        if self._agents_version != self._version:
+            self._agents = [
+                node for node in self.walk()
+                if node is not self and callable(getattr(node, "update", None))
+            ]
+            self._agents_version = self._version
+        return self._agents
+
+    def on_step(self, callback: Callable[[Model], None]) -> Callable[[], None]:
+        """Call ``callback(model)`` after every step; returns a function that stops it."""
+        self._step_observers.append(callback)
+        return lambda: self._step_observers.remove(callback)
+
+    # -- stepping -----------------------------------------------------------------------------
+
+    def step(self) -> None:
+        """Advance the model by one step of ``dt`` seconds."""
+        world = self.world
+        world.compile()
+        values = self._values
+        dt, substeps = values["dt"], values["substeps"]
+        integrate = INTEGRATORS[values["integrator"]]
+        h = dt / substeps
+        snapshot = self._snapshot() if substeps > 1 else None
+        for _ in range(substeps):
+            if integrate(world, h):
+                if snapshot is not None:
+                    self._restore(snapshot)
+                self._diverged()
+        self.set_property("time", values["time"] + dt)
+        self.set_property("step_count", values["step_count"] + 1)
+        agents = self.agents()
+        if agents:
+            self._deferring = True
+            try:
+                for agent in agents:
+                    if not agent.removed:
+                        agent.update(dt)
+            finally:
+                self._deferring = False
+                self._apply_edits()
+        for observer in tuple(self._step_observers):
+            observer(self)
+
+    def _apply_edits(self) -> None:
+        edits, self._edits = self._edits, []
+        for edit, arg in edits:
+            edit(arg)
+
+    def _snapshot(self) -> dict[str, np.ndarray]:
+        b = self.world.bodies
+        return {key: b.col(key).copy() for key in ("pos", "vel", "q", "angmom")}
+
+    def _restore(self, snapshot: dict[str, np.ndarray]) -> None:
+        b = self.world.bodies
+        for key, arr in snapshot.items():
+            b.col(key)[:] = arr
+
+    def _diverged(self) -> None:
+        world = self.world
+        world.bodies.col("force")[:] = 0.0
+        world.bodies.col("torque")[:] = 0.0
+        rows = world.bad_rows
+        where = world.describe_row(int(rows[0])) if rows.size else "the model"
+        step = self._values["step_count"] + 1
+        raise SimulationDiverged(
+            f"step {step}: the state of {where} became non-finite "
+            f"({rows.size} bodies); the model keeps the state before this step "
+            f"(try a smaller dt, more substeps or more damping)",
+            step=step, component=where)
+
+    def run(self, steps: int | None = None, *, until_stable: bool = False,
+            tolerance: float = 1e-6, window: int = 100, max_steps: int = 1_000_000,
+            progress: Callable[[int], None] | None = None) -> RunResult:
+        """Run ``steps`` steps, or until the model settles.
+
+        Settled means the kinetic energy per free body (J) stays below ``tolerance`` for
+        ``window`` consecutive steps; at most ``max_steps`` steps are taken. ``progress``
+        is called with the number of steps done so far.
+        """
+        if steps is None and not until_stable:
+            raise ValueError("run needs steps=N or until_stable=True")
+        if steps is not None and steps < 0:
+            raise ValueError("steps must not be negative")
+        limit = steps if steps is not None else max_steps
+        calm = 0
+        stable = False
+        start = _time.perf_counter()
+        done = 0
+        ke = self.world.kinetic_energy()
+        for done in range(1, limit + 1):  # noqa: B007 (done is read after the loop)
+            self.step()
+            if until_stable:
+                ke = self.world.kinetic_energy()
+                calm = calm + 1 if ke <= tolerance * max(self.world.free_count(), 1) else 0
+                if calm >= window:
+                    stable = True
+                    break
+            if progress is not None:
+                progress(done)
+        else:
+            done = limit
+        if not until_stable:
+            ke = self.world.kinetic_energy()
+        return RunResult(steps=done, time=self._values["time"], stable=stable,
+                         kinetic_energy=ke, wall_seconds=_time.perf_counter() - start)
+
+    # -- summaries ----------------------------------------------------------------------------
+
+    def metrics(self) -> dict[str, Any]:
+        """Figures that describe the model's state (extended by applications)."""
+        w = self.world
+        out: dict[str, Any] = {
+            "time_s": self._values["time"],
+            "steps": self._values["step_count"],
+            "bodies": w.bodies.n,
+            "kinetic_energy_J": w.kinetic_energy(),
+        }
+        for cls, table in w.tables.items():
+            out[f"{cls.__name__.lower()}s"] = table.n
+        for node in self.walk():
+            extra = getattr(node, "metrics", None)
+            if node is not self and callable(extra):
+                out.update(extra())
+        return out

@@ -1,0 +1,465 @@
+"""Bodies: particles and rigid bodies, as handles over rows of the world's body table."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from zora.core.component import Component, _readonly
+from zora.core.errors import StaleHandleError
+from zora.core.group import Group
+from zora.core.properties import Property
+from zora.physics.rotation import box_inertia, momentum_from_omega, omega_from_momentum
+from zora.physics.world import FIXED, ROTATES, World
+
+_MIN_MASS = 1e-9
+
+
+class Body(Component):
+    """Base of everything with a position: a handle (world, id) over one body row.
+
+    Before the body is added to a model its values are kept in the handle; once added
+    they live in the world's arrays, so the engine and the handle see the same numbers.
+    """
+
+    position = Property("vec3", (0.0, 0.0, 0.0), unit="m", field="pos", doc="centre position")
+    velocity = Property("vec3", (0.0, 0.0, 0.0), unit="m/s", field="vel", doc="velocity")
+    mass = Property("float", 1.0, unit="kg", min=_MIN_MASS, field="mass", doc="mass")
+    fixed = Property("bool", False, field="flags", doc="held in place: forces do not move it")
+
+    _rotates = False
+
+    def __init__(self, name: str | None = None, **props: Any) -> None:
+        self._world: World | None = None
+        self._id = -1
+        self._pending: dict[str, Any] = {
+            p.name: p.validate(p.default, type(self).__name__)
+            for p in self._props.values() if p.field is not None
+        }
+        super().__init__(name, **props)
+
+    @classmethod
+    def _handle(cls, world: World, id_: int, parent: Group, name: str) -> Body:
+        """A handle to an existing row (the members of bulk groups)."""
+        handle = cls.__new__(cls)
+        handle._world = None
+        handle._id = -1
+        handle._pending = {}
+        Component.__init__(handle, name)
+        handle._world = world
+        handle._id = int(id_)
+        handle._parent = parent
+        handle._model = parent._model
+        return handle
+
+    @property
+    def id(self) -> int:
+        """The body's id in its world (stable while it lives; -1 before it is added)."""
+        return self._id
+
+    def _row(self) -> int:
+        world = self._world
+        if world is None:
+            raise StaleHandleError(f"{self.label} was removed from its model")
+        try:
+            return world.bodies.row(self._id)
+        except KeyError:
+            raise StaleHandleError(f"{self.label} was removed from its model") from None
+
+    def _prop_get(self, prop: Property) -> Any:
+        if prop.field is None:
+            return super()._prop_get(prop)
+        if self._world is None:
+            if self._removed:
+                self._row()
+            return _readonly(self._pending[prop.name])
+        return _readonly(self._read(prop.field, self._row()))
+
+    def _prop_set(self, prop: Property, value: Any) -> None:
+        if prop.field is None:
+            super()._prop_set(prop, value)
+            if prop.name == "size" and self._world is not None:
+                self._write("mass", self._row(), self._read("mass", self._row()))
+            return
+        if self._world is None:
+            if self._removed:
+                self._row()
+            self._pending[prop.name] = value
+            return
+        self._write(prop.field, self._row(), value)
+
+    def _read(self, field: str, row: int) -> Any:
+        b = self._world.bodies
+        if field == "flags":
+            return bool(b.col("flags")[row] & FIXED)
+        if field == "angmom":
+            return omega_from_momentum(b.col("q")[row], b.col("inv_inertia")[row],
+                                       b.col("angmom")[row])
+        value = b.col(field)[row]
+        return float(value) if value.ndim == 0 else value.copy()
+
+    def _write(self, field: str, row: int, value: Any) -> None:
+        b = self._world.bodies
+        if field == "flags":
+            flags = b.col("flags")
+            flags[row] = (flags[row] | FIXED) if value else (flags[row] & ~FIXED)
+            if value:
+                b.col("vel")[row] = 0.0
+                b.col("angmom")[row] = 0.0
+        elif field == "mass":
+            b.col("mass")[row] = value
+            b.col("inv_mass")[row] = 1.0 / value
+            if self._rotates:
+                inertia = self.unit_inertia() * value
+                b.col("inertia")[row] = inertia
+                b.col("inv_inertia")[row] = 1.0 / inertia
+        elif field == "angmom":
+            b.col("angmom")[row] = momentum_from_omega(b.col("q")[row], b.col("inertia")[row],
+                                                       np.asarray(value, dtype=np.float64))
+        else:
+            b.col(field)[row] = value
+
+    def unit_inertia(self) -> np.ndarray:
+        """Principal moments of inertia per kilogram (m^2), in the body frame."""
+        return np.zeros(3)
+
+    def _attach(self, model: Any) -> None:
+        super()._attach(model)
+        world: World = model.world
+        self._world = world
+        pending = self._pending
+        self._id = int(world.bodies.add(1, owner=self._uid)[0])
+        world.owners[self._uid] = self
+        row = world.bodies.row(self._id)
+        if self._rotates:
+            world.bodies.col("flags")[row] |= ROTATES
+        q = pending.pop("orientation", None)
+        if q is not None:
+            self._write("q", row, q)
+        for prop in self._props.values():
+            if prop.name in pending:
+                self._write(prop.field, row, pending.pop(prop.name))
+
+    def _detach(self) -> None:
+        world = self._world
+        if world is not None and world.bodies.alive(np.array([self._id]))[0]:
+            world.remove_bodies(np.array([self._id]))
+            world.owners.pop(self._uid, None)
+        super()._detach()
+
+    def body_ids(self) -> np.ndarray:
+        """The ids of the bodies this component stands for (itself)."""
+        if self._world is None:
+            raise ValueError(f"{self.label} is not in a model yet; add it before relating it")
+        self._row()
+        return np.array([self._id], dtype=np.int64)
+
+
+class Particle(Body, type_name="zora.Particle"):
+    """A point mass: position (m), velocity (m/s), mass (kg), no extent, no rotation."""
+
+    def __init__(self, position: Any = (0.0, 0.0, 0.0), velocity: Any = 0.0, mass: float = 1.0,
+                 fixed: bool = False, name: str | None = None, **props: Any) -> None:
+        super().__init__(name, position=position, velocity=velocity, mass=mass, fixed=fixed,
+                         **props)
+
+
+class RigidBody(Body):
+    """A body with extent and orientation; forces off its centre make it turn."""
+
+    orientation = Property("quat", (1.0, 0.0, 0.0, 0.0), field="q",
+                           doc="rotation from body to world frame, unit quaternion (w, x, y, z)")
+    angular_velocity = Property("vec3", (0.0, 0.0, 0.0), unit="rad/s", field="angmom",
+                                doc="angular velocity in the world frame")
+    size = Property("vec3", (1.0, 1.0, 1.0), unit="m", min=0.0, doc="edge lengths x, y, z")
+
+    _rotates = True
+
+    def __init__(self, position: Any = (0.0, 0.0, 0.0), size: Any = (1.0, 1.0, 1.0),
+                 orientation: Any = (1.0, 0.0, 0.0, 0.0), velocity: Any = 0.0,
+                 angular_velocity: Any = 0.0, mass: float = 1.0, fixed: bool = False,
+                 name: str | None = None, **props: Any) -> None:
+        super().__init__(name, size=size, position=position, orientation=orientation,
+                         velocity=velocity, angular_velocity=angular_velocity, mass=mass,
+                         fixed=fixed, **props)
+
+    def unit_inertia(self) -> np.ndarray:
+        inertia = box_inertia(1.0, self._values["size"])
+        return np.maximum(inertia, 1e-12)
+
+    def to_world(self, local: Any) -> np.ndarray:
+        """A point given in the body frame (m), in world coordinates (m)."""
+        from zora.physics.rotation import rotate
+
+        return self.position + rotate(np.asarray(self.orientation), np.asarray(local, float))
+
+    @property
+    def normal(self) -> np.ndarray:
+        """The body's local z axis in the world frame (a plane's normal)."""
+        from zora.physics.rotation import rotate
+
+        return rotate(np.asarray(self.orientation), np.array([0.0, 0.0, 1.0]))
+
+
+class Block(RigidBody, type_name="zora.Block"):
+    """A solid cuboid of ``size`` (m) and ``mass`` (kg) with uniform density."""
+
+
+class Plane(RigidBody, type_name="zora.Plane"):
+    """A thin rectangular plate of ``size`` (x, y in m; z is ignored) in its local xy plane.
+
+    Its ``normal`` is the local z axis. Fixed planes are the usual floors and walls.
+    """
+
+    def unit_inertia(self) -> np.ndarray:
+        sx, sy, _ = self._values["size"]
+        return np.maximum(box_inertia(1.0, np.array([sx, sy, 0.0])), 1e-12)
+
+
+class ParticleGroup(Group, type_name="zora.ParticleGroup"):
+    """Many particles created in one call and kept as arrays.
+
+    ``group[i]`` gives a ``Particle`` handle to row ``i`` (created on first access);
+    ``group.positions`` is an (N, 3) array (m). Relations whose target is the group apply
+    to every particle in it.
+    """
+
+    def __init__(self, name: str | None = None, positions: Any = None, velocities: Any = None,
+                 masses: Any = 1.0, fixed: Any = False, **props: Any) -> None:
+        super().__init__(name, **props)
+        self._world: World | None = None
+        self._ids = np.zeros(0, dtype=np.int64)
+        self._handles: dict[int, Particle] = {}
+        pos = _rows3(positions if positions is not None else np.zeros((0, 3)), "positions")
+        n = len(pos)
+        self._pending_arrays: dict[str, np.ndarray] | None = {
+            "pos": pos,
+            "vel": _rows3(velocities, "velocities", n) if velocities is not None else
+            np.zeros((n, 3)),
+            "mass": _masses(masses, n),
+            "fixed": _bools(fixed, n),
+        }
+
+    # -- rows ---------------------------------------------------------------------------------
+
+    def _attach(self, model: Any) -> None:
+        Component._attach(self, model)
+        self._world = model.world
+        self._world.owners[self._uid] = self
+        pending, self._pending_arrays = self._pending_arrays, None
+        self._create(pending)
+
+    def _create(self, arrays: dict[str, np.ndarray]) -> np.ndarray:
+        world = self._world
+        ids = world.bodies.add(len(arrays["pos"]), owner=self._uid)
+        rows = world.bodies.rows(ids)
+        b = world.bodies
+        b.col("pos")[rows] = arrays["pos"]
+        b.col("vel")[rows] = arrays["vel"]
+        b.col("mass")[rows] = arrays["mass"]
+        b.col("inv_mass")[rows] = 1.0 / arrays["mass"]
+        b.col("flags")[rows] = np.where(arrays["fixed"], FIXED, 0).astype(np.uint8)
+        self._ids = np.concatenate([self._ids, ids])
+        return ids
+
+    def _detach(self) -> None:
+        world = self._world
+        if world is not None and self._ids.size:
+            live = self._ids[world.bodies.alive(self._ids)]
+            world.remove_bodies(live)
+            world.owners.pop(self._uid, None)
+        self._ids = np.zeros(0, dtype=np.int64)
+        super()._detach()
+
+    def _rows(self) -> np.ndarray:
+        if self._world is None:
+            raise StaleHandleError(f"{self.label} was removed from its model")
+        return self._world.bodies.rows(self._ids)
+
+    def append(self, positions: Any, velocities: Any = None, masses: Any = 1.0,
+               fixed: Any = False) -> np.ndarray:
+        """Add particles at run time; returns their indices in the group."""
+        pos = _rows3(positions, "positions")
+        n = len(pos)
+        arrays = {
+            "pos": pos,
+            "vel": _rows3(velocities, "velocities", n) if velocities is not None else
+            np.zeros((n, 3)),
+            "mass": _masses(masses, n),
+            "fixed": _bools(fixed, n),
+        }
+        start = len(self)
+        if self._world is None:
+            pend = self._pending_arrays
+            for key in pend:
+                pend[key] = np.concatenate([pend[key], arrays[key]])
+        else:
+            self._create(arrays)
+            self._changed()
+        return np.arange(start, start + n)
+
+    def remove_rows(self, indices: Any) -> None:
+        """Remove particles by index; relations attached to them go with them."""
+        idx = np.unique(np.asarray(indices, dtype=np.int64))
+        if idx.size and (idx.min() < 0 or idx.max() >= len(self)):
+            raise IndexError(f"{self.label}: index out of range 0..{len(self) - 1}")
+        if self._world is None:
+            keep = np.ones(len(self), bool)
+            keep[idx] = False
+            for key, arr in self._pending_arrays.items():
+                self._pending_arrays[key] = arr[keep]
+            return
+        ids = self._ids[idx]
+        self._world.remove_bodies(ids)
+        self._forget(ids)
+
+    def _forget(self, ids: np.ndarray) -> None:
+        """Drop ``ids`` from the group (their rows are already gone)."""
+        keep = ~np.isin(self._ids, ids)
+        if keep.all():
+            return
+        self._ids = self._ids[keep]
+        for id_ in ids.tolist():
+            self._handles.pop(id_, None)
+        self._changed()
+
+    def body_ids(self) -> np.ndarray:
+        """The ids of the group's particles, in group order."""
+        if self._world is None:
+            raise ValueError(f"{self.label} is not in a model yet; add it before relating it")
+        return self._ids.copy()
+
+    # -- access -------------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        if self._pending_arrays is not None:
+            return len(self._pending_arrays["pos"])
+        return int(self._ids.size)
+
+    def __getitem__(self, index: int) -> Particle:
+        n = len(self)
+        if not -n <= index < n:
+            raise IndexError(f"{self.label}: index {index} out of range 0..{n - 1}")
+        if self._world is None:
+            raise ValueError(f"{self.label} is not in a model yet")
+        id_ = int(self._ids[index])
+        handle = self._handles.get(id_)
+        if handle is None:
+            handle = Particle._handle(self._world, id_, self, f"{self.name}[{index % n}]")
+            self._handles[id_] = handle
+        return handle
+
+    def __iter__(self) -> Iterator[Particle]:
+        return (self[i] for i in range(len(self)))
+
+    @property
+    def members(self) -> tuple[Component, ...]:
+        return ()
+
+    def add(self, component: Component) -> Component:
+        raise TypeError(f"{self.label} holds particles as arrays; use append(positions)")
+
+    def _column(self, key: str) -> np.ndarray:
+        if self._pending_arrays is not None:
+            return self._pending_arrays[key].copy()
+        return self._world.bodies.col(key)[self._rows()]
+
+    def _set_column(self, key: str, value: np.ndarray) -> None:
+        if self._pending_arrays is not None:
+            self._pending_arrays[key] = value
+        else:
+            self._world.bodies.col(key)[self._rows()] = value
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(N, 3) positions (m), a copy."""
+        return self._column("pos")
+
+    @positions.setter
+    def positions(self, value: Any) -> None:
+        self._set_column("pos", _rows3(value, "positions", len(self)))
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(N, 3) velocities (m/s), a copy."""
+        return self._column("vel")
+
+    @velocities.setter
+    def velocities(self, value: Any) -> None:
+        self._set_column("vel", _rows3(value, "velocities", len(self)))
+
+    @property
+    def masses(self) -> np.ndarray:
+        """(N,) masses (kg), a copy."""
+        return self._column("mass")
+
+    @masses.setter
+    def masses(self, value: Any) -> None:
+        m = _masses(value, len(self))
+        self._set_column("mass", m)
+        if self._pending_arrays is None:
+            self._world.bodies.col("inv_mass")[self._rows()] = 1.0 / m
+
+    @property
+    def fixed_mask(self) -> np.ndarray:
+        """(N,) booleans: which particles are fixed."""
+        if self._pending_arrays is not None:
+            return self._pending_arrays["fixed"].copy()
+        return (self._world.bodies.col("flags")[self._rows()] & FIXED) != 0
+
+    @fixed_mask.setter
+    def fixed_mask(self, value: Any) -> None:
+        mask = _bools(value, len(self))
+        if self._pending_arrays is not None:
+            self._pending_arrays["fixed"] = mask
+            return
+        b = self._world.bodies
+        rows = self._rows()
+        flags = b.col("flags")
+        flags[rows] = np.where(mask, flags[rows] | FIXED, flags[rows] & ~FIXED)
+        b.col("vel")[rows[mask]] = 0.0
+
+    def array_data(self) -> dict[str, np.ndarray]:
+        """The group's per-particle state as named arrays (for files)."""
+        return {"positions": self.positions, "velocities": self.velocities,
+                "masses": self.masses, "fixed": self.fixed_mask}
+
+
+def _rows3(value: Any, what: str, n: int | None = None) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 1 and arr.size == 3 and n == 1:
+        arr = arr.reshape(1, 3)
+    if n is not None and arr.ndim == 0:
+        arr = np.full((n, 3), float(arr))
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{what}: expected an (N, 3) array, got shape {arr.shape}")
+    if n is not None and arr.shape[0] != n:
+        raise ValueError(f"{what}: expected {n} rows, got {arr.shape[0]}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{what}: values must be finite")
+    return arr.copy()
+
+
+def _masses(value: Any, n: int) -> np.ndarray:
+    m = np.broadcast_to(np.asarray(value, dtype=np.float64), (n,)).copy()
+    if not np.isfinite(m).all() or (m < _MIN_MASS).any():
+        raise ValueError(f"masses: every mass must be finite and at least {_MIN_MASS} kg")
+    return m
+
+
+def _bools(value: Any, n: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, dtype=bool), (n,)).copy()
+
+
+def body_ids(target: Component) -> np.ndarray:
+    """The ids of every body a relation target stands for (a body, or all bodies in a group)."""
+    if isinstance(target, Body | ParticleGroup):
+        if target.removed:
+            return np.zeros(0, dtype=np.int64)
+        return target.body_ids()
+    if isinstance(target, Group):
+        parts = [body_ids(m) for m in target.members if isinstance(m, Body | Group)]
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+    raise ValueError(f"{target.label} is not a body or a group of bodies")

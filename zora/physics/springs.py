@@ -1,0 +1,405 @@
+"""Springs: force proportional to extension, damping along the spring on relative velocity.
+
+Force on endpoint a (and its opposite on b), with ``u`` the unit vector from a to b::
+
+    F_a = (stiffness * (length - rest_length) + damping * (v_b - v_a) . u) * u
+
+Design note. Springs between particles (the vast majority) are evaluated by a parallel
+*gather* over a CSR adjacency: each body row sums the springs that touch it, so threads
+never write the same row and no atomics are needed; each spring is computed twice, once
+from each end, which costs less than scattering. Springs with an anchor on a rigid body
+go through a serial scatter kernel that also accumulates torque.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numba import njit, prange
+
+from zora.core.component import Component
+from zora.core.properties import Property
+from zora.physics.bodies import Body, ParticleGroup, body_ids
+from zora.physics.pairs import anchored_pair
+from zora.physics.relations import LocalRelation, Relation
+from zora.physics.table import Table
+from zora.physics.world import ROTATES, State, World
+
+_SPRING_COLUMNS = {
+    **LocalRelation.columns,
+    "stiffness": (np.float64, (), 1.0),
+    "damping": (np.float64, (), 0.0),
+    "rest_length": (np.float64, (), np.nan),
+}
+
+
+@njit(cache=True, parallel=True)
+def spring_gather(pos, vel, force, indptr, other, spring, k, c, rest):  # pragma: no cover
+    """Add the forces of CSR-listed springs to each body row (parallel over rows)."""
+    n = indptr.shape[0] - 1
+    for i in prange(n):
+        start, end = indptr[i], indptr[i + 1]
+        if start == end:
+            continue
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        ui, vi, wi = vel[i, 0], vel[i, 1], vel[i, 2]
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        for e in range(start, end):
+            j = other[e]
+            s = spring[e]
+            dx = pos[j, 0] - xi
+            dy = pos[j, 1] - yi
+            dz = pos[j, 2] - zi
+            length = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if length > 1e-300:
+                inv = 1.0 / length
+                dx *= inv
+                dy *= inv
+                dz *= inv
+                vrel = (vel[j, 0] - ui) * dx + (vel[j, 1] - vi) * dy + (vel[j, 2] - wi) * dz
+                mag = k[s] * (length - rest[s]) + c[s] * vrel
+                fx += mag * dx
+                fy += mag * dy
+                fz += mag * dz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+
+
+@njit(cache=True)
+def spring_scatter(pos, vel, q, omega, force, torque, rotates, a_rows, b_rows, anchor_a,
+                   anchor_b, sel, k, c, rest):  # pragma: no cover
+    """Add forces and torques of anchored springs ``sel`` (serial scatter)."""
+    for idx in range(sel.shape[0]):
+        s = sel[idx]
+        i, j = a_rows[s], b_rows[s]
+        d, ra, rb, vrel_vec = anchored_pair(pos, vel, q, omega, rotates, i, j, anchor_a[s],
+                                            anchor_b[s])
+        length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+        if length <= 1e-300:
+            continue
+        u = d / length
+        mag = k[s] * (length - rest[s]) + c[s] * (vrel_vec[0] * u[0] + vrel_vec[1] * u[1]
+                                                  + vrel_vec[2] * u[2])
+        f = mag * u
+        force[i] += f
+        force[j] -= f
+        torque[i] += np.cross(ra, f)
+        torque[j] -= np.cross(rb, f)
+
+
+@dataclass
+class SpringPlan:
+    """Rows and adjacency of the spring table, rebuilt once per structural change."""
+
+    a_rows: np.ndarray
+    b_rows: np.ndarray
+    indptr: np.ndarray
+    other: np.ndarray
+    spring: np.ndarray
+    anchored: np.ndarray
+
+
+def build_adjacency(n: int, a_rows: np.ndarray, b_rows: np.ndarray,
+                    sel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CSR lists per body row of (other row, pair index) for the pairs ``sel``."""
+    src = np.concatenate([a_rows[sel], b_rows[sel]])
+    dst = np.concatenate([b_rows[sel], a_rows[sel]])
+    pair = np.concatenate([sel, sel])
+    order = np.argsort(src, kind="stable")
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
+    return indptr, dst[order].astype(np.int64), pair[order].astype(np.int64)
+
+
+def plan_pairs(world: World, table: Table) -> SpringPlan:
+    """Compile a pair table: rows of both ends, CSR of plain pairs, list of anchored ones."""
+    bodies = world.bodies
+    a_rows = bodies.rows(table.col("a"))
+    b_rows = bodies.rows(table.col("b"))
+    flags = bodies.col("flags")
+    rot = ((flags[a_rows] & ROTATES) != 0) | ((flags[b_rows] & ROTATES) != 0)
+    anchored = rot | table.col("anchor_a").any(axis=1) | table.col("anchor_b").any(axis=1)
+    plain = np.flatnonzero(~anchored)
+    indptr, other, pair = build_adjacency(bodies.n, a_rows, b_rows, plain)
+    return SpringPlan(a_rows, b_rows, indptr, other, pair, np.flatnonzero(anchored))
+
+
+class Spring(LocalRelation, type_name="zora.Spring"):
+    """A damped spring between two bodies (or each member of a group and a body).
+
+    ``rest_length`` left unset means the distance at the moment the spring is added.
+    """
+
+    columns: ClassVar[dict[str, Any]] = _SPRING_COLUMNS
+
+    stiffness = Property("float", 1.0, unit="N/m", min=0.0, field="stiffness",
+                         doc="force per metre of extension")
+    damping = Property("float", 0.0, unit="N s/m", min=0.0, field="damping",
+                       doc="force per metre per second of relative speed along the spring")
+    rest_length = Property("float", None, unit="m", min=0.0, field="rest_length",
+                           doc="length at which the spring exerts no force")
+
+    def __init__(self, a: Component, b: Component, stiffness: float = 1.0, damping: float = 0.0,
+                 rest_length: float | None = None, name: str | None = None,
+                 **props: Any) -> None:
+        super().__init__(a, b, name, stiffness=stiffness, damping=damping, **props)
+        if rest_length is not None:
+            self.rest_length = rest_length
+
+    def _fill_defaults(self, rows: np.ndarray) -> None:
+        _fill_rest_lengths(self._world, self._table, rows)
+
+    @property
+    def length(self) -> float:
+        """Current distance between the anchor points (m), of the first pair."""
+        rows = self._table.rows(self._row_ids[:1])
+        pa, pb = self._endpoint_points(rows)
+        return float(np.linalg.norm(pb[0] - pa[0]))
+
+    @classmethod
+    def compile_table(cls, world: World, table: Table) -> SpringPlan:
+        return plan_pairs(world, table)
+
+    @classmethod
+    def batch_forces(cls, world: World, table: Table, plan: SpringPlan, state: State) -> None:
+        k, c, rest = table.col("stiffness"), table.col("damping"), table.col("rest_length")
+        spring_gather(state.pos, state.vel, state.force, plan.indptr, plan.other, plan.spring,
+                      k, c, rest)
+        if plan.anchored.size:
+            rotates = (state.flags & ROTATES) != 0
+            spring_scatter(state.pos, state.vel, state.q, state.omega, state.force, state.torque,
+                           rotates, plan.a_rows, plan.b_rows, table.col("anchor_a"),
+                           table.col("anchor_b"), plan.anchored, k, c, rest)
+
+    @classmethod
+    def _row_handle(cls, world: World, table: Table, row_id: int, parent: Component,
+                    name: str) -> Spring:
+        """A handle to one row of a bulk group (e.g. ``edges[3]``)."""
+        handle = cls.__new__(cls)
+        handle._row_ids = np.array([row_id], dtype=np.int64)
+        handle._pending = {}
+        handle._stale = False
+        handle._unsubscribe = []
+        handle._table = table
+        Component.__init__(handle, name)
+        handle._world = world
+        handle._parent = parent
+        handle._model = parent._model
+        row = table.row(row_id)
+        handle._values["a"] = _body_handle(world, int(table.col("a")[row]))
+        handle._values["b"] = _body_handle(world, int(table.col("b")[row]))
+        return handle
+
+
+def _body_handle(world: World, body_id: int) -> Body | None:
+    owner = world.owners.get(int(world.bodies.col("owner")[world.bodies.row(body_id)]))
+    if isinstance(owner, ParticleGroup):
+        return owner[int(np.flatnonzero(owner._ids == body_id)[0])]
+    return owner
+
+
+def _fill_rest_lengths(world: World, table: Table, rows: np.ndarray) -> None:
+    rest = table.col("rest_length")
+    unset = rows[np.isnan(rest[rows])]
+    if unset.size == 0:
+        return
+    pos = world.bodies.col("pos")
+    a_rows = world.bodies.rows(table.col("a")[unset])
+    b_rows = world.bodies.rows(table.col("b")[unset])
+    anchored = table.col("anchor_a")[unset].any(axis=1) | table.col("anchor_b")[unset].any(axis=1)
+    rest[unset] = np.linalg.norm(pos[b_rows] - pos[a_rows], axis=1)
+    for r in unset[anchored]:  # rare: recompute the few anchored ones exactly
+        owner = world.owners.get(int(table.col("owner")[r]))
+        if isinstance(owner, LocalRelation):
+            pa, pb = owner._endpoint_points(np.array([r]))
+            rest[r] = float(np.linalg.norm(pb[0] - pa[0]))
+
+
+class SpringGroup(Relation, type_name="zora.SpringGroup"):
+    """Many springs between members of ``nodes`` made in one call.
+
+    ``pairs`` is an (M, 2) array of indices into ``nodes``. ``stiffness``, ``damping`` and
+    ``rest_length`` may be scalars or length-M arrays (rest length unset: current distance).
+    Setting the scalar property later sets every spring in the group.
+    """
+
+    nodes = Property("ref", None, ref_type=Component, doc="the bodies the springs join")
+    stiffness = Property("float", 1.0, unit="N/m", min=0.0, doc="force per metre of extension")
+    damping = Property("float", 0.0, unit="N s/m", min=0.0, doc="damping along each spring")
+    rest_length = Property("float", None, unit="m", min=0.0, doc="rest length of every spring")
+
+    def __init__(self, name: str | None, nodes: Component, pairs: Any,
+                 stiffness: Any = 1.0, damping: Any = 0.0, rest_length: Any = None,
+                 **props: Any) -> None:
+        pairs_arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        m = len(pairs_arr)
+        scalars = {}
+        arrays = {}
+        for key, value in (("stiffness", stiffness), ("damping", damping),
+                           ("rest_length", rest_length)):
+            if value is None:
+                arrays[key] = np.full(m, np.nan)
+            elif np.ndim(value) == 0:
+                scalars[key] = float(value)
+                arrays[key] = np.full(m, float(value))
+            else:
+                arr = np.asarray(value, dtype=np.float64)
+                if arr.shape != (m,):
+                    raise ValueError(f"{key}: expected {m} values, got shape {arr.shape}")
+                arrays[key] = arr.copy()
+        for key in ("stiffness", "damping"):
+            if not np.isfinite(arrays[key]).all() or (arrays[key] < 0).any():
+                raise ValueError(f"SpringGroup {name!r}: {key} must be finite and not negative")
+        self._pending_pairs: np.ndarray | None = pairs_arr
+        self._pending_arrays: dict[str, np.ndarray] | None = arrays
+        self._ids = np.zeros(0, dtype=np.int64)
+        self._table: Table | None = None
+        self._handles: dict[int, Spring] = {}
+        super().__init__(name, nodes=nodes, **props, **scalars)
+
+    def _attach(self, model: Any) -> None:
+        super()._attach(model)
+        self._table = self._world.table(Spring)
+        pairs, arrays = self._pending_pairs, self._pending_arrays
+        self._pending_pairs = self._pending_arrays = None
+        self._create(pairs, arrays)
+
+    def _create(self, pairs: np.ndarray, arrays: dict[str, np.ndarray]) -> np.ndarray:
+        ids = body_ids(self._values["nodes"])
+        if pairs.size and (pairs.min() < 0 or pairs.max() >= len(ids)):
+            raise ValueError(f"{self.label}: pair indices must lie in 0..{len(ids) - 1}")
+        new = self._table.add(len(pairs), a=ids[pairs[:, 0]], b=ids[pairs[:, 1]],
+                              owner=self._uid, **arrays)
+        _fill_rest_lengths(self._world, self._table, self._table.rows(new))
+        self._ids = np.concatenate([self._ids, new])
+        return new
+
+    def connect(self, pairs: Any, stiffness: float | None = None, damping: float | None = None,
+                rest_length: float | None = None) -> np.ndarray:
+        """Add springs at run time between node indices ``pairs``; returns their indices."""
+        pairs_arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        m = len(pairs_arr)
+        arrays = {
+            "stiffness": np.full(m, self.stiffness if stiffness is None else stiffness, float),
+            "damping": np.full(m, self.damping if damping is None else damping, float),
+            "rest_length": np.full(m, np.nan if rest_length is None and self.rest_length is None
+                                   else (rest_length if rest_length is not None
+                                         else self.rest_length), float),
+        }
+        start = len(self)
+        if self._table is None:
+            self._pending_pairs = np.concatenate([self._pending_pairs, pairs_arr])
+            for key in arrays:
+                self._pending_arrays[key] = np.concatenate([self._pending_arrays[key],
+                                                            arrays[key]])
+        else:
+            self._create(pairs_arr, arrays)
+        return np.arange(start, start + m)
+
+    def disconnect(self, indices: Any) -> None:
+        """Remove springs by index."""
+        idx = np.unique(np.asarray(indices, dtype=np.int64))
+        ids = self._ids[idx]
+        self._table.remove(ids)
+        self._ids = np.delete(self._ids, idx)
+        for id_ in ids.tolist():
+            self._handles.pop(id_, None)
+
+    def _bodies_removed(self, table: Table, row_ids: np.ndarray) -> None:
+        table.remove(row_ids)
+        self._ids = self._ids[~np.isin(self._ids, row_ids)]
+
+    def _detach(self) -> None:
+        if self._table is not None and self._ids.size:
+            self._table.remove(self._ids[self._table.alive(self._ids)])
+        self._ids = np.zeros(0, dtype=np.int64)
+        super()._detach()
+
+    def _prop_set(self, prop: Property, value: Any) -> None:
+        super()._prop_set(prop, value)
+        if prop.name in ("stiffness", "damping", "rest_length") and value is not None:
+            if self._table is not None:
+                self._table.col(prop.name)[self._table.rows(self._ids)] = value
+            elif self._pending_arrays is not None:
+                self._pending_arrays[prop.name][:] = value
+
+    # -- access -------------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        if self._pending_pairs is not None:
+            return len(self._pending_pairs)
+        return int(self._ids.size)
+
+    def __getitem__(self, index: int) -> Spring:
+        n = len(self)
+        if not -n <= index < n:
+            raise IndexError(f"{self.label}: index {index} out of range 0..{n - 1}")
+        id_ = int(self._ids[index])
+        handle = self._handles.get(id_)
+        if handle is None:
+            handle = Spring._row_handle(self._world, self._table, id_, self,
+                                        f"{self.name}[{index % n}]")
+            self._handles[id_] = handle
+        return handle
+
+    def _column(self, key: str) -> np.ndarray:
+        if self._table is None:
+            return self._pending_arrays[key].copy()
+        return self._table.col(key)[self._table.rows(self._ids)]
+
+    @property
+    def pairs(self) -> np.ndarray:
+        """(M, 2) indices into ``nodes`` of each spring's endpoints."""
+        if self._table is None:
+            return self._pending_pairs.copy()
+        node_ids = body_ids(self._values["nodes"])
+        rows = self._table.rows(self._ids)
+        order = np.argsort(node_ids)
+        a = order[np.searchsorted(node_ids, self._table.col("a")[rows], sorter=order)]
+        b = order[np.searchsorted(node_ids, self._table.col("b")[rows], sorter=order)]
+        return np.stack([a, b], axis=1)
+
+    @property
+    def stiffnesses(self) -> np.ndarray:
+        """(M,) stiffness of each spring (N/m)."""
+        return self._column("stiffness")
+
+    @property
+    def dampings(self) -> np.ndarray:
+        """(M,) damping of each spring (N s/m)."""
+        return self._column("damping")
+
+    @property
+    def rest_lengths(self) -> np.ndarray:
+        """(M,) rest length of each spring (m)."""
+        return self._column("rest_length")
+
+    @rest_lengths.setter
+    def rest_lengths(self, value: Any) -> None:
+        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (len(self),))
+        if not np.isfinite(arr).all() or (arr < 0).any():
+            raise ValueError(f"{self.label}: rest lengths must be finite and not negative")
+        if self._table is None:
+            self._pending_arrays["rest_length"] = arr.copy()
+        else:
+            self._table.col("rest_length")[self._table.rows(self._ids)] = arr
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """(M,) current length of each spring (m)."""
+        rows = self._table.rows(self._ids)
+        b = self._world.bodies
+        pa = b.col("pos")[b.rows(self._table.col("a")[rows])]
+        pb = b.col("pos")[b.rows(self._table.col("b")[rows])]
+        return np.linalg.norm(pb - pa, axis=1)
+
+    def array_data(self) -> dict[str, np.ndarray]:
+        """The group's per-spring data as named arrays (for files)."""
+        return {"pairs": self.pairs, "stiffness": self.stiffnesses, "damping": self.dampings,
+                "rest_length": self.rest_lengths}
+

@@ -1,0 +1,224 @@
+"""The World: the array tables the engine steps, and the force pass over all relations.
+
+One table holds every body (particles and rigid bodies alike; a particle is a body that
+does not rotate). Each table-backed relation class has a table of its own. Relations keep
+body *ids*; before a step the world compiles ids to rows once per structural change, so the
+kernels index plain arrays and a step does no Python work per row.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from zora.physics.rotation import omegas
+from zora.physics.table import Table
+
+if TYPE_CHECKING:
+    from zora.physics.relations import Relation
+
+FIXED = np.uint8(1)
+HELD = np.uint8(2)
+ROTATES = np.uint8(4)
+
+BODY_COLUMNS = {
+    "pos": (np.float64, (3,), 0.0),
+    "vel": (np.float64, (3,), 0.0),
+    "force": (np.float64, (3,), 0.0),
+    "torque": (np.float64, (3,), 0.0),
+    "mass": (np.float64, (), 1.0),
+    "inv_mass": (np.float64, (), 1.0),
+    "flags": (np.uint8, (), 0),
+    "q": (np.float64, (4,), np.array([1.0, 0.0, 0.0, 0.0])),
+    "angmom": (np.float64, (3,), 0.0),
+    "inertia": (np.float64, (3,), 0.0),
+    "inv_inertia": (np.float64, (3,), 0.0),
+    "owner": (np.int64, (), -1),
+}
+
+
+@dataclass
+class State:
+    """The arrays a force evaluation reads (and the two it writes), indexed by body row."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    q: np.ndarray
+    omega: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+    mass: np.ndarray
+    inv_mass: np.ndarray
+    flags: np.ndarray
+
+
+class World:
+    """Every body and relation of one model, as arrays."""
+
+    def __init__(self) -> None:
+        self.bodies = Table("bodies", BODY_COLUMNS, capacity=64)
+        self.tables: dict[type, Table] = {}
+        self.relations: list[Relation] = []  # every relation component, in tree order
+        self._compiled_key: tuple[int, ...] | None = None
+        self._relations_version = 0
+        self.compiled: dict[type, Any] = {}
+        self.rot_rows = np.zeros(0, dtype=np.int64)
+        self._omega = np.zeros((0, 3))
+        self._back: dict[str, np.ndarray] = {}
+        self.owners: dict[int, Any] = {}  # component uid -> component, for error messages
+        self.bad_rows = np.zeros(0, dtype=np.int64)  # set by an integrator that diverged
+
+    # -- tables -------------------------------------------------------------------------------
+
+    def table(self, cls: type) -> Table:
+        """The table of a table-backed relation class, created on first use."""
+        table = self.tables.get(cls)
+        if table is None:
+            table = Table(cls.__name__, cls.columns)
+            self.tables[cls] = table
+        return table
+
+    def add_relation(self, relation: Relation) -> None:
+        self.relations.append(relation)
+        self._relations_version += 1
+
+    def remove_relation(self, relation: Relation) -> None:
+        if relation in self.relations:
+            self.relations.remove(relation)
+            self._relations_version += 1
+
+    def remove_bodies(self, ids: np.ndarray) -> None:
+        """Remove bodies by id, and with them every relation row that names one of them."""
+        ids = np.asarray(ids, dtype=np.int64)
+        if ids.size == 0:
+            return
+        self.bodies.remove(ids)
+        for table in self.tables.values():
+            if not table.n:
+                continue
+            dead = np.isin(table.col("a"), ids) | np.isin(table.col("b"), ids)
+            if not dead.any():
+                continue
+            dead_ids = table.ids[: table.n][dead]
+            dead_owners = table.col("owner")[dead]
+            for uid in np.unique(dead_owners).tolist():
+                owner = self.owners.get(uid)
+                mine = dead_ids[dead_owners == uid]
+                if owner is not None:
+                    owner._bodies_removed(table, mine)
+                else:
+                    table.remove(mine)
+
+    def touch(self) -> None:
+        """Mark derived data (rows, adjacency) for recompilation before the next step."""
+        self._relations_version += 1
+
+    # -- compilation --------------------------------------------------------------------------
+
+    def _key(self) -> tuple[int, ...]:
+        return (self.bodies.version, self._relations_version,
+                *(t.version for t in self.tables.values()))
+
+    def compile(self) -> None:
+        """Refresh rows and adjacency if anything structural changed since last time."""
+        for relation in self.relations:
+            relation._refresh()
+        key = self._key()
+        if key == self._compiled_key:
+            return
+        flags = self.bodies.col("flags")
+        self.rot_rows = np.flatnonzero((flags & ROTATES) != 0).astype(np.int64)
+        self.compiled = {}
+        for cls, table in self.tables.items():
+            self.compiled[cls] = cls.compile_table(self, table)
+        for relation in self.relations:
+            relation._compile(self)
+        self._compiled_key = self._key()
+
+    # -- state --------------------------------------------------------------------------------
+
+    def state(self, pos: np.ndarray | None = None, vel: np.ndarray | None = None,
+              q: np.ndarray | None = None, angmom: np.ndarray | None = None,
+              force: np.ndarray | None = None, torque: np.ndarray | None = None) -> State:
+        """A State over the live rows; arguments replace the world's own arrays."""
+        b = self.bodies
+        n = b.n
+        q = b.col("q") if q is None else q
+        angmom = b.col("angmom") if angmom is None else angmom
+        if self._omega.shape[0] < b.capacity:
+            self._omega = np.zeros((b.capacity, 3))
+        omega = self._omega[:n]
+        if self.rot_rows.size:
+            omegas(q, b.col("inv_inertia"), angmom, self.rot_rows, omega)
+        return State(
+            pos=b.col("pos") if pos is None else pos,
+            vel=b.col("vel") if vel is None else vel,
+            q=q,
+            omega=omega,
+            force=b.col("force") if force is None else force,
+            torque=b.col("torque") if torque is None else torque,
+            mass=b.col("mass"),
+            inv_mass=b.col("inv_mass"),
+            flags=b.col("flags"),
+        )
+
+    def compute_forces(self, state: State) -> None:
+        """Add every relation's forces and torques into ``state.force`` / ``state.torque``."""
+        for cls, table in self.tables.items():
+            if table.n:
+                cls.batch_forces(self, table, self.compiled[cls], state)
+        for relation in self.relations:
+            if relation.per_instance:
+                relation.add_forces(self, state)
+
+    def back(self, key: str) -> np.ndarray:
+        """The back buffer of column ``key`` (same capacity), for out-of-place integration."""
+        front = self.bodies.raw(key)
+        buf = self._back.get(key)
+        if buf is None or buf.shape != front.shape:
+            buf = np.empty_like(front)
+            self._back[key] = buf
+        return buf
+
+    def swap(self, key: str) -> None:
+        """Make the back buffer of ``key`` the live column (the old one becomes the back)."""
+        front = self.bodies.raw(key)
+        self.bodies.set_raw(key, self._back[key])
+        self._back[key] = front
+
+    def kinetic_energy(self) -> float:
+        """Total kinetic energy (J): translational plus rotational."""
+        b = self.bodies
+        v = b.col("vel")
+        ke = 0.5 * float(np.dot(b.col("mass"), np.einsum("ij,ij->i", v, v)))
+        if self.rot_rows.size:
+            st = self.state()
+            r = self.rot_rows
+            ke += 0.5 * float(np.einsum("ij,ij->", st.omega[r], b.col("angmom")[r]))
+        return ke
+
+    def free_count(self) -> int:
+        """How many bodies are neither fixed nor held."""
+        return int(np.count_nonzero(self.bodies.col("flags") & (FIXED | HELD) == 0))
+
+    def describe_row(self, row: int) -> str:
+        """Which component a body row belongs to, for messages."""
+        owner = self.owners.get(int(self.bodies.col("owner")[row]))
+        if owner is None:
+            return f"body row {row}"
+        ids = getattr(owner, "_ids", None)
+        if ids is not None:
+            index = int(np.flatnonzero(ids == self.bodies.ids[row])[0])
+            return f"{owner.label} member {index}"
+        return owner.label
+
+    def validate(self) -> None:
+        """Check internal invariants (tests call this after structural edits)."""
+        self.bodies.validate()
+        for table in self.tables.values():
+            table.validate()
+            for key in ("a", "b"):
+                ids = table.col(key)
+                assert self.bodies.alive(ids).all(), f"{table.name}.{key} names a removed body"
