@@ -192,7 +192,9 @@ class Model(Group, type_name="zora.Model"):
         for done in range(1, limit + 1):  # noqa: B007 (done is read after the loop)
             self.step()
             if until_stable:
-                ke = self.world.kinetic_energy()
+                ke = self.world.last_kinetic_energy
+                if ke is None or self._values["substeps"] > 1:
+                    ke = self.world.kinetic_energy()
                 calm = calm + 1 if ke <= tolerance * max(self.world.free_count(), 1) else 0
                 if calm >= window:
                     stable = True

@@ -93,7 +93,7 @@ class Component:
     def set_property(self, name: str, value: Any, *, notify: bool = True) -> None:
         """Validate and set one property (read-only ones included: this is the engine's door)."""
         prop = self.property_meta(name)
-        new = prop.validate(value, self.label)
+        new = prop.validate(value, self)
         old = self._prop_get(prop) if self._observers else None
         self._prop_set(prop, new)
         if notify and self._observers and not _same(old, new):

@@ -89,12 +89,16 @@ class Property:
 
     # -- validation ---------------------------------------------------------------------------
 
-    def validate(self, value: Any, owner: str = "") -> Any:
-        """Return ``value`` converted to this property's kind, or raise ``ValueError``."""
-        where = f"{owner}.{self.name}" if owner else self.name
+    def validate(self, value: Any, owner: Any = "") -> Any:
+        """Return ``value`` converted to this property's kind, or raise ``ValueError``.
+
+        ``owner`` (a component or a name) is only used to word the error message.
+        """
         try:
             return _VALIDATORS[self.kind](self, value)
         except _Invalid as exc:
+            label = owner if isinstance(owner, str) else owner.label
+            where = f"{label}.{self.name}" if label else self.name
             raise ValueError(f"{where}: {exc}") from None
 
     def check_range(self, x: float) -> None:

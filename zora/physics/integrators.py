@@ -22,31 +22,82 @@ from zora.physics.world import FIXED, HELD, World
 PINNED = FIXED | HELD
 
 
-@njit(cache=True, parallel=True)
-def euler_kick_drift(pos, vel, force, inv_mass, flags, dt, pos_out, vel_out):  # pragma: no cover
-    """v' = v + F/m dt; x' = x + v' dt (out of place); clears the force; counts bad rows."""
+# fastmath without 'nnan'/'ninf': FMA contraction and reciprocal arithmetic (15 % here),
+# still bit-reproducible for a given build, and non-finite values still propagate.
+HOT_MATH = {"nsz", "arcp", "contract", "afn"}
+
+
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=HOT_MATH)
+def fused_euler(pos, vel, force, use_force, mass, inv_mass, flags, accel, accel_stride, drag,
+                drag_stride, indptr, other, k, c, rest, k_stride, dt, pos_out,
+                vel_out):  # pragma: no cover
+    """One semi-implicit Euler step fused with the plain springs and the linear fields.
+
+    Per body row, in parallel: F = F_other + m a - c v + sum of CSR springs; v' = v + F/m dt;
+    x' = x + v' dt, written out of place (neighbours read the old state). The step is
+    memory bound, so it reads as little as it can: ``F_other`` only if ``use_force`` (then
+    it also clears it), and uniform fields and spring parameters as one value (stride 0)
+    instead of one per row or entry (stride 1). Returns a checksum
+    that is finite exactly when every new value is (a sum of x - x terms, which are 0 for
+    finite x and NaN otherwise: cheaper than testing each value), and the kinetic energy.
+    """
     n = pos.shape[0]
-    bad = 0
+    check = 0.0
+    ke = 0.0
     for i in prange(n):
         if flags[i] & PINNED:
             for d in range(3):
                 pos_out[i, d] = pos[i, d]
                 vel_out[i, d] = 0.0
-                force[i, d] = 0.0
+                if use_force:
+                    force[i, d] = 0.0
             continue
+        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
+        ui, vi, wi = vel[i, 0], vel[i, 1], vel[i, 2]
+        m = mass[i]
+        ia = i * accel_stride
+        c_i = drag[i * drag_stride]
+        fx = m * accel[ia, 0] - c_i * ui
+        fy = m * accel[ia, 1] - c_i * vi
+        fz = m * accel[ia, 2] - c_i * wi
+        if use_force:
+            fx += force[i, 0]
+            fy += force[i, 1]
+            fz += force[i, 2]
+            force[i, 0] = 0.0
+            force[i, 1] = 0.0
+            force[i, 2] = 0.0
+        for e in range(indptr[i], indptr[i + 1]):
+            j = other[e]
+            dx = pos[j, 0] - xi
+            dy = pos[j, 1] - yi
+            dz = pos[j, 2] - zi
+            length = np.sqrt(dx * dx + dy * dy + dz * dz)
+            if length > 1e-300:
+                inv = 1.0 / length
+                vrel = ((vel[j, 0] - ui) * dx + (vel[j, 1] - vi) * dy
+                        + (vel[j, 2] - wi) * dz) * inv
+                p = e * k_stride
+                mag = (k[p] * (length - rest[p]) + c[p] * vrel) * inv
+                fx += mag * dx
+                fy += mag * dy
+                fz += mag * dz
         w = inv_mass[i] * dt
-        ok = True
-        for d in range(3):
-            v = vel[i, d] + force[i, d] * w
-            x = pos[i, d] + v * dt
-            vel_out[i, d] = v
-            pos_out[i, d] = x
-            force[i, d] = 0.0
-            if not (np.isfinite(v) and np.isfinite(x)):
-                ok = False
-        if not ok:
-            bad += 1
-    return bad
+        nu = ui + fx * w
+        nv = vi + fy * w
+        nw = wi + fz * w
+        vel_out[i, 0] = nu
+        vel_out[i, 1] = nv
+        vel_out[i, 2] = nw
+        nx = xi + nu * dt
+        ny = yi + nv * dt
+        nz = zi + nw * dt
+        pos_out[i, 0] = nx
+        pos_out[i, 1] = ny
+        pos_out[i, 2] = nz
+        ke += 0.5 * m * (nu * nu + nv * nv + nw * nw)
+        check += (nx - nx) + (ny - ny) + (nz - nz) + (nu - nu) + (nv - nv) + (nw - nw)
+    return check, ke
 
 
 @njit(cache=True, parallel=True)
@@ -106,15 +157,32 @@ def rotate_bodies(q, angmom, torque, inv_inertia, flags, rows, dt, kick):  # pra
     return bad
 
 
+def _plain_springs(world: World) -> tuple[np.ndarray, ...]:
+    """CSR adjacency and per-entry parameters of the plain springs (empty if none)."""
+    from zora.physics.springs import Spring
+
+    table = world.tables.get(Spring)
+    if table is None or table.n == 0:
+        empty_i, empty_f = np.zeros(0, np.int32), np.zeros(1)
+        return np.zeros(world.bodies.n + 1, np.int64), empty_i, empty_f, empty_f, empty_f, 0
+    return world.compiled[Spring].packed(table)
+
+
 def semi_implicit_euler(world: World, dt: float) -> int:
-    """Symplectic Euler: kick with the forces at the current state, then drift."""
+    """Symplectic Euler: kick with the forces at the current state, then drift.
+
+    Plain springs and linear fields are evaluated inside the integration kernel.
+    """
     b = world.bodies
     state = world.state()
-    world.compute_forces(state)
+    world.compute_forces(state, fused=True)
     n = b.n
     pos_out, vel_out = world.back("pos")[:n], world.back("vel")[:n]
-    bad = euler_kick_drift(state.pos, state.vel, state.force, state.inv_mass, state.flags, dt,
-                           pos_out, vel_out)
+    check, ke = fused_euler(state.pos, state.vel, state.force, world.has_forces, state.mass,
+                            state.inv_mass, state.flags, *world.fields(), *_plain_springs(world),
+                            dt, pos_out, vel_out)
+    world.last_kinetic_energy = ke if world.rot_rows.size == 0 else None
+    bad = 0 if np.isfinite(check) else max(1, len(_bad_rows(pos_out, vel_out)))
     if bad:
         world.bad_rows = _bad_rows(pos_out, vel_out)
         return bad
@@ -155,6 +223,7 @@ def _turn(world: World, L_new: np.ndarray, dt: float) -> int:
 
 def velocity_verlet(world: World, dt: float) -> int:
     """Kick half, drift, recompute forces, kick half (second order, symplectic)."""
+    world.last_kinetic_energy = None
     b = world.bodies
     n = b.n
     state = world.state()
@@ -201,6 +270,7 @@ def _quat_rate(q: np.ndarray, omega: np.ndarray) -> np.ndarray:
 
 def rk4(world: World, dt: float) -> int:
     """Classical fourth-order Runge-Kutta on positions, velocities, orientations, momenta."""
+    world.last_kinetic_energy = None
     b = world.bodies
     n = b.n
     pinned = (b.col("flags") & PINNED) != 0

@@ -153,7 +153,7 @@ class LocalRelation(Relation):
             raise StaleHandleError(f"{self.label} was removed from its model")
         self._pending[prop.name] = value
         if self._table is not None and self._row_ids.size:
-            self._table.col(prop.field)[self._table.rows(self._row_ids)] = value
+            self._table.write(prop.field, self._table.rows(self._row_ids), value)
 
     # -- rows ---------------------------------------------------------------------------------
 

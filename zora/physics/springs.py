@@ -102,6 +102,26 @@ class SpringPlan:
     other: np.ndarray
     spring: np.ndarray
     anchored: np.ndarray
+    _packed: tuple[np.ndarray, ...] | None = None
+    _packed_version: int = -1
+
+    def packed(self, table: Table) -> tuple[np.ndarray, ...]:
+        """CSR arrays with the spring parameters in entry order, for the fused kernel.
+
+        Returns ``(indptr, other, stiffness, damping, rest_length, stride)``. When every
+        spring has the same parameters (the usual case) the parameter arrays have one
+        element and ``stride`` is 0, which saves the kernel most of its memory traffic;
+        otherwise they are copied into CSR entry order (sequential reads), ``stride`` 1.
+        Refreshed only when the table's data changed.
+        """
+        if self._packed is None or self._packed_version != table.data_version:
+            s = self.spring
+            cols = [table.col(key)[: table.n] for key in ("stiffness", "damping", "rest_length")]
+            uniform = all(col.size and (col == col[0]).all() for col in cols)
+            params = [col[:1].copy() if uniform else col[s] for col in cols]
+            self._packed = (self.indptr, self.other, *params, 0 if uniform else 1)
+            self._packed_version = table.data_version
+        return self._packed
 
 
 def build_adjacency(n: int, a_rows: np.ndarray, b_rows: np.ndarray,
@@ -113,7 +133,7 @@ def build_adjacency(n: int, a_rows: np.ndarray, b_rows: np.ndarray,
     order = np.argsort(src, kind="stable")
     indptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-    return indptr, dst[order].astype(np.int64), pair[order].astype(np.int64)
+    return indptr, dst[order].astype(np.int32), pair[order].astype(np.int64)
 
 
 def plan_pairs(world: World, table: Table) -> SpringPlan:
@@ -166,10 +186,12 @@ class Spring(LocalRelation, type_name="zora.Spring"):
         return plan_pairs(world, table)
 
     @classmethod
-    def batch_forces(cls, world: World, table: Table, plan: SpringPlan, state: State) -> None:
+    def batch_forces(cls, world: World, table: Table, plan: SpringPlan, state: State,
+                     plain: bool = True) -> None:
         k, c, rest = table.col("stiffness"), table.col("damping"), table.col("rest_length")
-        spring_gather(state.pos, state.vel, state.force, plan.indptr, plan.other, plan.spring,
-                      k, c, rest)
+        if plain:
+            spring_gather(state.pos, state.vel, state.force, plan.indptr, plan.other,
+                          plan.spring, k, c, rest)
         if plan.anchored.size:
             rotates = (state.flags & ROTATES) != 0
             spring_scatter(state.pos, state.vel, state.q, state.omega, state.force, state.torque,
@@ -212,12 +234,12 @@ def _fill_rest_lengths(world: World, table: Table, rows: np.ndarray) -> None:
     a_rows = world.bodies.rows(table.col("a")[unset])
     b_rows = world.bodies.rows(table.col("b")[unset])
     anchored = table.col("anchor_a")[unset].any(axis=1) | table.col("anchor_b")[unset].any(axis=1)
-    rest[unset] = np.linalg.norm(pos[b_rows] - pos[a_rows], axis=1)
+    table.write("rest_length", unset, np.linalg.norm(pos[b_rows] - pos[a_rows], axis=1))
     for r in unset[anchored]:  # rare: recompute the few anchored ones exactly
         owner = world.owners.get(int(table.col("owner")[r]))
         if isinstance(owner, LocalRelation):
             pa, pb = owner._endpoint_points(np.array([r]))
-            rest[r] = float(np.linalg.norm(pb[0] - pa[0]))
+            table.write("rest_length", r, float(np.linalg.norm(pb[0] - pa[0])))
 
 
 class SpringGroup(Relation, type_name="zora.SpringGroup"):
@@ -324,7 +346,7 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         super()._prop_set(prop, value)
         if prop.name in ("stiffness", "damping", "rest_length") and value is not None:
             if self._table is not None:
-                self._table.col(prop.name)[self._table.rows(self._ids)] = value
+                self._table.write(prop.name, self._table.rows(self._ids), value)
             elif self._pending_arrays is not None:
                 self._pending_arrays[prop.name][:] = value
 
@@ -387,7 +409,7 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         if self._table is None:
             self._pending_arrays["rest_length"] = arr.copy()
         else:
-            self._table.col("rest_length")[self._table.rows(self._ids)] = arr
+            self._table.write("rest_length", self._table.rows(self._ids), arr)
 
     @property
     def lengths(self) -> np.ndarray:

@@ -33,6 +33,7 @@ class Table:
         self._row_of = np.full(16, -1, dtype=np.int64)
         self._next_id = 0
         self.version = 0  # grows on every add and remove
+        self.data_version = 0  # grows on every add, remove and write()
 
     def __len__(self) -> int:
         return self.n
@@ -40,6 +41,11 @@ class Table:
     def col(self, key: str) -> np.ndarray:
         """The live rows of one column (a view; valid until the next add)."""
         return self._data[key][: self.n]
+
+    def write(self, key: str, rows: Any, value: Any) -> None:
+        """Set ``col(key)[rows] = value`` and record that the table's data changed."""
+        self._data[key][: self.n][rows] = value
+        self.data_version += 1
 
     def raw(self, key: str) -> np.ndarray:
         """The whole buffer of one column, capacity rows (for swapping double buffers)."""
@@ -90,6 +96,7 @@ class Table:
             arr[start : start + count] = values[key] if key in values else fill
         self.n = start + count
         self.version += 1
+        self.data_version += 1
         return new_ids
 
     def rows(self, ids: np.ndarray | int) -> np.ndarray:
@@ -134,6 +141,7 @@ class Table:
         self._row_of[ids_arr] = -1
         self.n = n_new
         self.version += 1
+        self.data_version += 1
 
     def validate(self) -> None:
         """Check the internal invariants (for tests): ids and rows map one to one."""

@@ -39,6 +39,14 @@ BODY_COLUMNS = {
 }
 
 
+def _compact(per_body: np.ndarray) -> tuple[np.ndarray, int]:
+    """One row and stride 0 if every row is the same, else the array and stride 1."""
+    if len(per_body) == 0 or (per_body == per_body[:1]).all():
+        first = per_body[:1].copy() if len(per_body) else np.zeros((1, *per_body.shape[1:]))
+        return first, 0
+    return per_body, 1
+
+
 @dataclass
 class State:
     """The arrays a force evaluation reads (and the two it writes), indexed by body row."""
@@ -69,6 +77,13 @@ class World:
         self._back: dict[str, np.ndarray] = {}
         self.owners: dict[int, Any] = {}  # component uid -> component, for error messages
         self.bad_rows = np.zeros(0, dtype=np.int64)  # set by an integrator that diverged
+        self.accel = np.zeros((0, 3))  # per-body field acceleration (m/s^2), from fields
+        self.drag = np.zeros(0)  # per-body drag coefficient (N s/m), from fields
+        self._fields: tuple[np.ndarray, int, np.ndarray, int] = (np.zeros((1, 3)), 0,
+                                                                 np.zeros(1), 0)
+        self.has_forces = False  # whether anything adds to the force accumulator
+        self._fields_dirty = True
+        self.last_kinetic_energy: float | None = None  # set by integrators that compute it
 
     # -- tables -------------------------------------------------------------------------------
 
@@ -111,6 +126,10 @@ class World:
                 else:
                     table.remove(mine)
 
+    def fields_changed(self) -> None:
+        """A linear field's parameters changed: rebuild the field arrays before the next step."""
+        self._fields_dirty = True
+
     def touch(self) -> None:
         """Mark derived data (rows, adjacency) for recompilation before the next step."""
         self._relations_version += 1
@@ -127,6 +146,8 @@ class World:
             relation._refresh()
         key = self._key()
         if key == self._compiled_key:
+            if self._fields_dirty:
+                self._compile_fields()
             return
         flags = self.bodies.col("flags")
         self.rot_rows = np.flatnonzero((flags & ROTATES) != 0).astype(np.int64)
@@ -135,7 +156,27 @@ class World:
             self.compiled[cls] = cls.compile_table(self, table)
         for relation in self.relations:
             relation._compile(self)
+        self._compile_fields()
+        self.has_forces = any(
+            table.n and (cls.__name__ != "Spring" or self.compiled[cls].anchored.size)
+            for cls, table in self.tables.items()
+        ) or any(r.per_instance and not getattr(r, "linear_field", False)
+                 for r in self.relations)
         self._compiled_key = self._key()
+
+    def _compile_fields(self) -> None:
+        n = self.bodies.n
+        self.accel = np.zeros((n, 3))
+        self.drag = np.zeros(n)
+        for relation in self.relations:
+            if getattr(relation, "linear_field", False):
+                relation.contribute(self.accel, self.drag)
+        self._fields = (*_compact(self.accel), *_compact(self.drag))
+        self._fields_dirty = False
+
+    def fields(self) -> tuple[np.ndarray, int, np.ndarray, int]:
+        """(accel, accel_stride, drag, drag_stride): uniform fields come as one row, stride 0."""
+        return self._fields
 
     # -- state --------------------------------------------------------------------------------
 
@@ -164,14 +205,22 @@ class World:
             flags=b.col("flags"),
         )
 
-    def compute_forces(self, state: State) -> None:
-        """Add every relation's forces and torques into ``state.force`` / ``state.torque``."""
+    def compute_forces(self, state: State, fused: bool = False) -> None:
+        """Add every relation's forces and torques into ``state.force`` / ``state.torque``.
+
+        With ``fused=True`` the plain (particle-to-particle) springs and the linear fields
+        are left out: the caller's kernel applies them in the same pass as integration.
+        """
+        from zora.physics.fields import apply_fields
+
         for cls, table in self.tables.items():
             if table.n:
-                cls.batch_forces(self, table, self.compiled[cls], state)
+                cls.batch_forces(self, table, self.compiled[cls], state, plain=not fused)
         for relation in self.relations:
             if relation.per_instance:
                 relation.add_forces(self, state)
+        if not fused:
+            apply_fields(state.force, state.vel, state.mass, *self._fields)
 
     def back(self, key: str) -> np.ndarray:
         """The back buffer of column ``key`` (same capacity), for out-of-place integration."""

@@ -1,0 +1,1 @@
+"""Small example models a user can read in a minute."""
