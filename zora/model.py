@@ -189,7 +189,7 @@ class Model(Group, type_name="zora.Model"):
         start = _time.perf_counter()
         done = 0
         ke = self.world.kinetic_energy()
-        for done in range(1, limit + 1):  # noqa: B007 (done is read after the loop)
+        for done in range(1, limit + 1):
             self.step()
             if until_stable:
                 ke = self.world.last_kinetic_energy

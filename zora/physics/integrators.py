@@ -139,18 +139,19 @@ def verlet_second(pos, vel, force, inv_mass, flags, dt):  # pragma: no cover
 
 
 @njit(cache=True)
-def rotate_bodies(q, angmom, torque, inv_inertia, flags, rows, dt, kick):  # pragma: no cover
-    """L += kick * torque * dt; q turned by omega(L) dt (skipped if dt == 0); clears torque."""
+def rotate_bodies(q, angmom, torque, inv_inertia, flags, rows, kick_dt,
+                  turn_dt):  # pragma: no cover
+    """L += torque * kick_dt, then q turned by omega(L) * turn_dt; clears the torque."""
     bad = 0
     for k in range(rows.shape[0]):
         i = rows[k]
         if flags[i] & PINNED:
             angmom[i] = 0.0
         else:
-            angmom[i] += kick * torque[i] * dt
-            if dt != 0.0:
+            angmom[i] += torque[i] * kick_dt
+            if turn_dt != 0.0:
                 omega = omega_from_momentum(q[i], inv_inertia[i], angmom[i])
-                q[i] = integrate_orientation(q[i], omega, dt)
+                q[i] = integrate_orientation(q[i], omega, turn_dt)
         torque[i] = 0.0
         if not (np.isfinite(angmom[i]).all() and np.isfinite(q[i]).all()):
             bad += 1
@@ -214,7 +215,7 @@ def _turn(world: World, L_new: np.ndarray, dt: float) -> int:
     L[rows] = L_new
     torque = b.col("torque")
     torque[rows] = 0.0
-    bad = rotate_bodies(q, L, torque, b.col("inv_inertia"), b.col("flags"), rows, dt, 0.0)
+    bad = rotate_bodies(q, L, torque, b.col("inv_inertia"), b.col("flags"), rows, 0.0, dt)
     if bad:
         world.bad_rows = rows[_bad_rows(q[rows], L[rows])]
         q[rows], L[rows] = q_old, L_old
@@ -235,15 +236,14 @@ def velocity_verlet(world: World, dt: float) -> int:
     if rows.size:
         q, L = b.col("q"), b.col("angmom")
         saved = q[rows].copy(), L[rows].copy()
-        L[rows] += 0.5 * dt * state.torque[rows]
-        state.torque[rows] = 0.0
-        rotate_bodies(q, L, state.torque, b.col("inv_inertia"), b.col("flags"), rows, dt, 0.0)
+        rotate_bodies(q, L, state.torque, b.col("inv_inertia"), b.col("flags"), rows, 0.5 * dt,
+                      dt)
     state2 = world.state(pos=pos_out, vel=vel_out)
     world.compute_forces(state2)
     bad = verlet_second(pos_out, vel_out, state2.force, state2.inv_mass, state2.flags, dt)
     if rows.size:
         bad += rotate_bodies(q, L, state2.torque, b.col("inv_inertia"), b.col("flags"), rows,
-                             0.0, 0.5)
+                             0.5 * dt, 0.0)
         if bad:
             world.bad_rows = np.union1d(_bad_rows(pos_out, vel_out),
                                         rows[_bad_rows(q[rows], L[rows])])

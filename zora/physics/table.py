@@ -92,8 +92,8 @@ class Table:
         self.ids[start : start + count] = new_ids
         self._row_of[new_ids] = np.arange(start, start + count)
         for key, arr in self._data.items():
-            dtype, shape, fill = self.specs[key]
-            arr[start : start + count] = values[key] if key in values else fill
+            _dtype, _shape, fill = self.specs[key]
+            arr[start : start + count] = values.get(key, fill)
         self.n = start + count
         self.version += 1
         self.data_version += 1

@@ -21,8 +21,8 @@ def grid(rows: int, cols: int, spacing: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def hanging_net(rows: int = 20, cols: int = 20, spacing: float = 0.5,
-                stiffness: float = 100.0, damping: float = 0.5, drag: float = 0.1,
-                mass: float = 1.0, corners: int = 4, dt: float = 1e-3,
+                stiffness: float = 100.0, damping: float = 1.0, drag: float = 1.0,
+                mass: float = 1.0, corners: int = 4, dt: float = 5e-3,
                 integrator: str = "semi-implicit-euler", seed: int = 0) -> zora.Model:
     """Build the hanging net.
 

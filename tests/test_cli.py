@@ -1,0 +1,86 @@
+"""The zora command: list, run, info, errors and exit codes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from zora.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_list_names_the_shipped_models(capsys):
+    code, out, _ = run(capsys, "list")
+    assert code == 0 and out.startswith("hanging-net ")
+
+
+def test_run_until_stable_prints_summary(capsys):
+    code, out, _ = run(capsys, "run", "hanging-net", "--until-stable", "--set", "rows=6",
+                       "--set", "cols=5")
+    assert code == 0
+    assert "settled" in out and "bodies            30" in out
+
+
+def test_run_json_is_one_object_and_overrides_apply(capsys):
+    code, out, _ = run(capsys, "run", "hanging-net", "--steps", "20", "--json",
+                       "--set", "rows=3", "--set", "edges.stiffness=50", "--seed", "4")
+    assert code == 0
+    data = json.loads(out)
+    assert data["steps_run"] == 20 and data["bodies"] == 3 * 20 and data["springs"] > 0
+
+
+def test_user_model_file(tmp_path, capsys):
+    path = tmp_path / "mine.py"
+    path.write_text(textwrap.dedent("""
+        import zora
+
+        def build(height: float = 2.0):
+            m = zora.Model(dt=1e-2)
+            p = m.add(zora.Particle(position=(0, 0, height)))
+            m.add(zora.Gravity(p))
+            return m
+    """))
+    code, out, _ = run(capsys, "run", f"{path}:build", "--steps", "10", "--json",
+                       "--set", "height=5")
+    assert code == 0 and json.loads(out)["bodies"] == 1
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "nowhere"], "unknown model 'nowhere'"),
+        (["run", "hanging-net", "--set", "bogus=1"], "has no parameter 'bogus'"),
+        (["run", "hanging-net", "--set", "rows=many"], "expected a int"),
+        (["run", "hanging-net", "--set", "rows"], "expected name=value"),
+        (["run", "hanging-net", "--set", "edges.stiffness=-3"], "below the minimum"),
+        (["run", "hanging-net", "--set", "corners=3"], "corners must be 2 or 4"),
+        (["run", "missing.py:build"], "no such file"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
+    code, _out, err = run(capsys, *argv)
+    assert code == 2
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_info_json(capsys):
+    code, out, _ = run(capsys, "info", "--json")
+    data = json.loads(out)
+    assert code == 0 and "hanging-net" in data["models"] and data["version"]
+
+
+def test_console_script_exit_code_and_no_traceback():
+    proc = subprocess.run([sys.executable, "-m", "zora", "run", "nope"], capture_output=True,
+                          text=True, env={"NO_COLOR": "1", "PATH": ""})
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("zora: error: unknown model") and "Traceback" not in proc.stderr
+    assert proc.stdout == ""

@@ -1,0 +1,148 @@
+"""Properties, validation, events, binding and the type registry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import zora
+from zora.core import registry
+
+
+class Beam(zora.Component, type_name="test.Beam"):
+    length = zora.Property("float", 3.0, unit="m", min=0.1, max=30.0, doc="span")
+    count = zora.Property("int", 2, min=1, max=10)
+    braced = zora.Property("bool", False)
+    profile = zora.Property("choice", "HEA", choices=("HEA", "HEB", "IPE"))
+    axis = zora.Property("vec3", (0, 0, 1), unit="m")
+    label_text = zora.Property("str", "beam", saved=False)
+
+
+def test_defaults_and_metadata():
+    beam = Beam()
+    assert beam.length == 3.0 and beam.count == 2 and beam.braced is False
+    assert np.array_equal(beam.axis, [0.0, 0.0, 1.0])
+    meta = Beam.properties()["length"]
+    assert (meta.unit, meta.min, meta.max, meta.doc) == ("m", 0.1, 30.0, "span")
+    assert not Beam.properties()["label_text"].saved
+    assert list(Beam.properties())[:2] == ["name", "length"]
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "reason"),
+    [
+        ("length", "long", "expected a number"),
+        ("length", 0.0, "below the minimum"),
+        ("length", 31.0, "above the maximum"),
+        ("length", float("nan"), "finite"),
+        ("length", True, "expected a number"),
+        ("count", 2.5, "expected an integer"),
+        ("count", 11, "above the maximum"),
+        ("braced", 1, "true or false"),
+        ("profile", "W", "is not one of"),
+        ("axis", (1, 2), "expected 3 numbers"),
+        ("axis", (1, 2, float("inf")), "finite"),
+    ],
+)
+def test_validation_errors_name_component_property_and_reason(name, value, reason):
+    beam = Beam(name="b1")
+    before = getattr(beam, name)
+    with pytest.raises(ValueError, match=reason) as info:
+        setattr(beam, name, value)
+    assert f"Beam 'b1'.{name}" in str(info.value)
+    after = getattr(beam, name)
+    assert np.array_equal(after, before)  # nothing changed
+
+
+def test_unknown_attribute_raises_with_suggestion():
+    beam = Beam()
+    with pytest.raises(AttributeError, match="did you mean 'length'"):
+        beam.lenght = 4.0
+    with pytest.raises(TypeError, match="no property 'colour'"):
+        Beam(colour="red")
+
+
+def test_vectors_are_returned_read_only():
+    beam = Beam()
+    with pytest.raises(ValueError, match="read-only"):
+        beam.axis[0] = 5.0
+    beam.axis = (1, 0, 0)
+    assert np.array_equal(beam.axis, [1, 0, 0])
+
+
+def test_change_events_fire_once_per_real_change():
+    beam = Beam()
+    seen = []
+    sub = beam.observe("length", seen.append)
+    beam.length = 4.0
+    beam.length = 4.0  # same value: no event
+    beam.count = 3  # other property: no event
+    assert [(c.name, c.old, c.new) for c in seen] == [("length", 3.0, 4.0)]
+    sub.cancel()
+    beam.length = 5.0
+    assert len(seen) == 1
+    everything = []
+    beam.observe("*", everything.append)
+    beam.count = 4
+    beam.braced = True
+    assert [c.name for c in everything] == ["count", "braced"]
+    with pytest.raises(AttributeError):
+        beam.observe("nope", print)
+
+
+def test_bind_keeps_target_in_step_with_transform():
+    source, target = Beam(), Beam()
+    binding = zora.bind(source, "length", target, "length", transform=lambda v: v / 2)
+    assert target.length == 1.5
+    source.length = 10.0
+    assert target.length == 5.0
+    binding.unbind()
+    source.length = 8.0
+    assert target.length == 5.0
+
+
+def test_bind_cycle_terminates():
+    a, b = Beam(), Beam()
+    zora.bind(a, "length", b, "length")
+    zora.bind(b, "length", a, "length")
+    a.length = 7.0
+    assert a.length == b.length == 7.0
+
+
+def test_group_members_follow_a_group_property():
+    class Frame(zora.Group, type_name="test.Frame"):
+        span = zora.Property("float", 2.0, unit="m", min=0.1)
+
+    frame = Frame()
+    first = frame.add(Beam())
+    frame.bind_members("span", "length", transform=lambda v: v * 2)
+    late = frame.add(Beam())  # members added later follow too
+    assert first.length == late.length == 4.0
+    frame.span = 3.0
+    assert first.length == late.length == 6.0
+
+
+def test_registry_maps_names_to_classes_and_rejects_clashes():
+    assert registry.lookup("test.Beam") is Beam
+    assert registry.lookup("zora.Particle") is zora.Particle
+    with pytest.raises(KeyError, match="unknown component type"):
+        registry.lookup("nobody.Nothing")
+    with pytest.raises(TypeError, match="already used"):
+        class Other(zora.Component, type_name="test.Beam"):
+            pass
+
+
+def test_group_add_remove_find_and_version():
+    g = zora.Group("g")
+    inner = g.add(zora.Group("inner"))
+    beam = inner.add(Beam(name="b"))
+    assert g.find("b") is beam and g.find("inner/b") is beam and g.find("x") is None
+    version = g.version
+    inner.remove(beam)
+    assert g.version > version and beam.removed
+    with pytest.raises(ValueError, match="cannot be reused"):
+        inner.add(beam)
+    other = zora.Group("other")
+    b2 = other.add(Beam())
+    with pytest.raises(ValueError, match="already a member"):
+        inner.add(b2)

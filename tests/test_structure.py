@@ -1,0 +1,165 @@
+"""Run-time structural edits, stale handles, agents, determinism and the divergence guard."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import zora
+from zora.apps.examples.hanging_net import hanging_net
+
+
+def test_table_swap_remove_keeps_rows_dense_and_ids_valid():
+    from zora.physics.table import Table
+
+    t = Table("t", {"x": (np.float64, (), 0.0)})
+    ids = t.add(10, x=np.arange(10.0))
+    t.remove(ids[[1, 4, 9]])
+    t.validate()
+    assert t.n == 7
+    live = ids[[0, 2, 3, 5, 6, 7, 8]]
+    assert np.array_equal(t.col("x")[t.rows(live)], [0, 2, 3, 5, 6, 7, 8])
+    with pytest.raises(KeyError, match="removed"):
+        t.rows(ids[[4]])
+    new = t.add(2, x=[100.0, 101.0])
+    assert not np.isin(new, ids).any()  # ids are never reused
+    t.validate()
+
+
+def test_add_and_remove_during_a_run():
+    m = zora.Model(dt=1e-3)
+    bodies = [m.add(zora.Particle(position=(i, 0, 0))) for i in range(6)]
+    springs = [m.add(zora.Spring(bodies[i], bodies[i + 1], stiffness=10.0))
+               for i in range(5)]
+    m.add(zora.Gravity(m))
+    m.run(steps=10)
+    keep = bodies[4].position.copy(), bodies[5].velocity.copy()
+    m.remove(bodies[2])
+    m.world.validate()
+    assert m.world.bodies.n == 5
+    # springs attached to the removed body went with it; the others remain
+    assert springs[1].removed and springs[2].removed
+    assert not springs[0].removed and not springs[3].removed
+    assert np.array_equal(bodies[4].position, keep[0])
+    assert np.array_equal(bodies[5].velocity, keep[1])
+    with pytest.raises(zora.StaleHandleError, match="was removed"):
+        bodies[2].position  # noqa: B018
+    with pytest.raises(zora.StaleHandleError):
+        bodies[2].position = (0, 0, 0)
+    with pytest.raises(zora.StaleHandleError):
+        springs[1].stiffness  # noqa: B018
+    late = m.add(zora.Particle(position=(9, 9, 9)))
+    m.add(zora.Spring(late, bodies[5], stiffness=5.0))
+    m.run(steps=10)
+    m.world.validate()
+    assert m.world.bodies.n == 6 and m.world.tables[zora.Spring].n == 4
+
+
+def test_bulk_group_rows_removed_take_their_springs():
+    m = hanging_net(rows=4, cols=4)
+    net, edges = m.find("net"), m.find("edges")
+    handle, gone = net[10], net[5]  # 10 is free; corners 0, 3, 12, 15 are fixed
+    m.run(steps=5)
+    before = handle.position.copy()
+    net.remove_rows([5])
+    m.world.validate()
+    assert len(net) == 15 and len(edges) == 24 - 4
+    assert np.array_equal(handle.position, before)  # still its own particle
+    assert handle.id == net[9].id  # which now sits at index 9
+    with pytest.raises(zora.StaleHandleError):
+        gone.position  # noqa: B018
+    m.run(steps=5)
+    assert not np.array_equal(handle.position, before)
+
+
+class Splitter(zora.Component, type_name="test.Splitter"):
+    """An agent that grows and prunes a group at random, as the applications will."""
+
+    every = zora.Property("int", 3, min=1)
+
+    def __init__(self, group, **props):
+        super().__init__(**props)
+        self._group = group
+
+    def update(self, dt):
+        m = self.model
+        if m.step_count % self.every:
+            return
+        members = self._group.members
+        if members and m.rng.random() < 0.4:
+            victim = members[int(m.rng.integers(len(members)))]
+            self._group.remove(victim)
+            assert victim in self._group.members  # queued, not applied mid-update
+        pos = m.rng.normal(size=3)
+        p = self._group.add(zora.Particle(position=pos))
+        assert p.model is None  # not applied yet
+
+
+def agent_model(seed):
+    m = zora.Model(dt=1e-3, seed=seed)
+    swarm = m.add(zora.Group("swarm"))
+    for i in range(5):
+        swarm.add(zora.Particle(position=(i, 0, 0)))
+    m.add(zora.Gravity(swarm))
+    m.add(zora.ViscousDrag(swarm, coefficient=0.5))
+    m.add(Splitter(swarm, name="splitter"))
+    return m
+
+
+def test_agents_edits_are_queued_and_applied_after_the_step():
+    m = agent_model(seed=3)
+    m.run(steps=60)
+    m.world.validate()
+    assert len(m.find("swarm")) == m.world.bodies.n > 5
+
+
+def test_determinism_bit_identical():
+    def final(build):
+        m = build()
+        m.run(steps=300)
+        b = m.world.bodies
+        return b.col("pos").copy(), b.col("vel").copy()
+
+    for build in (lambda: hanging_net(rows=12, cols=9), lambda: agent_model(seed=11)):
+        p1, v1 = final(build)
+        p2, v2 = final(build)
+        assert np.array_equal(p1, p2) and np.array_equal(v1, v2)
+    p3, _ = final(lambda: agent_model(seed=12))
+    assert p3.shape != p1.shape or not np.array_equal(p3, p1)
+
+
+@pytest.mark.parametrize(("integrator", "substeps"),
+                         [("semi-implicit-euler", 1), ("semi-implicit-euler", 3),
+                          ("velocity-verlet", 1), ("rk4", 1)])
+def test_divergence_stops_and_keeps_last_good_state(integrator, substeps):
+    m = zora.Model(dt=0.5, integrator=integrator, substeps=substeps)
+    a = m.add(zora.Particle(position=(0, 0, 0), fixed=True))
+    nodes = m.add(zora.ParticleGroup("nodes", positions=[[1.2, 0, 0], [0, 1.3, 0]]))
+    m.add(zora.Spring(nodes, a, stiffness=1e6, rest_length=1.0))
+    last = None
+    with pytest.raises(zora.SimulationDiverged) as info:
+        for _ in range(2000):
+            last = m.world.bodies.col("pos").copy(), m.step_count
+            m.step()
+    assert "non-finite" in str(info.value) and "nodes" in str(info.value)
+    assert info.value.step == last[1] + 1
+    assert np.array_equal(m.world.bodies.col("pos"), last[0])
+    assert m.step_count == last[1]
+    assert np.isfinite(m.world.bodies.col("vel")).all()
+
+
+def test_run_until_stable_settles_the_net():
+    m = hanging_net(rows=8, cols=8)
+    result = m.run(until_stable=True, tolerance=1e-6, max_steps=50_000)
+    assert result.stable and result.steps < 50_000
+    assert result.kinetic_energy <= 1e-6 * 64
+    z = m.find("net").positions[:, 2]
+    assert z.min() < -0.5  # it sagged
+    free = m.find("net").positions
+    centre = free[(8 * 8) // 2 - 4]
+    assert centre[2] == pytest.approx(z.min(), abs=0.2)  # deepest near the middle
+
+
+def test_run_needs_a_stopping_rule():
+    with pytest.raises(ValueError, match="steps"):
+        zora.Model().run()

@@ -1,0 +1,161 @@
+"""The models that ship, and how a MODEL argument becomes a Model.
+
+A MODEL is a shipped model's name (``zora list``) or ``path/to/file.py:function``, a
+function of the user's that returns a Model. ``--set name=value`` overrides either a
+keyword parameter of the model's function (``rows=30``) or, after the model is built, a
+property of a component in it (``edges.stiffness=50``).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from zora.core.errors import ZoraError
+from zora.model import Model
+
+
+class ModelSpecError(ZoraError, ValueError):
+    """A MODEL argument or a --set override that cannot be used."""
+
+
+@dataclass(frozen=True)
+class ShippedModel:
+    """One entry of the catalogue: a name, the factory's import path and a description."""
+
+    name: str
+    target: str  # "package.module:function"
+    description: str
+
+    def factory(self) -> Callable[..., Model]:
+        module, _, func = self.target.partition(":")
+        return getattr(importlib.import_module(module), func)
+
+
+CATALOG: dict[str, ShippedModel] = {
+    m.name: m
+    for m in (
+        ShippedModel("hanging-net", "zora.apps.examples.hanging_net:hanging_net",
+                     "a grid of particles and springs hung from its corners settles into a "
+                     "catenary-like net"),
+    )
+}
+
+
+def load_factory(spec: str) -> tuple[str, Callable[..., Model]]:
+    """The display name and factory function for a MODEL argument."""
+    if spec in CATALOG:
+        return spec, CATALOG[spec].factory()
+    path_part, sep, func = spec.rpartition(":")
+    if sep and path_part.endswith(".py"):
+        path = Path(path_part)
+        if not path.is_file():
+            raise ModelSpecError(f"{path}: no such file")
+        module_spec = importlib.util.spec_from_file_location(f"zora_user_{path.stem}", path)
+        module = importlib.util.module_from_spec(module_spec)
+        try:
+            module_spec.loader.exec_module(module)
+        except Exception as exc:  # the user's file failed to import: say where and why
+            raise ModelSpecError(f"{path}: cannot be loaded: {type(exc).__name__}: {exc}") \
+                from None
+        factory = getattr(module, func, None)
+        if not callable(factory):
+            raise ModelSpecError(f"{path}: has no function {func!r}")
+        return f"{path.name}:{func}", factory
+    known = ", ".join(CATALOG)
+    raise ModelSpecError(f"unknown model {spec!r}; shipped models: {known}; "
+                         f"or give path/to/file.py:function")
+
+
+def parse_overrides(items: list[str]) -> dict[str, str]:
+    """``["a=1", "b.c=x"]`` -> ``{"a": "1", "b.c": "x"}``."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ModelSpecError(f"--set {item!r}: expected name=value")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def _convert(text: str, like: Any, what: str) -> Any:
+    try:
+        if isinstance(like, bool):
+            lowered = text.lower()
+            if lowered not in ("true", "false", "1", "0", "yes", "no"):
+                raise ValueError
+            return lowered in ("true", "1", "yes")
+        if isinstance(like, int):
+            return int(text)
+        if isinstance(like, float):
+            return float(text)
+    except ValueError:
+        raise ModelSpecError(f"--set {what}={text}: expected a {type(like).__name__}") from None
+    return text
+
+
+def _convert_property(component: Any, prop_name: str, text: str, what: str) -> Any:
+    prop = component.property_meta(prop_name)
+    kinds = {"float": 0.0, "int": 0, "bool": False, "str": "", "choice": ""}
+    if prop.kind in kinds:
+        return _convert(text, kinds[prop.kind], what)
+    if prop.kind == "vec3":
+        parts = text.split(",")
+        try:
+            return [float(p) for p in parts]
+        except ValueError:
+            raise ModelSpecError(f"--set {what}={text}: expected x,y,z") from None
+    raise ModelSpecError(f"--set {what}: a {prop.kind} property cannot be set from the "
+                         f"command line")
+
+
+def build_model(spec: str, overrides: dict[str, str] | None = None,
+                seed: int | None = None) -> tuple[str, Model]:
+    """Build the model named by ``spec`` with ``overrides`` applied; returns (name, model)."""
+    name, factory = load_factory(spec)
+    overrides = dict(overrides or {})
+    params = inspect.signature(factory).parameters
+    kwargs: dict[str, Any] = {}
+    for key in list(overrides):
+        if key in params:
+            default = params[key].default
+            like = default if default is not inspect.Parameter.empty else ""
+            kwargs[key] = _convert(overrides.pop(key), like, key)
+    if seed is not None and "seed" in params:
+        kwargs["seed"] = seed
+    try:
+        model = factory(**kwargs)
+    except (ValueError, TypeError) as exc:
+        raise ModelSpecError(f"{name}: {exc}") from None
+    if not isinstance(model, Model):
+        raise ModelSpecError(f"{name}: returned {type(model).__name__}, not a zora.Model")
+    if seed is not None and "seed" not in params:
+        model.seed = seed
+        import numpy as np
+
+        model.rng = np.random.Generator(np.random.PCG64(seed))
+    for key, text in overrides.items():
+        path, _, prop_name = key.rpartition(".")
+        target = model.find(path) if path else model
+        if target is None or prop_name not in target.properties():
+            choices = ", ".join(p for p in params if p != "seed")
+            raise ModelSpecError(f"--set {key}: {name} has no parameter {key!r} "
+                                 f"(parameters: {choices}; or component.property)")
+        value = _convert_property(target, prop_name, text, key)
+        try:
+            target.set_property(prop_name, value)
+        except ValueError as exc:
+            raise ModelSpecError(f"--set {key}: {exc}") from None
+    return name, model
+
+
+def model_parameters(spec: str) -> dict[str, Any]:
+    """The keyword parameters of a model's factory and their defaults."""
+    _, factory = load_factory(spec)
+    return {k: p.default for k, p in inspect.signature(factory).parameters.items()
+            if p.default is not inspect.Parameter.empty}
