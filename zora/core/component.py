@@ -43,6 +43,7 @@ class Component:
     name = Property("str", "", doc="the component's name in the model tree", saved=True)
 
     _props: ClassVar[dict[str, Property]] = {}
+    _attach_phase: ClassVar[int] = 2  # bodies (0) enter a model before relations (1)
     _declared: ClassVar[frozenset[str]] = frozenset()
     _type_name: ClassVar[str | None] = None
 

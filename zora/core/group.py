@@ -19,6 +19,8 @@ class Group(Component, type_name="zora.Group"):
     so dependants can cache what they derive from the members.
     """
 
+    _attach_phase = 0
+
     def __init__(self, name: str | None = None, members: list[Component] | None = None,
                  **props: Any) -> None:
         super().__init__(name, **props)
@@ -46,13 +48,17 @@ class Group(Component, type_name="zora.Group"):
         self._do_add(component)
         return component
 
-    def _do_add(self, component: Component) -> None:
+    def _do_add(self, component: Component, index: int | None = None) -> None:
         if component._parent is not None:
             raise ValueError(f"{component.label} is already a member of {component._parent.label}")
         component._parent = self
-        self._members.append(component)
+        if index is None:
+            self._members.append(component)
+        else:
+            self._members.insert(index, component)
         if self._model is not None:
-            for node in component.walk():
+            # bodies first, then the relations between them, then the rest (tree order within)
+            for node in sorted(component.walk(), key=lambda n: n._attach_phase):
                 self._model._adopt(node)
         for source_prop, member_prop, transform in self._member_bindings:
             self._bind_member(component, source_prop, member_prop, transform)

@@ -30,6 +30,7 @@ class Body(Component):
     fixed = Property("bool", False, field="flags", doc="held in place: forces do not move it")
 
     _rotates = False
+    _attach_phase = 0
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         self._world: World | None = None
@@ -148,6 +149,10 @@ class Body(Component):
             world.remove_bodies(np.array([self._id]))
             world.owners.pop(self._uid, None)
         super()._detach()
+
+    def _owned_ids(self) -> np.ndarray:
+        """Ids of the rows this component owns, in its own order."""
+        return np.array([self._id], dtype=np.int64)
 
     def body_ids(self) -> np.ndarray:
         """The ids of the bodies this component stands for (itself)."""
@@ -324,6 +329,9 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         for id_ in ids.tolist():
             self._handles.pop(id_, None)
         self._changed()
+
+    def _owned_ids(self) -> np.ndarray:
+        return self._ids
 
     def body_ids(self) -> np.ndarray:
         """The ids of the group's particles, in group order."""

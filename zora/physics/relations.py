@@ -32,6 +32,7 @@ class Relation(Component):
     """Base of everything that applies forces."""
 
     per_instance: ClassVar[bool] = False
+    _attach_phase = 1
 
     def _attach(self, model: Any) -> None:
         super()._attach(model)
@@ -218,6 +219,9 @@ class LocalRelation(Relation):
             self._table.remove(self._row_ids[self._table.alive(self._row_ids)])
         self._row_ids = np.zeros(0, dtype=np.int64)
         super()._detach()
+
+    def _owned_ids(self) -> np.ndarray:
+        return self._row_ids
 
     def __len__(self) -> int:
         """How many body pairs the relation currently joins."""

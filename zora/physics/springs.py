@@ -336,6 +336,9 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         table.remove(row_ids)
         self._ids = self._ids[~np.isin(self._ids, row_ids)]
 
+    def _owned_ids(self) -> np.ndarray:
+        return self._ids
+
     def _detach(self) -> None:
         if self._table is not None and self._ids.size:
             self._table.remove(self._ids[self._table.alive(self._ids)])

@@ -143,6 +143,16 @@ class Table:
         self.version += 1
         self.data_version += 1
 
+    def reorder(self, perm: np.ndarray) -> None:
+        """Put row ``perm[k]`` at row ``k`` for every live row (ids keep their rows' data)."""
+        n = self.n
+        for key, arr in self._data.items():
+            arr[:n] = arr[:n][perm]
+        self.ids[:n] = self.ids[:n][perm]
+        self._row_of[self.ids[:n]] = np.arange(n)
+        self.version += 1
+        self.data_version += 1
+
     def validate(self) -> None:
         """Check the internal invariants (for tests): ids and rows map one to one."""
         ids = self.ids[: self.n]

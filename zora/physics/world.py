@@ -149,6 +149,9 @@ class World:
             if self._fields_dirty:
                 self._compile_fields()
             return
+        self.relations.sort(key=lambda r: r._uid)
+        for table in (self.bodies, *self.tables.values()):
+            self._canonicalize(table)
         flags = self.bodies.col("flags")
         self.rot_rows = np.flatnonzero((flags & ROTATES) != 0).astype(np.int64)
         self.compiled = {}
@@ -163,6 +166,28 @@ class World:
         ) or any(r.per_instance and not getattr(r, "linear_field", False)
                  for r in self.relations)
         self._compiled_key = self._key()
+
+    def _canonicalize(self, table: Table) -> None:
+        """Sort rows by (owner's uid, place in the owner's own order).
+
+        Row order decides the order in which floating-point sums are taken, so a canonical
+        order that depends only on the model tree (which files preserve) makes a loaded
+        model step bit for bit like the one that was saved, whatever edits preceded.
+        """
+        n = table.n
+        if n == 0:
+            return
+        owner_col = table.col("owner")
+        place = np.zeros(n, dtype=np.int64)
+        for uid in np.unique(owner_col).tolist():
+            owner = self.owners.get(uid)
+            if owner is None:
+                continue
+            ids = owner._owned_ids()
+            place[table.rows(ids)] = np.arange(len(ids))
+        perm = np.lexsort((place, owner_col))
+        if not np.array_equal(perm, np.arange(n)):
+            table.reorder(perm)
 
     def _compile_fields(self) -> None:
         n = self.bodies.n
