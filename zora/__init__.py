@@ -11,6 +11,7 @@ The user's vocabulary lives here; everything else is an implementation module.
 10
 """
 
+from zora._version import __version__
 from zora.core import (
     Binding,
     Change,
@@ -22,6 +23,7 @@ from zora.core import (
     ZoraError,
     bind,
 )
+from zora.io import FileFormatError, load, save
 from zora.model import Model, RunResult
 from zora.physics import (
     INTEGRATORS,
@@ -43,8 +45,6 @@ from zora.physics import (
     World,
 )
 
-__version__ = "0.1.0"
-
 __all__ = [
     "INTEGRATORS",
     "Binding",
@@ -52,6 +52,7 @@ __all__ = [
     "Body",
     "Change",
     "Component",
+    "FileFormatError",
     "GlobalRelation",
     "Gravity",
     "Group",
@@ -75,4 +76,6 @@ __all__ = [
     "ZoraError",
     "__version__",
     "bind",
+    "load",
+    "save",
 ]

@@ -1,4 +1,4 @@
-"""The ``zora`` command: list, run and describe models.
+"""The ``zora`` command: list, run, info, validate and export models.
 
 Exit status: 0 success, 1 the simulation failed (diverged), 2 bad input (unknown model,
 bad parameter, unreadable file). Errors are one line on stderr, never a traceback.
@@ -80,24 +80,52 @@ def _progress(total: int, enabled: bool) -> tuple[Callable[[int], None] | None, 
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    import signal
+
     from zora.apps.catalog import build_model, parse_overrides
     from zora.core.errors import SimulationDiverged
+    from zora.io import save
 
     if args.steps is None and not args.until_stable:
         args.steps = 1000
+    if args.checkpoint_every is not None and (args.checkpoint_every < 1 or not args.out):
+        raise UsageError("--checkpoint-every needs a positive number of steps and --out")
     name, model = build_model(args.model, parse_overrides(args.set), seed=args.seed)
+    if args.checkpoint_every:
+        every = args.checkpoint_every
+        model.on_step(lambda m: save(m, args.out) if m.step_count % every == 0 else None)
     total = args.steps if args.steps is not None else args.max_steps
-    show = sys.stderr.isatty() and not args.quiet
-    progress, close = _progress(total, show)
+    progress, close = _progress(total, sys.stderr.isatty() and not args.quiet)
+    interrupted = [False]
+
+    def on_sigint(signum: int, frame: Any) -> None:
+        if interrupted[0]:
+            raise KeyboardInterrupt
+        interrupted[0] = True  # finish the step under way, then save and stop
+
+    previous = signal.signal(signal.SIGINT, on_sigint)
     try:
         result = model.run(steps=args.steps, until_stable=args.until_stable,
                            tolerance=args.tolerance, max_steps=args.max_steps,
-                           progress=progress)
+                           progress=progress, stop=lambda: interrupted[0])
     except SimulationDiverged as exc:
         close()
-        print(f"zora run: {name}: {exc}", file=sys.stderr)
+        kept = ""
+        if args.out:
+            save(model, args.out)
+            kept = f"; the last good state (step {model.step_count}) is in {args.out}"
+        print(f"zora run: {name}: {exc}{kept}", file=sys.stderr)
         return EXIT_FAILED
-    close()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        close()
+    if args.out:
+        save(model, args.out)
+    if interrupted[0]:
+        where = f"; state saved to {args.out}" if args.out else ""
+        print(f"zora run: {name}: interrupted at step {model.step_count}{where}",
+              file=sys.stderr)
+        return 130
     summary = {
         "model": name,
         "steps_run": result.steps,
@@ -106,6 +134,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         "steps_per_s": result.steps_per_second,
         **model.metrics(),
     }
+    if args.out:
+        summary["saved"] = args.out
     if args.json:
         print(json.dumps({k: _json_safe(v) for k, v in summary.items()}))
     else:
@@ -115,6 +145,55 @@ def cmd_run(args: argparse.Namespace) -> int:
         _print_summary(f"{name}: {'settled' if result.stable else 'ran'} "
                        f"{result.steps} steps", summary)
     return 0 if (result.stable or not args.until_stable) else EXIT_FAILED
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from zora.io import validate_file
+
+    problems = validate_file(args.file)
+    if not problems:
+        print("ok")
+        return 0
+    for problem in problems:
+        print(problem, file=sys.stderr)
+    return EXIT_USAGE
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from zora.io.exporters import export, formats
+    from zora.io.xslt import resolve_stylesheet, shipped_stylesheets
+
+    if args.list:
+        print("formats (--to):")
+        for name, desc in formats().items():
+            print(f"  {name:<8} {desc}")
+        print("stylesheets (--xsl NAME or a path):")
+        for name, path in shipped_stylesheets().items():
+            print(f"  {name:<14} {path}")
+        return 0
+    if not args.file or not args.output or bool(args.to) == bool(args.xsl):
+        raise UsageError("export needs FILE, -o OUTPUT and one of --to FORMAT or --xsl SHEET")
+    if args.xsl:
+        from zora.io.atomic import write_atomic
+        from zora.io.reader import check_document
+        from zora.io.safexml import parse_file
+        from zora.io.xslt import transform
+
+        problems = check_document(parse_file(args.file), args.file)
+        if problems:
+            raise problems[0]
+        data = transform(args.file, resolve_stylesheet(args.xsl))
+        write_atomic(args.output, lambda stream: stream.write(data))
+    else:
+        from zora.io import load
+
+        model = load(args.file)
+        try:
+            export(model, args.to, args.output)
+        except KeyError as exc:
+            raise UsageError(exc.args[0]) from None
+    print(f"wrote {args.output}", file=sys.stderr)
+    return 0
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -152,7 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_list)
 
     p = sub.add_parser("run", help="run a model headless and print a summary")
-    p.add_argument("model", help="a shipped model's name or path/to/file.py:function")
+    p.add_argument("model", help="a shipped model's name, path/to/file.py:function, or a "
+                                 "saved state.xml to continue")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--steps", type=int, help="number of steps (default 1000)")
     mode.add_argument("--until-stable", action="store_true",
@@ -164,9 +244,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a model parameter or a component property (repeatable)")
     p.add_argument("--seed", type=int, help="seed of the model's random generator")
+    p.add_argument("--out", metavar="STATE.xml", help="save the model here at the end")
+    p.add_argument("--checkpoint-every", type=int, metavar="K",
+                   help="also save to --out every K steps")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("validate", help="check a saved model file; prints ok or the errors")
+    p.add_argument("file")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("export", help="convert a saved model for CAD (formats or XSLT)")
+    p.add_argument("file", nargs="?", help="a saved model (state.xml)")
+    p.add_argument("--to", metavar="FORMAT", help="a format from --list")
+    p.add_argument("--xsl", metavar="SHEET", help="an XSLT 1.0 stylesheet (name or path)")
+    p.add_argument("-o", "--output", help="the file to write")
+    p.add_argument("--list", action="store_true", help="the formats and shipped stylesheets")
+    p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("info", help="version, models and where the docs are")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")

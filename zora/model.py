@@ -172,12 +172,14 @@ class Model(Group, type_name="zora.Model"):
 
     def run(self, steps: int | None = None, *, until_stable: bool = False,
             tolerance: float = 1e-6, window: int = 100, max_steps: int = 1_000_000,
-            progress: Callable[[int], None] | None = None) -> RunResult:
+            progress: Callable[[int], None] | None = None,
+            stop: Callable[[], bool] | None = None) -> RunResult:
         """Run ``steps`` steps, or until the model settles.
 
         Settled means the kinetic energy per free body (J) stays below ``tolerance`` for
         ``window`` consecutive steps; at most ``max_steps`` steps are taken. ``progress``
-        is called with the number of steps done so far.
+        is called with the number of steps done so far; ``stop()`` returning true ends the
+        run early, between two steps.
         """
         if steps is None and not until_stable:
             raise ValueError("run needs steps=N or until_stable=True")
@@ -201,6 +203,8 @@ class Model(Group, type_name="zora.Model"):
                     break
             if progress is not None:
                 progress(done)
+            if stop is not None and stop():
+                break
         else:
             done = limit
         if not until_stable:

@@ -1,7 +1,8 @@
 """The models that ship, and how a MODEL argument becomes a Model.
 
-A MODEL is a shipped model's name (``zora list``) or ``path/to/file.py:function``, a
-function of the user's that returns a Model. ``--set name=value`` overrides either a
+A MODEL is a shipped model's name (``zora list``), ``path/to/file.py:function`` (a
+function of the user's that returns a Model), or a saved model file (``state.xml``),
+which continues where it was saved. ``--set name=value`` overrides either a
 keyword parameter of the model's function (``rows=30``) or, after the model is built, a
 property of a component in it (``edges.stiffness=50``).
 """
@@ -114,11 +115,37 @@ def _convert_property(component: Any, prop_name: str, text: str, what: str) -> A
                          f"command line")
 
 
+def _set_properties(model: Model, name: str, overrides: dict[str, str],
+                    params: Any = ()) -> None:
+    for key, text in overrides.items():
+        path, _, prop_name = key.rpartition(".")
+        target = model.find(path) if path else model
+        if target is None or prop_name not in target.properties():
+            choices = ", ".join(p for p in params if p != "seed")
+            hint = f"parameters: {choices}; or component.property" if choices else \
+                "give component.property"
+            raise ModelSpecError(f"--set {key}: {name} has no parameter {key!r} ({hint})")
+        value = _convert_property(target, prop_name, text, key)
+        try:
+            target.set_property(prop_name, value)
+        except ValueError as exc:
+            raise ModelSpecError(f"--set {key}: {exc}") from None
+
+
 def build_model(spec: str, overrides: dict[str, str] | None = None,
                 seed: int | None = None) -> tuple[str, Model]:
     """Build the model named by ``spec`` with ``overrides`` applied; returns (name, model)."""
-    name, factory = load_factory(spec)
     overrides = dict(overrides or {})
+    if spec.endswith(".xml") and spec not in CATALOG:
+        from zora.io import load
+
+        model = load(spec)
+        if seed is not None:
+            raise ModelSpecError(f"{spec}: a saved model carries its random state; "
+                                 f"--seed cannot change it")
+        _set_properties(model, Path(spec).name, overrides)
+        return Path(spec).name, model
+    name, factory = load_factory(spec)
     params = inspect.signature(factory).parameters
     kwargs: dict[str, Any] = {}
     for key in list(overrides):
@@ -139,18 +166,7 @@ def build_model(spec: str, overrides: dict[str, str] | None = None,
         import numpy as np
 
         model.rng = np.random.Generator(np.random.PCG64(seed))
-    for key, text in overrides.items():
-        path, _, prop_name = key.rpartition(".")
-        target = model.find(path) if path else model
-        if target is None or prop_name not in target.properties():
-            choices = ", ".join(p for p in params if p != "seed")
-            raise ModelSpecError(f"--set {key}: {name} has no parameter {key!r} "
-                                 f"(parameters: {choices}; or component.property)")
-        value = _convert_property(target, prop_name, text, key)
-        try:
-            target.set_property(prop_name, value)
-        except ValueError as exc:
-            raise ModelSpecError(f"--set {key}: {exc}") from None
+    _set_properties(model, name, overrides, params)
     return name, model
 
 

@@ -64,6 +64,13 @@ class Group(Component, type_name="zora.Group"):
             self._bind_member(component, source_prop, member_prop, transform)
         self._changed()
 
+    def insert(self, index: int, component: C) -> C:
+        """Add ``component`` as member number ``index`` (not while the model steps)."""
+        if self._model is not None and self._model._deferring:
+            raise RuntimeError(f"{self.label}: insert is not allowed during a step; use add")
+        self._do_add(component, index)
+        return component
+
     def remove(self, component: Component) -> None:
         """Remove a member (and everything below it) from the group and the model."""
         if component._parent is not self:

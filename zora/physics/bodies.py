@@ -37,7 +37,7 @@ class Body(Component):
         self._id = -1
         self._pending: dict[str, Any] = {
             p.name: p.validate(p.default, type(self).__name__)
-            for p in self._props.values() if p.field is not None
+            for p in self._props.values() if p.field is not None and p.default is not None
         }
         super().__init__(name, **props)
 
@@ -75,7 +75,7 @@ class Body(Component):
         if self._world is None:
             if self._removed:
                 self._row()
-            return _readonly(self._pending[prop.name])
+            return _readonly(self._pending.get(prop.name))
         return _readonly(self._read(prop.field, self._row()))
 
     def _prop_set(self, prop: Property, value: Any) -> None:
@@ -98,6 +98,8 @@ class Body(Component):
         if field == "angmom":
             return omega_from_momentum(b.col("q")[row], b.col("inv_inertia")[row],
                                        b.col("angmom")[row])
+        if field == "angmom_raw":
+            return b.col("angmom")[row].copy()
         value = b.col(field)[row]
         return float(value) if value.ndim == 0 else value.copy()
 
@@ -119,6 +121,8 @@ class Body(Component):
         elif field == "angmom":
             b.col("angmom")[row] = momentum_from_omega(b.col("q")[row], b.col("inertia")[row],
                                                        np.asarray(value, dtype=np.float64))
+        elif field == "angmom_raw":
+            b.col("angmom")[row] = value
         else:
             b.col(field)[row] = value
 
@@ -177,7 +181,9 @@ class RigidBody(Body):
     orientation = Property("quat", (1.0, 0.0, 0.0, 0.0), field="q",
                            doc="rotation from body to world frame, unit quaternion (w, x, y, z)")
     angular_velocity = Property("vec3", (0.0, 0.0, 0.0), unit="rad/s", field="angmom",
-                                doc="angular velocity in the world frame")
+                                saved=False, doc="angular velocity in the world frame")
+    angular_momentum = Property("vec3", None, unit="kg m^2/s", field="angmom_raw",
+                                doc="angular momentum in the world frame (the saved state)")
     size = Property("vec3", (1.0, 1.0, 1.0), unit="m", min=0.0, doc="edge lengths x, y, z")
 
     _rotates = True
@@ -433,6 +439,13 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         """The group's per-particle state as named arrays (for files)."""
         return {"positions": self.positions, "velocities": self.velocities,
                 "masses": self.masses, "fixed": self.fixed_mask}
+
+    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore what ``array_data`` gave (after the group is in its model)."""
+        self.positions = arrays["positions"]
+        self.velocities = arrays["velocities"]
+        self.masses = arrays["masses"]
+        self.fixed_mask = arrays["fixed"]
 
 
 def _rows3(value: Any, what: str, n: int | None = None) -> np.ndarray:

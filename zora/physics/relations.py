@@ -223,6 +223,27 @@ class LocalRelation(Relation):
     def _owned_ids(self) -> np.ndarray:
         return self._row_ids
 
+    def _row_fields(self) -> list[str]:
+        return [p.field for p in self._props.values() if p.field is not None]
+
+    def array_data(self) -> dict[str, np.ndarray]:
+        """Per-pair parameters when an endpoint is a group (they may differ per pair)."""
+        if not any(isinstance(self._values[k], Group) for k in ("a", "b")):
+            return {}
+        rows = self._table.rows(self._row_ids)
+        return {f: self._table.col(f)[rows].copy() for f in self._row_fields()}
+
+    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore per-pair parameters (after the relation is in its model)."""
+        rows = self._table.rows(self._row_ids)
+        for field in self._row_fields():
+            if field in arrays:
+                value = np.asarray(arrays[field], dtype=np.float64)
+                expected = (len(rows), *self._table.specs[field][1])
+                if value.shape != expected or not np.isfinite(value).all():
+                    raise ValueError(f"{field}: expected finite values of shape {expected}")
+                self._table.write(field, rows, value)
+
     def __len__(self) -> int:
         """How many body pairs the relation currently joins."""
         return int(self._row_ids.size)

@@ -428,3 +428,12 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         return {"pairs": self.pairs, "stiffness": self.stiffnesses, "damping": self.dampings,
                 "rest_length": self.rest_lengths}
 
+    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
+        """Restore the per-spring parameters (after the group is in its model)."""
+        rows = self._table.rows(self._ids)
+        for key in ("stiffness", "damping", "rest_length"):
+            value = np.asarray(arrays[key], dtype=np.float64)
+            if value.shape != (len(rows),) or not np.isfinite(value).all() or (value < 0).any():
+                raise ValueError(f"{key}: expected {len(rows)} finite values >= 0")
+            self._table.write(key, rows, value)
+

@@ -1,0 +1,11 @@
+"""Files: generic XML save and load of the whole model state, XSLT, and exporters.
+
+This layer reads components only through their Property metadata, the type registry
+and the bulk-data protocol (``array_data`` / ``load_array_data``).
+"""
+
+from zora.io.errors import FileFormatError
+from zora.io.reader import load, validate_file
+from zora.io.writer import FORMAT_VERSION, save, to_bytes
+
+__all__ = ["FORMAT_VERSION", "FileFormatError", "load", "save", "to_bytes", "validate_file"]

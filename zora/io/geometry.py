@@ -1,0 +1,103 @@
+"""What a model looks like to CAD: points, lines and meshes per layer.
+
+Every exporter draws from this one extraction. Layers follow the model tree: a bulk group
+(``ParticleGroup``, ``SpringGroup``) is a layer of its own; single bodies and relations
+are drawn on their parent group's layer. Blocks become box meshes, planes quads.
+Application components add their own meshes by defining ``mesh() -> (vertices, faces)``
+(vertices (V, 3) in metres, faces a list of vertex-index tuples).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from zora.core.component import Component
+from zora.model import Model
+from zora.physics.bodies import Block, Body, ParticleGroup, Plane, RigidBody
+from zora.physics.relations import LocalRelation
+from zora.physics.springs import SpringGroup
+
+
+@dataclass
+class Mesh:
+    """A polygon mesh: vertices (V, 3) in metres and faces as vertex-index tuples."""
+
+    vertices: np.ndarray
+    faces: list[tuple[int, ...]]
+
+
+@dataclass
+class Layer:
+    """Geometry of one group: points (P, 3), line segments (L, 2, 3), meshes."""
+
+    name: str
+    points: list[np.ndarray] = field(default_factory=list)
+    lines: list[np.ndarray] = field(default_factory=list)
+    meshes: list[Mesh] = field(default_factory=list)
+
+    def point_array(self) -> np.ndarray:
+        return np.concatenate(self.points) if self.points else np.zeros((0, 3))
+
+    def line_array(self) -> np.ndarray:
+        return np.concatenate(self.lines) if self.lines else np.zeros((0, 2, 3))
+
+    def empty(self) -> bool:
+        return not (self.points or self.lines or self.meshes)
+
+
+_BOX_FACES = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6),
+              (3, 0, 4, 7)]
+
+
+def box_mesh(body: RigidBody) -> Mesh:
+    """The eight corners and six quads of a block (or the one quad of a plane)."""
+    sx, sy, sz = np.asarray(body.size) / 2
+    if isinstance(body, Plane):
+        local = np.array([[-sx, -sy, 0], [sx, -sy, 0], [sx, sy, 0], [-sx, sy, 0]])
+        return Mesh(np.array([body.to_world(c) for c in local]), [(0, 1, 2, 3)])
+    local = np.array([[x, y, z] for z in (-sz, sz) for x, y in
+                      ((-sx, -sy), (sx, -sy), (sx, sy), (-sx, sy))])
+    return Mesh(np.array([body.to_world(c) for c in local]), list(_BOX_FACES))
+
+
+def _layer_name(component: Component) -> str:
+    if isinstance(component, ParticleGroup | SpringGroup):
+        return component.name
+    parent = component.parent
+    return parent.name if parent is not None else component.name
+
+
+def extract(model: Model) -> list[Layer]:
+    """The model's geometry, layer by layer, in tree order."""
+    layers: dict[str, Layer] = {}
+
+    def layer(name: str) -> Layer:
+        if name not in layers:
+            layers[name] = Layer(name)
+        return layers[name]
+
+    for node in model.walk():
+        mesh = getattr(node, "mesh", None)
+        if node is not model and callable(mesh):
+            vertices, faces = mesh()
+            layer(node.name).meshes.append(Mesh(np.asarray(vertices, float), list(faces)))
+        if isinstance(node, ParticleGroup):
+            layer(node.name).points.append(node.positions)
+        elif isinstance(node, Block | Plane):
+            layer(_layer_name(node)).meshes.append(box_mesh(node))
+        elif isinstance(node, Body):
+            layer(_layer_name(node)).points.append(node.position.reshape(1, 3))
+        elif isinstance(node, SpringGroup):
+            nodes = node.nodes
+            pos = nodes.positions if isinstance(nodes, ParticleGroup) else None
+            if pos is not None and len(node):
+                pairs = node.pairs
+                layer(node.name).lines.append(np.stack([pos[pairs[:, 0]], pos[pairs[:, 1]]],
+                                                       axis=1))
+        elif isinstance(node, LocalRelation) and len(node):
+            rows = node._table.rows(node._row_ids)
+            pa, pb = node._endpoint_points(rows)
+            layer(_layer_name(node)).lines.append(np.stack([pa, pb], axis=1))
+    return [lay for lay in layers.values() if not lay.empty()]
