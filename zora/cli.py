@@ -174,14 +174,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     if not args.file or not args.output or bool(args.to) == bool(args.xsl):
         raise UsageError("export needs FILE, -o OUTPUT and one of --to FORMAT or --xsl SHEET")
     if args.xsl:
+        from zora.io import load
         from zora.io.atomic import write_atomic
-        from zora.io.reader import check_document
-        from zora.io.safexml import parse_file
         from zora.io.xslt import transform
 
-        problems = check_document(parse_file(args.file), args.file)
-        if problems:
-            raise problems[0]
+        load(args.file)  # the input must be a valid model file, checked in full
         data = transform(args.file, resolve_stylesheet(args.xsl))
         write_atomic(args.output, lambda stream: stream.write(data))
     else:

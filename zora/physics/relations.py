@@ -227,18 +227,19 @@ class LocalRelation(Relation):
         return [p.field for p in self._props.values() if p.field is not None]
 
     def array_data(self) -> dict[str, np.ndarray]:
-        """Per-pair parameters when an endpoint is a group (they may differ per pair)."""
+        """Per-pair parameters (``pair_<name>``) when an endpoint is a group: they may differ
+        per pair, e.g. rest lengths taken from each member's distance."""
         if not any(isinstance(self._values[k], Group) for k in ("a", "b")):
             return {}
         rows = self._table.rows(self._row_ids)
-        return {f: self._table.col(f)[rows].copy() for f in self._row_fields()}
+        return {f"pair_{f}": self._table.col(f)[rows].copy() for f in self._row_fields()}
 
     def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
         """Restore per-pair parameters (after the relation is in its model)."""
         rows = self._table.rows(self._row_ids)
         for field in self._row_fields():
-            if field in arrays:
-                value = np.asarray(arrays[field], dtype=np.float64)
+            if f"pair_{field}" in arrays:
+                value = np.asarray(arrays[f"pair_{field}"], dtype=np.float64)
                 expected = (len(rows), *self._table.specs[field][1])
                 if value.shape != expected or not np.isfinite(value).all():
                     raise ValueError(f"{field}: expected finite values of shape {expected}")

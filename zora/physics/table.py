@@ -146,7 +146,7 @@ class Table:
     def reorder(self, perm: np.ndarray) -> None:
         """Put row ``perm[k]`` at row ``k`` for every live row (ids keep their rows' data)."""
         n = self.n
-        for key, arr in self._data.items():
+        for arr in self._data.values():
             arr[:n] = arr[:n][perm]
         self.ids[:n] = self.ids[:n][perm]
         self._row_of[self.ids[:n]] = np.arange(n)
