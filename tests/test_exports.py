@@ -80,7 +80,7 @@ def test_obj_reads_back(tmp_path, capsys):
 
 
 def test_dxf_reads_back_with_ezdxf(tmp_path, capsys):
-    model, out = exported(tmp_path, "dxf")
+    _model, out = exported(tmp_path, "dxf")
     doc = ezdxf.readfile(out)
     msp = doc.modelspace()
     assert {"net", "edges", "hanging-net"} <= {layer.dxf.name for layer in doc.layers}
@@ -91,7 +91,7 @@ def test_dxf_reads_back_with_ezdxf(tmp_path, capsys):
 
 
 def test_3dm_reads_back_with_rhino3dm(tmp_path, capsys):
-    model, out = exported(tmp_path, "3dm")
+    _model, out = exported(tmp_path, "3dm")
     f = rhino3dm.File3dm.Read(str(out))
     layers = {layer.Name: i for i, layer in enumerate(f.Layers)}
     assert {"net", "edges", "hanging-net"} <= set(layers)
@@ -102,7 +102,7 @@ def test_3dm_reads_back_with_rhino3dm(tmp_path, capsys):
 
 
 def test_csv_vrml_json(tmp_path, capsys):
-    model, out = exported(tmp_path, "csv")
+    _model, out = exported(tmp_path, "csv")
     rows = list(csv.DictReader(out.open()))
     assert len(rows) == 12 and rows[0]["layer"] == "net"
     _, out = exported(tmp_path, "vrml")

@@ -36,12 +36,14 @@ BILLION_LAUGHS = """<?xml version="1.0"?>
  <!ENTITY lol4 "&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;&lol3;">
  <!ENTITY lol9 "&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;&lol4;">
 ]>
-<zora format="1"><model type="zora.Model" id="0" next_id="1" name="&lol9;"><rng state="{}"/></model></zora>
+<zora format="1"><model type="zora.Model" id="0" next_id="1" name="&lol9;">
+<rng state="{}"/></model></zora>
 """
 
 XXE = """<?xml version="1.0"?>
 <!DOCTYPE zora [ <!ENTITY secret SYSTEM "file:///etc/passwd"> ]>
-<zora format="1"><model type="zora.Model" id="0" next_id="1" name="&secret;"><rng state="{}"/></model></zora>
+<zora format="1"><model type="zora.Model" id="0" next_id="1" name="&secret;">
+<rng state="{}"/></model></zora>
 """
 
 
