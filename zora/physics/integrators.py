@@ -16,30 +16,27 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit, prange
 
+from zora.physics.numerics import HOT_MATH
 from zora.physics.rotation import integrate_orientation, omega_from_momentum
+from zora.physics.springs import Spring
 from zora.physics.world import FIXED, HELD, World
 
 PINNED = FIXED | HELD
 
 
-# fastmath without 'nnan'/'ninf': FMA contraction and reciprocal arithmetic (15 % here),
-# still bit-reproducible for a given build, and non-finite values still propagate.
-HOT_MATH = {"nsz", "arcp", "contract", "afn"}
-
-
 @njit(cache=True, parallel=True, error_model="numpy", fastmath=HOT_MATH)
 def fused_euler(pos, vel, force, use_force, mass, inv_mass, flags, accel, accel_stride, drag,
-                drag_stride, indptr, other, k, c, rest, k_stride, dt, pos_out,
+                drag_stride, indptr, entry, per_spring, dt, pos_out,
                 vel_out):  # pragma: no cover
-    """One semi-implicit Euler step fused with the plain springs and the linear fields.
+    """One semi-implicit Euler step fused with the spring gather and the linear fields.
 
-    Per body row, in parallel: F = F_other + m a - c v + sum of CSR springs; v' = v + F/m dt;
-    x' = x + v' dt, written out of place (neighbours read the old state). The step is
-    memory bound, so it reads as little as it can: ``F_other`` only if ``use_force`` (then
-    it also clears it), and uniform fields and spring parameters as one value (stride 0)
-    instead of one per row or entry (stride 1). Returns a checksum
-    that is finite exactly when every new value is (a sum of x - x terms, which are 0 for
-    finite x and NaN otherwise: cheaper than testing each value), and the kinetic energy.
+    Per body row, in parallel: F = F_other + m a - c v + the per-spring forces listed in
+    the CSR (entry s: +, entry ~s: -); v' = v + F/m dt; x' = x + v' dt, written out of
+    place (neighbours read the old state). It reads as little as it can: ``F_other``
+    only if ``use_force`` (then it also clears it), uniform fields as one value (stride
+    0). Returns a checksum that is finite exactly when every new value is (a sum of
+    x - x terms, 0 for finite x and NaN otherwise: cheaper than testing each value), and
+    the kinetic energy (J).
     """
     n = pos.shape[0]
     check = 0.0
@@ -52,7 +49,6 @@ def fused_euler(pos, vel, force, use_force, mass, inv_mass, flags, accel, accel_
                 if use_force:
                     force[i, d] = 0.0
             continue
-        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
         ui, vi, wi = vel[i, 0], vel[i, 1], vel[i, 2]
         m = mass[i]
         ia = i * accel_stride
@@ -68,20 +64,16 @@ def fused_euler(pos, vel, force, use_force, mass, inv_mass, flags, accel, accel_
             force[i, 1] = 0.0
             force[i, 2] = 0.0
         for e in range(indptr[i], indptr[i + 1]):
-            j = other[e]
-            dx = pos[j, 0] - xi
-            dy = pos[j, 1] - yi
-            dz = pos[j, 2] - zi
-            length = np.sqrt(dx * dx + dy * dy + dz * dz)
-            if length > 1e-300:
-                inv = 1.0 / length
-                vrel = ((vel[j, 0] - ui) * dx + (vel[j, 1] - vi) * dy
-                        + (vel[j, 2] - wi) * dz) * inv
-                p = e * k_stride
-                mag = (k[p] * (length - rest[p]) + c[p] * vrel) * inv
-                fx += mag * dx
-                fy += mag * dy
-                fz += mag * dz
+            s = entry[e]
+            if s >= 0:
+                fx += per_spring[s, 0]
+                fy += per_spring[s, 1]
+                fz += per_spring[s, 2]
+            else:
+                s = ~s
+                fx -= per_spring[s, 0]
+                fy -= per_spring[s, 1]
+                fz -= per_spring[s, 2]
         w = inv_mass[i] * dt
         nu = ui + fx * w
         nv = vi + fy * w
@@ -89,9 +81,9 @@ def fused_euler(pos, vel, force, use_force, mass, inv_mass, flags, accel, accel_
         vel_out[i, 0] = nu
         vel_out[i, 1] = nv
         vel_out[i, 2] = nw
-        nx = xi + nu * dt
-        ny = yi + nv * dt
-        nz = zi + nw * dt
+        nx = pos[i, 0] + nu * dt
+        ny = pos[i, 1] + nv * dt
+        nz = pos[i, 2] + nw * dt
         pos_out[i, 0] = nx
         pos_out[i, 1] = ny
         pos_out[i, 2] = nz
@@ -158,15 +150,15 @@ def rotate_bodies(q, angmom, torque, inv_inertia, flags, rows, kick_dt,
     return bad
 
 
-def _plain_springs(world: World) -> tuple[np.ndarray, ...]:
-    """CSR adjacency and per-entry parameters of the plain springs (empty if none)."""
-    from zora.physics.springs import Spring
-
+def _spring_gather_args(world: World, pos: np.ndarray,
+                        vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(indptr, entry, per-spring forces) of the plain springs at (pos, vel); empty if none."""
     table = world.tables.get(Spring)
-    if table is None or table.n == 0:
-        empty_i, empty_f = np.zeros(0, np.int32), np.zeros(1)
-        return np.zeros(world.bodies.n + 1, np.int64), empty_i, empty_f, empty_f, empty_f, 0
-    return world.compiled[Spring].packed(table)
+    plan = world.compiled.get(Spring)
+    if table is None or plan is None or plan.plain.size == 0:
+        return np.zeros(world.bodies.n + 1, np.int64), np.zeros(0, np.int32), np.zeros((1, 3))
+    springs = plan.packed(table)
+    return springs.indptr, springs.entry, springs.compute(pos, vel)
 
 
 def semi_implicit_euler(world: World, dt: float) -> int:
@@ -180,8 +172,9 @@ def semi_implicit_euler(world: World, dt: float) -> int:
     n = b.n
     pos_out, vel_out = world.back("pos")[:n], world.back("vel")[:n]
     check, ke = fused_euler(state.pos, state.vel, state.force, world.has_forces, state.mass,
-                            state.inv_mass, state.flags, *world.fields(), *_plain_springs(world),
-                            dt, pos_out, vel_out)
+                            state.inv_mass, state.flags, *world.fields(),
+                            *_spring_gather_args(world, state.pos, state.vel), dt, pos_out,
+                            vel_out)
     world.last_kinetic_energy = ke if world.rot_rows.size == 0 else None
     bad = 0 if np.isfinite(check) else max(1, len(_bad_rows(pos_out, vel_out)))
     if bad:

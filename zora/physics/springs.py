@@ -4,16 +4,18 @@ Force on endpoint a (and its opposite on b), with ``u`` the unit vector from a t
 
     F_a = (stiffness * (length - rest_length) + damping * (v_b - v_a) . u) * u
 
-Design note. Springs between particles (the vast majority) are evaluated by a parallel
-*gather* over a CSR adjacency: each body row sums the springs that touch it, so threads
-never write the same row and no atomics are needed; each spring is computed twice, once
-from each end, which costs less than scattering. Springs with an anchor on a rigid body
-go through a serial scatter kernel that also accumulates torque.
+Design note. Springs between particles (the vast majority, "plain" springs) take two
+parallel passes: ``spring_forces`` computes each spring once into a per-spring force
+array; a *gather* over a CSR adjacency then sums, for each body row, the springs that
+touch it (+ for the a end, - for the b end), so threads never write the same row and no
+atomics are needed. The default integrator fuses the gather with integration. Springs
+with an anchor on a rigid body go through a serial scatter kernel that also accumulates
+torque.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -22,6 +24,7 @@ from numba import njit, prange
 from zora.core.component import Component
 from zora.core.properties import Property
 from zora.physics.bodies import Body, ParticleGroup, body_ids
+from zora.physics.numerics import HOT_MATH
 from zora.physics.pairs import anchored_pair
 from zora.physics.relations import LocalRelation, Relation
 from zora.physics.table import Table
@@ -34,37 +37,49 @@ _SPRING_COLUMNS = {
     "rest_length": (np.float64, (), np.nan),
 }
 
+@njit(cache=True, parallel=True, error_model="numpy", fastmath=HOT_MATH)
+def spring_forces(pos, vel, a, b, k, c, rest, stride, out):  # pragma: no cover
+    """out[s] = force of spring s on its a end (N); parameters uniform if stride is 0."""
+    for s in prange(a.shape[0]):
+        i = a[s]
+        j = b[s]
+        dx = pos[j, 0] - pos[i, 0]
+        dy = pos[j, 1] - pos[i, 1]
+        dz = pos[j, 2] - pos[i, 2]
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        if length > 1e-300:
+            p = s * stride
+            inv = 1.0 / length
+            vrel = ((vel[j, 0] - vel[i, 0]) * dx + (vel[j, 1] - vel[i, 1]) * dy
+                    + (vel[j, 2] - vel[i, 2]) * dz) * inv
+            mag = (k[p] * (length - rest[p]) + c[p] * vrel) * inv
+            out[s, 0] = mag * dx
+            out[s, 1] = mag * dy
+            out[s, 2] = mag * dz
+        else:
+            out[s, 0] = 0.0
+            out[s, 1] = 0.0
+            out[s, 2] = 0.0
+
 
 @njit(cache=True, parallel=True)
-def spring_gather(pos, vel, force, indptr, other, spring, k, c, rest):  # pragma: no cover
-    """Add the forces of CSR-listed springs to each body row (parallel over rows)."""
-    n = indptr.shape[0] - 1
-    for i in prange(n):
-        start, end = indptr[i], indptr[i + 1]
-        if start == end:
-            continue
-        xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
-        ui, vi, wi = vel[i, 0], vel[i, 1], vel[i, 2]
+def gather_forces(indptr, entry, per_spring, force):  # pragma: no cover
+    """force[i] += the per-spring forces listed for row i (entry s: +, entry ~s: -)."""
+    for i in prange(indptr.shape[0] - 1):
         fx = 0.0
         fy = 0.0
         fz = 0.0
-        for e in range(start, end):
-            j = other[e]
-            s = spring[e]
-            dx = pos[j, 0] - xi
-            dy = pos[j, 1] - yi
-            dz = pos[j, 2] - zi
-            length = np.sqrt(dx * dx + dy * dy + dz * dz)
-            if length > 1e-300:
-                inv = 1.0 / length
-                dx *= inv
-                dy *= inv
-                dz *= inv
-                vrel = (vel[j, 0] - ui) * dx + (vel[j, 1] - vi) * dy + (vel[j, 2] - wi) * dz
-                mag = k[s] * (length - rest[s]) + c[s] * vrel
-                fx += mag * dx
-                fy += mag * dy
-                fz += mag * dz
+        for e in range(indptr[i], indptr[i + 1]):
+            s = entry[e]
+            if s >= 0:
+                fx += per_spring[s, 0]
+                fy += per_spring[s, 1]
+                fz += per_spring[s, 2]
+            else:
+                s = ~s
+                fx -= per_spring[s, 0]
+                fy -= per_spring[s, 1]
+                fz -= per_spring[s, 2]
         force[i, 0] += fx
         force[i, 1] += fy
         force[i, 2] += fz
@@ -92,48 +107,69 @@ def spring_scatter(pos, vel, q, omega, force, torque, rotates, a_rows, b_rows, a
         torque[j] -= np.cross(rb, f)
 
 
+def build_adjacency(n: int, a_rows: np.ndarray,
+                    b_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """CSR per body row of the pairs touching it: entry s for an a end, ~s for a b end."""
+    m = len(a_rows)
+    src = np.concatenate([a_rows, b_rows])
+    entry = np.concatenate([np.arange(m), ~np.arange(m)]).astype(np.int32)
+    order = np.argsort(src, kind="stable")
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
+    return indptr, entry[order]
+
+
+@dataclass
+class PlainSprings:
+    """What the spring kernels need for the plain springs, in plain-list order."""
+
+    a: np.ndarray  # int32 body rows of the a ends
+    b: np.ndarray
+    stiffness: np.ndarray  # one value (stride 0) or one per plain spring (stride 1)
+    damping: np.ndarray
+    rest_length: np.ndarray
+    stride: int
+    indptr: np.ndarray
+    entry: np.ndarray
+    forces: np.ndarray  # scratch: per-spring force on the a end (N)
+
+    def compute(self, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """Fill and return the per-spring forces at state (pos, vel)."""
+        spring_forces(pos, vel, self.a, self.b, self.stiffness, self.damping,
+                      self.rest_length, self.stride, self.forces)
+        return self.forces
+
+
 @dataclass
 class SpringPlan:
     """Rows and adjacency of the spring table, rebuilt once per structural change."""
 
     a_rows: np.ndarray
     b_rows: np.ndarray
+    plain: np.ndarray  # table rows of the plain springs
+    anchored: np.ndarray  # table rows of the anchored ones
     indptr: np.ndarray
-    other: np.ndarray
-    spring: np.ndarray
-    anchored: np.ndarray
-    _packed: tuple[np.ndarray, ...] | None = None
+    entry: np.ndarray
+    _packed: PlainSprings | None = field(default=None, repr=False)
     _packed_version: int = -1
 
-    def packed(self, table: Table) -> tuple[np.ndarray, ...]:
-        """CSR arrays with the spring parameters in entry order, for the fused kernel.
-
-        Returns ``(indptr, other, stiffness, damping, rest_length, stride)``. When every
-        spring has the same parameters (the usual case) the parameter arrays have one
-        element and ``stride`` is 0, which saves the kernel most of its memory traffic;
-        otherwise they are copied into CSR entry order (sequential reads), ``stride`` 1.
-        Refreshed only when the table's data changed.
-        """
+    def packed(self, table: Table) -> PlainSprings:
+        """The plain springs ready for the kernels; parameters refreshed when the table's
+        data changed. When every plain spring has the same parameters (the usual case)
+        they are passed as one value with stride 0, which saves most of the reads."""
         if self._packed is None or self._packed_version != table.data_version:
-            s = self.spring
-            cols = [table.col(key)[: table.n] for key in ("stiffness", "damping", "rest_length")]
+            cols = [table.col(key)[self.plain]
+                    for key in ("stiffness", "damping", "rest_length")]
             uniform = all(col.size and (col == col[0]).all() for col in cols)
-            params = [col[:1].copy() if uniform else col[s] for col in cols]
-            self._packed = (self.indptr, self.other, *params, 0 if uniform else 1)
+            params = [col[:1].copy() if uniform else col for col in cols]
+            forces = (self._packed.forces if self._packed is not None
+                      else np.zeros((len(self.plain), 3)))
+            self._packed = PlainSprings(
+                self.a_rows[self.plain].astype(np.int32),
+                self.b_rows[self.plain].astype(np.int32), *params, 0 if uniform else 1,
+                self.indptr, self.entry, forces)
             self._packed_version = table.data_version
         return self._packed
-
-
-def build_adjacency(n: int, a_rows: np.ndarray, b_rows: np.ndarray,
-                    sel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """CSR lists per body row of (other row, pair index) for the pairs ``sel``."""
-    src = np.concatenate([a_rows[sel], b_rows[sel]])
-    dst = np.concatenate([b_rows[sel], a_rows[sel]])
-    pair = np.concatenate([sel, sel])
-    order = np.argsort(src, kind="stable")
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-    return indptr, dst[order].astype(np.int32), pair[order].astype(np.int64)
 
 
 def plan_pairs(world: World, table: Table) -> SpringPlan:
@@ -145,8 +181,8 @@ def plan_pairs(world: World, table: Table) -> SpringPlan:
     rot = ((flags[a_rows] & ROTATES) != 0) | ((flags[b_rows] & ROTATES) != 0)
     anchored = rot | table.col("anchor_a").any(axis=1) | table.col("anchor_b").any(axis=1)
     plain = np.flatnonzero(~anchored)
-    indptr, other, pair = build_adjacency(bodies.n, a_rows, b_rows, plain)
-    return SpringPlan(a_rows, b_rows, indptr, other, pair, np.flatnonzero(anchored))
+    indptr, entry = build_adjacency(bodies.n, a_rows[plain], b_rows[plain])
+    return SpringPlan(a_rows, b_rows, plain, np.flatnonzero(anchored), indptr, entry)
 
 
 class Spring(LocalRelation, type_name="zora.Spring"):
@@ -189,9 +225,10 @@ class Spring(LocalRelation, type_name="zora.Spring"):
     def batch_forces(cls, world: World, table: Table, plan: SpringPlan, state: State,
                      plain: bool = True) -> None:
         k, c, rest = table.col("stiffness"), table.col("damping"), table.col("rest_length")
-        if plain:
-            spring_gather(state.pos, state.vel, state.force, plan.indptr, plan.other,
-                          plan.spring, k, c, rest)
+        if plain and plan.plain.size:
+            springs = plan.packed(table)
+            gather_forces(springs.indptr, springs.entry, springs.compute(state.pos, state.vel),
+                          state.force)
         if plan.anchored.size:
             rotates = (state.flags & ROTATES) != 0
             spring_scatter(state.pos, state.vel, state.q, state.omega, state.force, state.torque,
