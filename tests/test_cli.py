@@ -84,3 +84,16 @@ def test_console_script_exit_code_and_no_traceback():
     assert proc.returncode == 2
     assert proc.stderr.startswith("zora: error: unknown model") and "Traceback" not in proc.stderr
     assert proc.stdout == ""
+
+
+def test_info_on_a_saved_file(tmp_path, capsys):
+    import zora
+    from zora.apps.examples.hanging_net import hanging_net
+
+    path = tmp_path / "s.xml"
+    zora.save(hanging_net(rows=3, cols=4), path)
+    code, out, _ = run(capsys, "info", str(path), "--json")
+    data = json.loads(out)
+    assert code == 0 and data["bodies"] == 12 and data["springs"] == 17
+    code, _, err = run(capsys, "info", str(tmp_path / "none.xml"))
+    assert code == 2 and "no such file" in err

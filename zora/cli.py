@@ -197,6 +197,18 @@ def cmd_info(args: argparse.Namespace) -> int:
     import zora
     from zora.apps.catalog import CATALOG
 
+    if args.file:
+        from zora.io import load
+
+        model = load(args.file)
+        metrics = model.metrics()
+        if args.json:
+            print(json.dumps({"file": args.file, "model": model.name,
+                              **{k: _json_safe(v) for k, v in metrics.items()}}))
+        else:
+            _print_summary(f"{args.file}: {model.name}", metrics)
+        return 0
+
     info = {
         "version": zora.__version__,
         "models": {n: m.description for n, m in CATALOG.items()},
@@ -260,7 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--list", action="store_true", help="the formats and shipped stylesheets")
     p.set_defaults(func=cmd_export)
 
-    p = sub.add_parser("info", help="version, models and where the docs are")
+    p = sub.add_parser("info", help="version, models and docs; or a saved model's metrics")
+    p.add_argument("file", nargs="?", help="a saved model (state.xml) to summarise")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_info)
     return parser
