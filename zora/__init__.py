@@ -24,6 +24,17 @@ from zora.core import (
     bind,
 )
 from zora.io import FileFormatError, load, save
+
+
+def _shipped_types() -> None:
+    from zora.apps.catalog import import_applications
+
+    import_applications()
+
+
+from zora.core.registry import add_provider  # noqa: E402
+
+add_provider(_shipped_types)
 from zora.model import Model, RunResult
 from zora.physics import (
     INTEGRATORS,

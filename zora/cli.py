@@ -246,8 +246,9 @@ def build_parser() -> argparse.ArgumentParser:
     mode.add_argument("--steps", type=int, help="number of steps (default 1000)")
     mode.add_argument("--until-stable", action="store_true",
                       help="run until the kinetic energy per body stays below --tolerance")
-    p.add_argument("--tolerance", type=float, default=1e-6,
-                   help="kinetic energy per body (J) counted as settled (default 1e-6)")
+    p.add_argument("--tolerance", type=float, default=None,
+                   help="kinetic energy per body (J) counted as settled (default: the "
+                        "model's own, 1e-6 J unless it says otherwise)")
     p.add_argument("--max-steps", type=int, default=200_000,
                    help="give up settling after this many steps (default 200000)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",

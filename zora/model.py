@@ -57,6 +57,8 @@ class Model(Group, type_name="zora.Model"):
     seed = Property("int", 0, min=0, doc="seed of the model's random generator")
     time = Property("float", 0.0, unit="s", min=0.0, readonly=True, doc="simulated time")
     step_count = Property("int", 0, min=0, readonly=True, doc="steps taken")
+    tolerance = Property("float", 1e-6, unit="J", min=0.0,
+                         doc="kinetic energy per free body below which the model is at rest")
 
     def __init__(self, name: str = "model", dt: float = 1e-3,
                  integrator: str = "semi-implicit-euler", substeps: int = 1, seed: int = 0,
@@ -171,13 +173,16 @@ class Model(Group, type_name="zora.Model"):
             step=step, component=where)
 
     def run(self, steps: int | None = None, *, until_stable: bool = False,
-            tolerance: float = 1e-6, window: int = 100, max_steps: int = 1_000_000,
+            tolerance: float | None = None, window: int = 100, max_steps: int = 1_000_000,
             progress: Callable[[int], None] | None = None,
             stop: Callable[[], bool] | None = None) -> RunResult:
         """Run ``steps`` steps, or until the model settles.
 
-        Settled means the kinetic energy per free body (J) stays below ``tolerance`` for
-        ``window`` consecutive steps; at most ``max_steps`` steps are taken. ``progress``
+        Settled means the kinetic energy per free body (J) stays below ``tolerance`` (default:
+        the model's ``tolerance`` property) for
+        ``window`` consecutive steps and every component with a ``settled()`` method (an
+        agent population that still grows or splits, say) says it has settled; at most
+        ``max_steps`` steps are taken. ``progress``
         is called with the number of steps done so far; ``stop()`` returning true ends the
         run early, between two steps.
         """
@@ -186,6 +191,8 @@ class Model(Group, type_name="zora.Model"):
         if steps is not None and steps < 0:
             raise ValueError("steps must not be negative")
         limit = steps if steps is not None else max_steps
+        if tolerance is None:
+            tolerance = self._values["tolerance"]
         calm = 0
         stable = False
         start = _time.perf_counter()
@@ -197,7 +204,8 @@ class Model(Group, type_name="zora.Model"):
                 ke = self.world.last_kinetic_energy
                 if ke is None or self._values["substeps"] > 1:
                     ke = self.world.kinetic_energy()
-                calm = calm + 1 if ke <= tolerance * max(self.world.free_count(), 1) else 0
+                quiet = ke <= tolerance * max(self.world.free_count(), 1)
+                calm = calm + 1 if quiet and self._agents_settled() else 0
                 if calm >= window:
                     stable = True
                     break
@@ -211,6 +219,13 @@ class Model(Group, type_name="zora.Model"):
             ke = self.world.kinetic_energy()
         return RunResult(steps=done, time=self._values["time"], stable=stable,
                          kinetic_energy=ke, wall_seconds=_time.perf_counter() - start)
+
+    def _agents_settled(self) -> bool:
+        for node in self.agents():
+            settled = getattr(node, "settled", None)
+            if callable(settled) and not settled():
+                return False
+        return True
 
     # -- summaries ----------------------------------------------------------------------------
 

@@ -44,8 +44,20 @@ CATALOG: dict[str, ShippedModel] = {
         ShippedModel("hanging-net", "zora.apps.examples.hanging_net:hanging_net",
                      "a grid of particles and springs hung from its corners settles into a "
                      "catenary-like net"),
+        ShippedModel("twister", "zora.apps.twister.build:twister",
+                     "the Groningen Twister: about 150 columns find their places, sizes and "
+                     "tilts under a slab (--habitat plan.json|plan.dxf)"),
     )
 }
+
+
+APPLICATIONS = ("zora.apps.twister",)  # packages that register component types
+
+
+def import_applications() -> None:
+    """Import the shipped applications so their types and exporters are registered."""
+    for name in APPLICATIONS:
+        importlib.import_module(name)
 
 
 def load_factory(spec: str) -> tuple[str, Callable[..., Model]]:

@@ -11,6 +11,16 @@ The registry is process-wide, like Python's own class table; it holds classes, n
 from __future__ import annotations
 
 _TYPES: dict[str, type] = {}
+_PROVIDERS: list = []  # callables that register more types when a name is not known yet
+
+
+def add_provider(provider) -> None:  # noqa: ANN001
+    """Call ``provider()`` (once) the first time an unknown type name is looked up.
+
+    The package installs one that imports its own shipped applications, so a file saved
+    by an application loads without the caller importing it first.
+    """
+    _PROVIDERS.append(provider)
 
 
 def register(cls: type, type_name: str) -> None:
@@ -29,6 +39,8 @@ def register(cls: type, type_name: str) -> None:
 
 def lookup(type_name: str) -> type:
     """The class registered under ``type_name``; ``KeyError`` with the known names if none."""
+    while type_name not in _TYPES and _PROVIDERS:
+        _PROVIDERS.pop(0)()
     try:
         return _TYPES[type_name]
     except KeyError:
@@ -47,5 +59,7 @@ def type_name_of(cls: type) -> str:
 
 
 def registered() -> dict[str, type]:
-    """A copy of the registry: type name -> class."""
+    """A copy of the registry: type name -> class (after running the providers)."""
+    while _PROVIDERS:
+        _PROVIDERS.pop(0)()
     return dict(_TYPES)

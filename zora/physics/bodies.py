@@ -28,6 +28,10 @@ class Body(Component):
     velocity = Property("vec3", (0.0, 0.0, 0.0), unit="m/s", field="vel", doc="velocity")
     mass = Property("float", 1.0, unit="kg", min=_MIN_MASS, field="mass", doc="mass")
     fixed = Property("bool", False, field="flags", doc="held in place: forces do not move it")
+    radius = Property("float", 0.0, unit="m", min=0.0, field="radius",
+                      doc="nominal size, for relations that scale with it (repellers)")
+    pressure = Property("float", 0.0, unit="N", readonly=True, saved=False, field="pressure",
+                        doc="sum of the pushing forces on the body in the last step")
 
     _rotates = False
     _attach_phase = 0

@@ -36,6 +36,8 @@ BODY_COLUMNS = {
     "inertia": (np.float64, (3,), 0.0),
     "inv_inertia": (np.float64, (3,), 0.0),
     "owner": (np.int64, (), -1),
+    "radius": (np.float64, (), 0.0),  # nominal size (m) that repellers may scale with
+    "pressure": (np.float64, (), 0.0),  # sum of pushing force magnitudes (N), last evaluation
 }
 
 
@@ -82,6 +84,7 @@ class World:
         self._fields: tuple[np.ndarray, int, np.ndarray, int] = (np.zeros((1, 3)), 0,
                                                                  np.zeros(1), 0)
         self.has_forces = False  # whether anything adds to the force accumulator
+        self.has_pushers = False  # whether any relation records pressure
         self._fields_dirty = True
         self.last_kinetic_energy: float | None = None  # set by integrators that compute it
 
@@ -165,6 +168,7 @@ class World:
             for cls, table in self.tables.items()
         ) or any(r.per_instance and not getattr(r, "linear_field", False)
                  for r in self.relations)
+        self.has_pushers = any(getattr(r, "pushes", False) for r in self.relations)
         self._compiled_key = self._key()
 
     def _canonicalize(self, table: Table) -> None:
@@ -238,6 +242,8 @@ class World:
         """
         from zora.physics.fields import apply_fields
 
+        if self.has_pushers:
+            self.bodies.col("pressure")[:] = 0.0
         for cls, table in self.tables.items():
             if table.n:
                 cls.batch_forces(self, table, self.compiled[cls], state, plain=not fused)

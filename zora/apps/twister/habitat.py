@@ -1,0 +1,274 @@
+"""The Twister's habitat: a slab outline with openings and joints, and paths on the ground.
+
+Plan coordinates are metres. A habitat comes from a JSON file, a DXF drawing (layers
+SLAB, OPENING, JOINT, PATH) or the built-in plan modelled on the Groningen Stadsbalkon.
+
+JSON keys (anything else is rejected)::
+
+    {"slab": {"outline": [[x, y], ...], "height": 5.0},          # required
+     "openings": [[[x, y], ...], ...],                          # polygons in the slab
+     "joints": [[[x, y], ...], ...],                            # polylines in the slab
+     "paths": [{"centreline": [[x, y], ...], "width": 3.0}, ...],  # on the ground
+     "columns": {"min_diameter": 0.25, "max_diameter": 0.6, "max_tilt_deg": 10,
+                 "bearing_radius_per_diameter": 6.0}}
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from zora.core.errors import ZoraError
+
+
+class HabitatError(ZoraError, ValueError):
+    """A habitat file that cannot be used: names the file, the place and the reason."""
+
+
+COLUMN_KEYS = {"min_diameter": 0.25, "max_diameter": 0.6, "max_tilt_deg": 10.0,
+               "bearing_radius_per_diameter": 6.0}
+
+
+@dataclass
+class Path2D:
+    """A path on the ground: its centreline (K, 2) and width (m)."""
+
+    centreline: np.ndarray
+    width: float
+
+
+@dataclass
+class Habitat:
+    """Slab outline (K, 2) at ``height`` (m), openings, joints, paths and column limits."""
+
+    outline: np.ndarray
+    height: float
+    openings: list[np.ndarray] = field(default_factory=list)
+    joints: list[np.ndarray] = field(default_factory=list)
+    paths: list[Path2D] = field(default_factory=list)
+    columns: dict[str, float] = field(default_factory=lambda: dict(COLUMN_KEYS))
+
+    def to_json(self) -> str:
+        """The habitat in the JSON file format (exact floats)."""
+        return json.dumps({
+            "slab": {"outline": self.outline.tolist(), "height": self.height},
+            "openings": [o.tolist() for o in self.openings],
+            "joints": [j.tolist() for j in self.joints],
+            "paths": [{"centreline": p.centreline.tolist(), "width": p.width}
+                      for p in self.paths],
+            "columns": self.columns,
+        })
+
+    def area(self) -> float:
+        """Slab area (m^2) without the openings."""
+        return polygon_area(self.outline) - sum(polygon_area(o) for o in self.openings)
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        (x0, y0), (x1, y1) = self.outline.min(axis=0), self.outline.max(axis=0)
+        return float(x0), float(y0), float(x1), float(y1)
+
+    def on_slab(self, points: np.ndarray) -> np.ndarray:
+        """Which plan points (N, 2) lie on the slab (inside the outline, outside openings)."""
+        inside = point_in_polygon(points, self.outline)
+        for opening in self.openings:
+            inside &= ~point_in_polygon(points, opening)
+        return inside
+
+    def sample(self, spacing: float) -> np.ndarray:
+        """Grid points (m) on the slab, ``spacing`` apart, for area measures."""
+        x0, y0, x1, y1 = self.bounds()
+        xs = np.arange(x0 + spacing / 2, x1, spacing)
+        ys = np.arange(y0 + spacing / 2, y1, spacing)
+        grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+        return grid[self.on_slab(grid)]
+
+
+def polygon_area(poly: np.ndarray) -> float:
+    """Area (m^2) of a simple polygon (shoelace)."""
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def point_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Even-odd test of plan points (N, 2) against a polygon (K, 2)."""
+    px, py = points[:, 0:1], points[:, 1:2]
+    ax, ay = poly[:, 0], poly[:, 1]
+    bx, by = np.roll(ax, -1), np.roll(ay, -1)
+    straddle = (ay > py) != (by > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = ax + (py - ay) * (bx - ax) / (by - ay)
+    return ((straddle & (px < x_cross)).sum(axis=1) % 2) == 1
+
+
+def _segments_cross(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether any edge of polygon a properly crosses any edge of polygon b."""
+    def orient(p, q, r):
+        return np.sign((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+                       - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
+    a1, a2 = a[:, None], np.roll(a, -1, axis=0)[:, None]
+    b1, b2 = b[None], np.roll(b, -1, axis=0)[None]
+    return bool(np.any((orient(a1, a2, b1) * orient(a1, a2, b2) < 0)
+                       & (orient(b1, b2, a1) * orient(b1, b2, a2) < 0)))
+
+
+# -- reading --------------------------------------------------------------------------------
+
+
+def _points(value: Any, where: str, path: str, minimum: int) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise HabitatError(f"{path}: {where}: expected a list of [x, y] points") from None
+    if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < minimum:
+        raise HabitatError(f"{path}: {where}: expected at least {minimum} [x, y] points")
+    if not np.isfinite(arr).all():
+        raise HabitatError(f"{path}: {where}: coordinates must be finite numbers")
+    return arr
+
+
+def _number(value: Any, where: str, path: str, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or \
+            not math.isfinite(value):
+        raise HabitatError(f"{path}: {where}: expected a number, got {value!r}")
+    if not low <= value <= high:
+        raise HabitatError(f"{path}: {where}: {value} is outside {low}..{high}")
+    return float(value)
+
+
+def _only(obj: Any, keys: set[str], where: str, path: str) -> dict:
+    if not isinstance(obj, dict):
+        raise HabitatError(f"{path}: {where}: expected an object")
+    unknown = sorted(set(obj) - keys)
+    if unknown:
+        raise HabitatError(f"{path}: {where}: unknown key {unknown[0]!r} "
+                           f"(allowed: {', '.join(sorted(keys))})")
+    return obj
+
+
+def from_dict(data: Any, path: str = "<habitat>") -> Habitat:
+    """Build and check a habitat from the JSON structure."""
+    top = _only(data, {"slab", "openings", "joints", "paths", "columns"}, "habitat", path)
+    if "slab" not in top:
+        raise HabitatError(f"{path}: habitat: 'slab' is required")
+    slab = _only(top["slab"], {"outline", "height"}, "slab", path)
+    if "outline" not in slab or "height" not in slab:
+        raise HabitatError(f"{path}: slab: 'outline' and 'height' are required")
+    outline = _points(slab["outline"], "slab.outline", path, 3)
+    height = _number(slab["height"], "slab.height", path, 0.5, 100.0)
+    if polygon_area(outline) <= 0:
+        raise HabitatError(f"{path}: slab.outline: the polygon has no area")
+    openings = [_points(o, f"openings[{i}]", path, 3)
+                for i, o in enumerate(_list(top.get("openings", []), "openings", path))]
+    for i, opening in enumerate(openings):
+        if not point_in_polygon(opening, outline).all():
+            raise HabitatError(f"{path}: openings[{i}]: must lie inside the slab outline")
+        for j in range(i):
+            if _segments_cross(opening, openings[j]) or \
+                    point_in_polygon(opening[:1], openings[j]).all():
+                raise HabitatError(f"{path}: openings[{i}]: overlaps openings[{j}]")
+    joints = [_points(j, f"joints[{i}]", path, 2)
+              for i, j in enumerate(_list(top.get("joints", []), "joints", path))]
+    paths = []
+    for i, p in enumerate(_list(top.get("paths", []), "paths", path)):
+        p = _only(p, {"centreline", "width"}, f"paths[{i}]", path)
+        if "centreline" not in p or "width" not in p:
+            raise HabitatError(f"{path}: paths[{i}]: 'centreline' and 'width' are required")
+        paths.append(Path2D(_points(p["centreline"], f"paths[{i}].centreline", path, 2),
+                            _number(p["width"], f"paths[{i}].width", path, 0.1, 50.0)))
+    columns = dict(COLUMN_KEYS)
+    given = _only(top.get("columns", {}), set(COLUMN_KEYS), "columns", path)
+    limits = {"min_diameter": (0.05, 5.0), "max_diameter": (0.05, 5.0),
+              "max_tilt_deg": (0.0, 45.0), "bearing_radius_per_diameter": (0.5, 100.0)}
+    for key, value in given.items():
+        columns[key] = _number(value, f"columns.{key}", path, *limits[key])
+    if columns["min_diameter"] > columns["max_diameter"]:
+        raise HabitatError(f"{path}: columns: min_diameter exceeds max_diameter")
+    return Habitat(outline, height, openings, joints, paths, columns)
+
+
+def _list(value: Any, where: str, path: str) -> list:
+    if not isinstance(value, list):
+        raise HabitatError(f"{path}: {where}: expected a list")
+    return value
+
+
+def read_json(path: str | os.PathLike[str]) -> Habitat:
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise HabitatError(f"{p}: no such file") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        line = getattr(exc, "lineno", None)
+        where = f"{p}:{line}" if line else str(p)
+        raise HabitatError(f"{where}: not valid JSON: {getattr(exc, 'msg', exc)}") from None
+    return from_dict(data, str(p))
+
+
+def read_dxf(path: str | os.PathLike[str], path_width: float = 3.0,
+             height: float = 5.0) -> Habitat:
+    """A habitat from a DXF plan: polylines on layers SLAB, OPENING, JOINT and PATH."""
+    import ezdxf
+
+    p = Path(path)
+    try:
+        doc = ezdxf.readfile(p)
+    except OSError:
+        raise HabitatError(f"{p}: no such file or not readable") from None
+    except ezdxf.DXFStructureError as exc:
+        raise HabitatError(f"{p}: not a valid DXF file: {exc}") from None
+    layers: dict[str, list[list[list[float]]]] = {"SLAB": [], "OPENING": [], "JOINT": [],
+                                                  "PATH": []}
+    for entity in doc.modelspace():
+        layer = entity.dxf.layer.upper()
+        if layer not in layers:
+            continue
+        kind = entity.dxftype()
+        if kind == "LWPOLYLINE":
+            pts = [[float(x), float(y)] for x, y, *_ in entity.get_points()]
+        elif kind == "POLYLINE":
+            pts = [[float(v.dxf.location.x), float(v.dxf.location.y)]
+                   for v in entity.vertices]
+        elif kind == "LINE":
+            pts = [[entity.dxf.start.x, entity.dxf.start.y], [entity.dxf.end.x, entity.dxf.end.y]]
+        else:
+            continue
+        layers[layer].append(pts)
+    if len(layers["SLAB"]) != 1:
+        raise HabitatError(f"{p}: layer SLAB: expected one closed polyline, found "
+                           f"{len(layers['SLAB'])}")
+    data = {"slab": {"outline": layers["SLAB"][0], "height": height},
+            "openings": layers["OPENING"], "joints": layers["JOINT"],
+            "paths": [{"centreline": c, "width": path_width} for c in layers["PATH"]]}
+    return from_dict(data, str(p))
+
+
+def read(path: str | os.PathLike[str], path_width: float = 3.0) -> Habitat:
+    """A habitat file, JSON or DXF by extension."""
+    if str(path).lower().endswith(".dxf"):
+        return read_dxf(path, path_width)
+    return read_json(path)
+
+
+def stadsbalkon() -> Habitat:
+    """The built-in plan, modelled on the Groningen Stadsbalkon: a concave slab of about
+    104 m by 42 m over the station forecourt, two expansion joints, three openings and
+    three paths (walking and cycling) crossing underneath."""
+    data = {
+        "slab": {"outline": [[0, 0], [104, 0], [104, 30], [96, 42], [30, 42], [30, 36],
+                             [0, 36]], "height": 5.0},
+        "openings": [[[18, 12], [26, 12], [26, 18], [18, 18]],
+                     [[58, 22], [64, 20], [66, 27], [60, 29]],
+                     [[84, 8], [90, 8], [90, 13], [84, 13]]],
+        "joints": [[[40, 0], [40, 42]], [[75, 0], [75, 42]]],
+        "paths": [{"centreline": [[-5, 6], [50, 19], [110, 24]], "width": 3.0},
+                  {"centreline": [[10, -5], [35, 47]], "width": 4.0},
+                  {"centreline": [[70, -5], [80, 20], [76, 47]], "width": 3.0}],
+    }
+    return from_dict(data, "stadsbalkon")

@@ -1,0 +1,306 @@
+"""The column agents and the swarm that runs their rules.
+
+A column is a top particle under the slab and a foot particle on the ground, kept one
+above the other by an axis spring that allows a limited tilt. Its bearing circle (radius
+``bearing_radius_per_diameter * diameter``) is the part of the slab it carries; the tops'
+``radius`` is that bearing radius, so the repellers keep neighbouring circles just
+overlapping, and the feet's ``radius`` is half the diameter.
+
+Each step the swarm reads the pressure on every top (the sum of the pushes from
+neighbours, slab edges, joints and openings). Every ``sense_every`` seconds it also
+measures each column's load on the part of the slab nearer to its top than to any other
+(its cell, sampled on a grid): the ``uncovered`` area no bearing circle carries, and the
+``sole_load``, the area only this column carries. A column *copes* when its uncovered
+area is within ``tolerance``; it is *over-supported* when its sole load is within
+``tolerance`` too (its neighbours would carry its cell without it). For every column not
+held in place:
+
+* pressure below ``grow_below``, or not coping: it grows; pressure above
+  ``shrink_above`` while coping: it shrinks;
+* at the maximum diameter and still not coping for twice ``patience`` seconds: it splits
+  into two columns of the smallest size, one where it stood and one towards the part of
+  its cell that nobody carries;
+* at the minimum diameter and still over-supported (or pushed harder than ``die_above``)
+  for ``patience`` seconds: it dies and leaves the habitat; of two neighbours that could
+  both go, only one goes at a time.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+import zora
+from zora.physics.alignment import AxisSpring
+
+
+class Column(zora.Group, type_name="twister.Column"):
+    """One column agent: references to its top and foot, its diameter, whether it is held."""
+
+    top = zora.Property("ref", None, ref_type=zora.Particle, doc="the particle under the slab")
+    foot = zora.Property("ref", None, ref_type=zora.Particle, doc="the particle on the ground")
+    diameter = zora.Property("float", 0.25, unit="m", min=0.01, max=10.0,
+                             doc="column diameter")
+    fixed = zora.Property("bool", False, doc="held in place by the user: it neither moves, "
+                                             "grows, splits nor dies")
+    waiting = zora.Property("float", 0.0, unit="s", min=0.0,
+                            doc="how long the split or die condition has held")
+    uncovered = zora.Property("float", 0.0, unit="m^2", min=0.0,
+                              doc="slab nearest to this column that no circle carries")
+    sole_load = zora.Property("float", 1e9, unit="m^2", min=0.0,
+                              doc="slab nearest to this column that only it carries")
+    hole = zora.Property("vec3", (0.0, 0.0, 0.0), unit="m",
+                         doc="centre of the uncovered part of its cell (plan x, y)")
+
+    def __init__(self, top: zora.Particle | None = None, foot: zora.Particle | None = None,
+                 diameter: float = 0.25, fixed: bool = False, name: str | None = None,
+                 **props: Any) -> None:
+        super().__init__(name or "column", top=top, foot=foot, diameter=diameter, fixed=fixed,
+                         **props)
+
+    def _prop_set(self, prop: zora.Property, value: Any) -> None:
+        super()._prop_set(prop, value)
+        if prop.name == "fixed":
+            for key in ("top", "foot"):
+                body = self._values.get(key)
+                if body is not None and not body.removed and body.model is not None:
+                    body.fixed = value
+
+    def tilt_deg(self) -> float:
+        """Angle (degrees) of the column axis from the vertical."""
+        d = np.asarray(self._values["top"].position) - np.asarray(self._values["foot"].position)
+        return math.degrees(math.atan2(math.hypot(d[0], d[1]), abs(d[2])))
+
+
+class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
+    """The population of columns and the rules they live by (see the module docstring)."""
+
+    min_diameter = zora.Property("float", 0.25, unit="m", min=0.05, max=5.0,
+                                 doc="smallest column")
+    max_diameter = zora.Property("float", 0.6, unit="m", min=0.05, max=5.0,
+                                 doc="largest column")
+    bearing_radius_per_diameter = zora.Property(
+        "float", 6.0, min=0.5, max=100.0, doc="bearing circle radius per metre of diameter")
+    max_tilt_deg = zora.Property("float", 10.0, unit="deg", min=0.0, max=45.0,
+                                 doc="largest tilt of a column from the vertical")
+    grow_below = zora.Property("float", 18.0, unit="N", min=0.0,
+                               doc="a column grows while the pressure on its top is lower")
+    shrink_above = zora.Property("float", 22.0, unit="N", min=0.0,
+                                 doc="a column shrinks while the pressure is higher")
+    die_above = zora.Property("float", 40.0, unit="N", min=0.0,
+                              doc="at the smallest size, a column dies above this")
+    grow_rate = zora.Property("float", 0.05, unit="m/s", min=0.0, max=10.0,
+                              doc="diameter change per second when growing")
+    shrink_rate = zora.Property("float", 0.05, unit="m/s", min=0.0, max=10.0,
+                                doc="diameter change per second when shrinking")
+    patience = zora.Property("float", 3.0, unit="s", min=0.0, max=1000.0,
+                             doc="how long a split or die condition must hold")
+    calm_time = zora.Property("float", 10.0, unit="s", min=0.0, max=10000.0,
+                              doc="settled once no column split or died for this long")
+    last_event = zora.Property("float", 0.0, unit="s", min=0.0,
+                               doc="simulated time of the last split or death")
+    height = zora.Property("float", 5.0, unit="m", min=0.1, max=100.0,
+                           doc="underside of the slab above the ground")
+    sense_every = zora.Property("float", 1.0, unit="s", min=0.0, max=1000.0,
+                                doc="how often columns measure the slab they must carry")
+    tolerance = zora.Property("float", 2.0, unit="m^2", min=0.0,
+                              doc="slab area below which a column's uncovered part or sole "
+                                  "load counts as none")
+    sample_spacing = zora.Property("float", 0.5, unit="m", min=0.05, max=10.0,
+                                   doc="grid spacing of the load measurement")
+    last_sense = zora.Property("float", -1e9, unit="s",
+                               doc="simulated time of the last load measurement")
+
+    def __init__(self, name: str | None = None, **props: Any) -> None:
+        super().__init__(name or "swarm", **props)
+        self._cache: tuple[int, list[Column], np.ndarray, np.ndarray] | None = None
+        self._samples: tuple[float, np.ndarray] | None = None
+        self._resized = 0
+
+    # -- structure ----------------------------------------------------------------------------
+
+    @property
+    def tops(self) -> zora.Group:
+        return self.find("tops")
+
+    @property
+    def feet(self) -> zora.Group:
+        return self.find("feet")
+
+    @property
+    def columns(self) -> zora.Group:
+        return self.find("columns")
+
+    def column_list(self) -> tuple[list[Column], np.ndarray, np.ndarray]:
+        """The columns and the body rows of their tops and feet (cached per structure)."""
+        world = self.model.world
+        key = self._version
+        if self._cache is None or self._cache[0] != key:
+            cols = [c for c in self.columns.members if isinstance(c, Column) and not c.removed]
+            top_ids = np.array([c._values["top"].id for c in cols], dtype=np.int64)
+            foot_ids = np.array([c._values["foot"].id for c in cols], dtype=np.int64)
+            self._cache = (key, cols, top_ids, foot_ids)
+        _, cols, top_ids, foot_ids = self._cache
+        return cols, world.bodies.rows(top_ids), world.bodies.rows(foot_ids)
+
+    def add_column(self, xy: Any, diameter: float, foot_xy: Any = None) -> Column:
+        """A new column with its top at plan point ``xy`` (m), standing vertically."""
+        x, y = (float(v) for v in xy)
+        fx, fy = (float(v) for v in (foot_xy if foot_xy is not None else xy))
+        h = self._values["height"]
+        ratio = self._values["bearing_radius_per_diameter"]
+        top = self.tops.add(zora.Particle(position=(x, y, h), radius=ratio * diameter,
+                                          name="top"))
+        foot = self.feet.add(zora.Particle(position=(fx, fy, 0.0), radius=diameter / 2,
+                                           name="foot"))
+        column = self.columns.add(Column(top, foot, diameter=diameter))
+        column.add(AxisSpring(top, foot, stiffness=2.0, max_angle_deg=self.max_tilt_deg,
+                              limit_stiffness=50.0, axis=(0, 0, -1), name="axis"))
+        return column
+
+    def remove_column(self, column: Column) -> None:
+        """Take a column out of the habitat (its top, foot and axis go with it)."""
+        self.tops.remove(column.top)
+        self.feet.remove(column.foot)
+        self.columns.remove(column)
+
+    # -- rules --------------------------------------------------------------------------------
+
+    def update(self, dt: float) -> None:
+        model = self.model
+        cols, top_rows, foot_rows = self.column_list()
+        if not cols:
+            return
+        v = self._values
+        bodies = model.world.bodies
+        pressure = bodies.col("pressure")[top_rows]
+        d = np.array([c._values["diameter"] for c in cols])
+        held = np.array([c._values["fixed"] for c in cols])
+        if model.time - v["last_sense"] >= v["sense_every"] - 1e-9:
+            self._sense(cols, bodies.col("pos")[top_rows, :2], d)
+        lacking = np.array([c._values["uncovered"] for c in cols]) > v["tolerance"]
+        spare = np.array([c._values["sole_load"] for c in cols]) <= v["tolerance"]
+        dmin, dmax = v["min_diameter"], v["max_diameter"]
+        grow = (lacking | (pressure < v["grow_below"])) & (d < dmax) & ~held
+        shrink = (pressure > v["shrink_above"]) & ~lacking & (d > dmin) & ~held
+        d_new = np.clip(d + dt * (v["grow_rate"] * grow - v["shrink_rate"] * shrink), dmin, dmax)
+        d_new = np.where(held | (grow == shrink), d, d_new)
+        changed = np.flatnonzero(d_new != d)
+        for k in changed.tolist():
+            cols[k].set_property("diameter", float(d_new[k]))
+        self._resized = len(changed)
+        ratio = v["bearing_radius_per_diameter"]
+        bodies.col("radius")[top_rows] = ratio * d_new
+        bodies.col("radius")[foot_rows] = d_new / 2
+        self._limit_tilt(top_rows, foot_rows, held)
+        split = (d_new >= dmax) & lacking & ~held
+        die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
+        gone: list[np.ndarray] = []
+        reach = 2 * v["bearing_radius_per_diameter"] * dmax
+        tops = bodies.col("pos")[top_rows, :2]
+        for k, col in enumerate(cols):
+            wait = col._values["waiting"]
+            new_wait = wait + dt if (split[k] or die[k]) else 0.0
+            needed = v["patience"] * (2.0 if split[k] else 1.0)
+            if new_wait < needed or new_wait == 0:
+                if new_wait != wait:
+                    col.set_property("waiting", new_wait)
+                continue
+            if die[k] and any(np.hypot(*(tops[k] - g)) < reach for g in gone):
+                continue  # a neighbour goes this step; wait and look again
+            col.set_property("waiting", 0.0)
+            self.set_property("last_event", model.time)
+            if split[k]:
+                self._split(col, bodies, top_rows[k], foot_rows[k])
+            else:
+                gone.append(tops[k])
+                self.remove_column(col)
+
+    def slab_samples(self) -> np.ndarray:
+        """Grid points (m) on the slab, ``sample_spacing`` apart (derived from the habitat)."""
+        spacing = self._values["sample_spacing"]
+        if self._samples is None or self._samples[0] != spacing:
+            import json
+
+            from zora.apps.twister.habitat import from_dict
+
+            plan = from_dict(json.loads(self.model.find("habitat").spec))
+            self._samples = (spacing, plan.sample(spacing))
+        return self._samples[1]
+
+    def _sense(self, cols: list[Column], tops: np.ndarray, d: np.ndarray) -> None:
+        """Measure every column's uncovered load (m^2) from the slab samples."""
+        from scipy.spatial import cKDTree
+
+        self.set_property("last_sense", self.model.time)
+        samples = self.slab_samples()
+        k = min(8, len(cols))
+        dist, idx = cKDTree(tops).query(samples, k=k)
+        dist, idx = dist.reshape(len(samples), k), idx.reshape(len(samples), k)
+        radius = self._values["bearing_radius_per_diameter"] * d
+        inside = dist <= radius[idx]
+        by_others = np.any(inside[:, 1:], axis=1)
+        bare = ~inside[:, 0] & ~by_others
+        sole = inside[:, 0] & ~by_others
+        cell = self._values["sample_spacing"] ** 2
+        owner = idx[:, 0]
+        count = np.bincount(owner[bare], minlength=len(cols))
+        uncovered = count * cell
+        sole_load = np.bincount(owner[sole], minlength=len(cols)) * cell
+        hx = np.bincount(owner[bare], weights=samples[bare, 0], minlength=len(cols))
+        hy = np.bincount(owner[bare], weights=samples[bare, 1], minlength=len(cols))
+        for k, col in enumerate(cols):
+            if col._values["uncovered"] != uncovered[k]:
+                col.set_property("uncovered", float(uncovered[k]))
+            if col._values["sole_load"] != sole_load[k]:
+                col.set_property("sole_load", float(sole_load[k]))
+            if count[k]:
+                col.set_property("hole", (hx[k] / count[k], hy[k] / count[k], 0.0))
+
+    def _split(self, col: Column, bodies: Any, top_row: int, foot_row: int) -> None:
+        """Two columns of the smallest size: one in its place, one towards its hole."""
+        dmin = self._values["min_diameter"]
+        reach = self._values["bearing_radius_per_diameter"] * dmin
+        top = bodies.col("pos")[top_row, :2].copy()
+        foot = bodies.col("pos")[foot_row, :2].copy()
+        towards = np.asarray(col._values["hole"][:2]) - top
+        length = float(np.hypot(*towards))
+        if length < 1e-9:  # no hole to go to: a random direction from the model's generator
+            angle = self.model.rng.uniform(0.0, 2 * math.pi)
+            towards, length = np.array([math.cos(angle), math.sin(angle)]), 1.0
+        step = towards / length * min(length, 2 * reach)
+        self.remove_column(col)
+        self.add_column(top, dmin, foot)
+        self.add_column(top + step, dmin, foot + step)
+
+    def _limit_tilt(self, top_rows: np.ndarray, foot_rows: np.ndarray,
+                    held: np.ndarray) -> None:
+        """Hold every column within the maximum tilt: move a foot that strayed too far."""
+        bodies = self.model.world.bodies
+        pos, vel = bodies.col("pos"), bodies.col("vel")
+        offset = pos[foot_rows, :2] - pos[top_rows, :2]
+        height = np.abs(pos[top_rows, 2] - pos[foot_rows, 2])
+        allowed = height * math.tan(math.radians(self._values["max_tilt_deg"]))
+        length = np.linalg.norm(offset, axis=1)
+        over = np.flatnonzero((length > allowed) & ~held)
+        if over.size:
+            unit = offset[over] / length[over][:, None]
+            feet = foot_rows[over]
+            pos[feet, :2] = pos[top_rows[over], :2] + unit * allowed[over][:, None]
+            # and stop the foot moving further out (relative to its top)
+            rel = vel[feet, :2] - vel[top_rows[over], :2]
+            outward = np.maximum((rel * unit).sum(axis=1), 0.0)
+            vel[feet, :2] -= outward[:, None] * unit
+
+    def settled(self) -> bool:
+        """No diameter changed this step and nobody split or died for ``calm_time``."""
+        model = self.model
+        return self._resized == 0 and model.time - self._values["last_event"] >= \
+            self._values["calm_time"]
+
+    def metrics(self) -> dict[str, Any]:
+        from zora.apps.twister.metrics import measure
+
+        return measure(self.model)

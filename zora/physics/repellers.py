@@ -1,0 +1,279 @@
+"""Repellers: relations that push bodies away from lines, points and each other.
+
+They work in plan (the xy plane): distances are horizontal and so are the forces, which
+suits habitats of slabs, paths and walls. Each push has magnitude
+``stiffness * (reach - distance)`` while the body is closer than its reach, where the
+reach may grow with the body's ``radius`` (``reach + radius_factor * radius``). Every
+push is also added to the body's ``pressure``, so agents can sense how crowded they are.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from zora.core.component import Component
+from zora.core.properties import Property
+from zora.physics.relations import GlobalRelation
+from zora.physics.world import State, World
+
+
+def _polylines(points: Any, starts: Any) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    st = np.asarray(starts, dtype=np.int64).reshape(-1)
+    if not np.isfinite(pts).all():
+        raise ValueError("repeller points must be finite")
+    if st.size and (st[0] != 0 or np.any(np.diff(st) < 2) or st[-1] > len(pts) - 2):
+        raise ValueError("each polyline needs at least two points; starts must begin at 0")
+    return pts, st
+
+
+def segments(points: np.ndarray, starts: np.ndarray,
+             closed: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Segment start points (S, 2), end points (S, 2), the polyline of each segment, and
+    for each segment the index of the segment before it on its polyline (-1 if none)."""
+    ends = np.append(starts[1:], len(points))
+    a, b, owner, before = [], [], [], []
+    first = 0
+    for k, (s, e) in enumerate(zip(starts, ends, strict=True)):
+        line = points[s:e]
+        if closed:
+            line = np.vstack([line, line[:1]])
+        m = len(line) - 1
+        a.append(line[:-1])
+        b.append(line[1:])
+        owner.append(np.full(m, k))
+        prev = np.arange(first - 1, first + m - 1)
+        prev[0] = first + m - 1 if closed else -1
+        before.append(prev)
+        first += m
+    if not a:
+        empty = np.zeros(0, dtype=np.int64)
+        return np.zeros((0, 2)), np.zeros((0, 2)), empty, empty
+    return np.concatenate(a), np.concatenate(b), np.concatenate(owner), np.concatenate(before)
+
+
+def pushes_from_lines(p: np.ndarray, a: np.ndarray, b: np.ndarray, before: np.ndarray,
+                      reach: np.ndarray) -> np.ndarray:
+    """Sum of ``(reach - distance) * direction`` pushes (B, 2) from polyline segments.
+
+    Each segment pushes a point whose foot of perpendicular falls inside it; each vertex
+    pushes the points beyond both segments that meet there. So a body in a corner feels
+    both walls at once (a smooth field, no flip-flopping between the nearer wall), and a
+    vertex in a straight run is not counted twice.
+    """
+    ab = b - a
+    denom = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    t = ((p[:, None, :] - a[None]) * ab[None]).sum(axis=2) / denom  # (B, S), unclamped
+    out = np.zeros_like(p)
+
+    def push(away: np.ndarray, mask: np.ndarray) -> None:
+        d = np.linalg.norm(away, axis=-1)
+        mag = np.where(mask, np.maximum(reach[:, None] - d, 0.0), 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit = np.where(d[..., None] > 1e-12, away / d[..., None], 0.0)
+        out[:] += (mag[..., None] * unit).sum(axis=1)
+
+    inner = (t > 0.0) & (t < 1.0)
+    push(p[:, None, :] - (a[None] + t[..., None] * ab[None]), inner)
+    # the vertex at the start of each segment, shared with the segment before it
+    t_before = np.where(before >= 0, t[:, np.maximum(before, 0)], np.inf)
+    push(p[:, None, :] - a[None], (t <= 0.0) & (t_before >= 1.0))
+    # the free end of an open polyline
+    last = np.setdiff1d(np.arange(len(a)), before[before >= 0])
+    push(p[:, None, :] - b[last][None], t[:, last] >= 1.0)
+    return out
+
+
+def nearest_on_segments(p: np.ndarray, a: np.ndarray,
+                        b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For points (B, 2) and segments (S, 2): distances (B, S) and nearest points (B, S, 2)."""
+    ab = b - a
+    denom = np.maximum((ab * ab).sum(axis=1), 1e-300)
+    t = np.clip(((p[:, None, :] - a[None]) * ab[None]).sum(axis=2) / denom, 0.0, 1.0)
+    near = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(p[:, None, :] - near, axis=2), near
+
+
+def inside_polygons(p: np.ndarray, a: np.ndarray, b: np.ndarray, owner: np.ndarray,
+                    count: int) -> np.ndarray:
+    """(B, count) booleans: is each point inside each closed polygon (even-odd rule)."""
+    px, py = p[:, 0:1], p[:, 1:2]
+    ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+    straddle = (ay > py) != (by > py)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x_cross = ax + (py - ay) * (bx - ax) / (by - ay)
+    crossing = straddle & (px < x_cross)
+    out = np.zeros((len(p), count), dtype=bool)
+    for k in range(count):
+        out[:, k] = (crossing[:, owner == k].sum(axis=1) % 2) == 1
+    return out
+
+
+class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
+    """Pushes the bodies of ``target`` away from polylines (in plan).
+
+    ``points`` (P, 2) holds every vertex, ``starts`` the index where each polyline begins;
+    ``line_reach`` (one per polyline, optional) adds to the reach, e.g. a path's half
+    width. Closed polylines (``closed=True``) are polygons: with ``side="inside"`` bodies
+    belong inside them (a slab outline), with ``"outside"`` outside (an opening); a body on
+    the wrong side is pulled back across. ``side="both"`` pushes from either side (a joint).
+    """
+
+    pushes = True
+    stiffness = Property("float", 10.0, unit="N/m", min=0.0, doc="push per metre inside reach")
+    reach = Property("float", 1.0, unit="m", min=0.0, doc="distance below which it pushes")
+    radius_factor = Property("float", 0.0, min=0.0, max=100.0,
+                             doc="the reach grows by this times the body's radius")
+    closed = Property("bool", False, doc="polylines are closed polygons")
+    side = Property("choice", "both", choices=("both", "inside", "outside"),
+                    doc="for polygons: where the bodies belong")
+
+    def __init__(self, target: Component, points: Any = None, starts: Any = None,
+                 line_reach: Any = None, closed: bool = False, side: str = "both",
+                 name: str | None = None, **props: Any) -> None:
+        pts, st = _polylines(points if points is not None else np.zeros((0, 2)),
+                             starts if starts is not None else np.zeros(0))
+        extra = np.zeros(len(st)) if line_reach is None else \
+            np.asarray(line_reach, dtype=np.float64).reshape(-1)
+        if extra.shape != (len(st),) or not np.isfinite(extra).all():
+            raise ValueError(f"line_reach: expected {len(st)} finite values")
+        self._points, self._starts, self._line_reach = pts, st, extra
+        self._segments = segments(pts, st, closed)
+        super().__init__(target, name, closed=closed, side=side, **props)
+
+    def _prop_set(self, prop: Property, value: Any) -> None:
+        closed = value if prop.name == "closed" else self._values.get("closed", False)
+        side = value if prop.name == "side" else self._values.get("side", "both")
+        if side != "both" and not closed:
+            raise ValueError(f"{self.label}: side={side!r} needs closed=True")
+        super()._prop_set(prop, value)
+        if prop.name == "closed":
+            self._segments = segments(self._points, self._starts, value)
+
+    def array_data(self) -> dict[str, np.ndarray]:
+        """The polylines, for files."""
+        return {"points": self._points, "starts": self._starts, "line_reach": self._line_reach}
+
+    def polylines(self) -> list[np.ndarray]:
+        """Each polyline's vertices (K, 2), in metres."""
+        ends = np.append(self._starts[1:], len(self._points))
+        return [self._points[s:e] for s, e in zip(self._starts, ends, strict=True)]
+
+    def add_forces(self, world: World, state: State) -> None:
+        rows = self._rows
+        a, b, owner, before = self._segments
+        if rows.size == 0 or a.size == 0:
+            return
+        p = state.pos[rows, :2]
+        v = self._values
+        count = len(self._starts)
+        radius = world.bodies.col("radius")[rows]
+        wrong = np.zeros((len(rows), count), dtype=bool)
+        if v["closed"] and v["side"] != "both":
+            inside = inside_polygons(p, a, b, owner, count)
+            wrong = ~inside if v["side"] == "inside" else inside
+        f = np.zeros((len(rows), 2))
+        for k in range(count):
+            seg = np.flatnonzero(owner == k)
+            reach = v["reach"] + self._line_reach[k] + v["radius_factor"] * radius
+            ok = ~wrong[:, k]
+            if ok.any():
+                local = np.where(before[seg] >= 0, before[seg] - seg[0], -1)
+                f[ok] += pushes_from_lines(p[ok], a[seg], b[seg], local, reach[ok])
+            if (~ok).any():  # on the wrong side: pulled back across the nearest edge
+                dist, near = nearest_on_segments(p[~ok], a[seg], b[seg])
+                best = np.argmin(dist, axis=1)
+                idx = np.arange(len(best))
+                d = dist[idx, best]
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    unit = np.where(d[:, None] > 1e-12, (near[idx, best] - p[~ok]) / d[:, None],
+                                    0.0)
+                f[~ok] += (reach[~ok] + d)[:, None] * unit
+        f *= v["stiffness"]
+        state.force[rows, :2] += f
+        world.bodies.col("pressure")[rows] += np.linalg.norm(f, axis=1)
+
+
+class PointRepeller(GlobalRelation, type_name="zora.PointRepeller"):
+    """Pushes the bodies of ``target`` away from fixed points (in plan)."""
+
+    pushes = True
+    stiffness = Property("float", 10.0, unit="N/m", min=0.0, doc="push per metre inside reach")
+    reach = Property("float", 1.0, unit="m", min=0.0, doc="distance below which it pushes")
+    radius_factor = Property("float", 0.0, min=0.0, max=100.0,
+                             doc="the reach grows by this times the body's radius")
+
+    def __init__(self, target: Component, points: Any = None, name: str | None = None,
+                 **props: Any) -> None:
+        pts = np.asarray(points if points is not None else np.zeros((0, 2)),
+                         dtype=np.float64).reshape(-1, 2)
+        if not np.isfinite(pts).all():
+            raise ValueError("repeller points must be finite")
+        self._points = pts
+        super().__init__(target, name, **props)
+
+    def array_data(self) -> dict[str, np.ndarray]:
+        return {"points": self._points}
+
+    def add_forces(self, world: World, state: State) -> None:
+        rows = self._rows
+        if rows.size == 0 or len(self._points) == 0:
+            return
+        v = self._values
+        away = state.pos[rows, None, :2] - self._points[None]
+        d = np.linalg.norm(away, axis=2)
+        reach = v["reach"] + v["radius_factor"] * world.bodies.col("radius")[rows]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit = np.where(d[..., None] > 1e-12, away / d[..., None], 0.0)
+        mag = v["stiffness"] * np.maximum(reach[:, None] - d, 0.0)
+        f = (mag[..., None] * unit).sum(axis=1)
+        state.force[rows, :2] += f
+        world.bodies.col("pressure")[rows] += np.linalg.norm(f, axis=1)
+
+
+class PairRepeller(GlobalRelation, type_name="zora.PairRepeller"):
+    """Bodies of a group push each other apart (in plan) when closer than their reach.
+
+    Two bodies i, j push while ``distance < scale * (radius_i + radius_j) + reach``, each
+    with ``stiffness * (that - distance)``. Neighbours are found with a k-d tree, never by
+    testing all pairs.
+    """
+
+    pushes = True
+    stiffness = Property("float", 10.0, unit="N/m", min=0.0, doc="push per metre of overlap")
+    scale = Property("float", 1.0, min=0.0, max=100.0,
+                     doc="the reach of a pair is scale times the sum of the radii (+ reach)")
+    reach = Property("float", 0.0, unit="m", min=0.0, doc="added to every pair's reach")
+
+    def add_forces(self, world: World, state: State) -> None:
+        rows = self._rows
+        if rows.size < 2:
+            return
+        v = self._values
+        p = state.pos[rows, :2]
+        radius = world.bodies.col("radius")[rows]
+        cutoff = 2 * v["scale"] * float(radius.max()) + v["reach"]
+        if cutoff <= 0:
+            return
+        pairs = cKDTree(p).query_pairs(cutoff, output_type="ndarray")
+        if len(pairs) == 0:
+            return
+        i, j = pairs[:, 0], pairs[:, 1]
+        away = p[i] - p[j]
+        d = np.linalg.norm(away, axis=1)
+        target = v["scale"] * (radius[i] + radius[j]) + v["reach"]
+        push = v["stiffness"] * np.maximum(target - d, 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit = np.where(d[:, None] > 1e-12, away / d[:, None], 0.0)
+        f = push[:, None] * unit
+        total = np.zeros((len(rows), 2))
+        np.add.at(total, i, f)
+        np.add.at(total, j, -f)
+        state.force[rows, :2] += total
+        pressure = np.zeros(len(rows))
+        np.add.at(pressure, i, push)
+        np.add.at(pressure, j, push)
+        world.bodies.col("pressure")[rows] += pressure
