@@ -23,18 +23,8 @@ from zora.core import (
     ZoraError,
     bind,
 )
+from zora.core.registry import add_provider
 from zora.io import FileFormatError, load, save
-
-
-def _shipped_types() -> None:
-    from zora.apps.catalog import import_applications
-
-    import_applications()
-
-
-from zora.core.registry import add_provider  # noqa: E402
-
-add_provider(_shipped_types)
 from zora.model import Model, RunResult
 from zora.physics import (
     INTEGRATORS,
@@ -55,6 +45,16 @@ from zora.physics import (
     ViscousDrag,
     World,
 )
+
+
+def _shipped_types() -> None:
+    """Register the shipped applications' types the first time a file needs one."""
+    from zora.apps.catalog import import_applications
+
+    import_applications()
+
+
+add_provider(_shipped_types)
 
 __all__ = [
     "INTEGRATORS",

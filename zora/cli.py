@@ -90,7 +90,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         args.steps = 1000
     if args.checkpoint_every is not None and (args.checkpoint_every < 1 or not args.out):
         raise UsageError("--checkpoint-every needs a positive number of steps and --out")
-    name, model = build_model(args.model, parse_overrides(args.set), seed=args.seed)
+    overrides = parse_overrides(args.set)
+    for option in ("habitat", "scene"):
+        if getattr(args, option):
+            overrides[option] = getattr(args, option)
+    name, model = build_model(args.model, overrides, seed=args.seed)
     if args.checkpoint_every:
         every = args.checkpoint_every
         model.on_step(lambda m: save(m, args.out) if m.step_count % every == 0 else None)
@@ -254,6 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a model parameter or a component property (repeatable)")
     p.add_argument("--seed", type=int, help="seed of the model's random generator")
+    p.add_argument("--habitat", metavar="PLAN", help="twister: a habitat file (.json or .dxf)")
+    p.add_argument("--scene", metavar="SCENE", help="quadmesher: a scene file (.json)")
     p.add_argument("--out", metavar="STATE.xml", help="save the model here at the end")
     p.add_argument("--checkpoint-every", type=int, metavar="K",
                    help="also save to --out every K steps")
@@ -299,6 +305,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("zora: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of our output went away (| head): not an error
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115
+        return 0
 
 
 if __name__ == "__main__":

@@ -160,6 +160,9 @@ def build_model(spec: str, overrides: dict[str, str] | None = None,
     name, factory = load_factory(spec)
     params = inspect.signature(factory).parameters
     kwargs: dict[str, Any] = {}
+    for key in ("habitat", "scene"):
+        if key in overrides and key not in params:
+            raise ModelSpecError(f"--{key}: {name} does not take a {key} file")
     for key in list(overrides):
         if key in params:
             default = params[key].default

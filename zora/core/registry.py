@@ -10,11 +10,13 @@ The registry is process-wide, like Python's own class table; it holds classes, n
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 _TYPES: dict[str, type] = {}
-_PROVIDERS: list = []  # callables that register more types when a name is not known yet
+_PROVIDERS: list[Callable[[], None]] = []  # callables that register more types when a name is not known yet
 
 
-def add_provider(provider) -> None:  # noqa: ANN001
+def add_provider(provider) -> None:
     """Call ``provider()`` (once) the first time an unknown type name is looked up.
 
     The package installs one that imports its own shipped applications, so a file saved

@@ -131,7 +131,7 @@ def write_columns_vrml(model: Any, path: str | os.PathLike[str]) -> None:
     out = ["#VRML V2.0 utf8", "# Groningen Twister columns, metres"]
     for k in range(len(t["id"])):
         top, foot, d = t["top"][k], t["foot"][k], t["diameter"][k]
-        mid = (top + foot) / 2
+        mid = ((top + foot) / 2).tolist()
         axis = top - foot
         length = float(np.linalg.norm(axis))
         # VRML cylinders stand along y: rotate y onto the axis
@@ -140,7 +140,8 @@ def write_columns_vrml(model: Any, path: str | os.PathLike[str]) -> None:
         rot = np.cross(y, u)
         s = float(np.linalg.norm(rot))
         angle = math.atan2(s, float(y @ u))
-        rot = rot / s if s > 1e-12 else np.array([1.0, 0.0, 0.0])
+        rot = (rot / s if s > 1e-12 else np.array([1.0, 0.0, 0.0])).tolist()
+        d = float(d)
         out.append(f"Transform {{ translation {mid[0]!r} {mid[1]!r} {mid[2]!r} rotation "
                    f"{rot[0]!r} {rot[1]!r} {rot[2]!r} {angle!r} children Shape {{ appearance "
                    f"Appearance {{ material Material {{ diffuseColor 0.8 0.8 0.75 }} }} "

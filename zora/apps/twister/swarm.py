@@ -99,6 +99,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                              doc="how long a split or die condition must hold")
     calm_time = zora.Property("float", 10.0, unit="s", min=0.0, max=10000.0,
                               doc="settled once no column split or died for this long")
+    restless_share = zora.Property("float", 0.02, min=0.0, max=1.0,
+                                   doc="settled while at most this share of the columns "
+                                       "still change size (one dithering at a threshold "
+                                       "changes nothing)")
     last_event = zora.Property("float", 0.0, unit="s", min=0.0,
                                doc="simulated time of the last split or death")
     height = zora.Property("float", 5.0, unit="m", min=0.1, max=100.0,
@@ -295,10 +299,11 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             vel[feet, :2] -= outward[:, None] * unit
 
     def settled(self) -> bool:
-        """No diameter changed this step and nobody split or died for ``calm_time``."""
+        """Nobody split or died for ``calm_time`` and hardly anyone still changes size."""
         model = self.model
-        return self._resized == 0 and model.time - self._values["last_event"] >= \
-            self._values["calm_time"]
+        count = len(self.column_list()[0])
+        restless = self._resized <= math.floor(self._values["restless_share"] * count)
+        return restless and model.time - self._values["last_event"] >= self._values["calm_time"]
 
     def metrics(self) -> dict[str, Any]:
         from zora.apps.twister.metrics import measure

@@ -40,7 +40,11 @@ def register_exporter(name: str, write: Writer, description: str,
 def formats() -> dict[str, str]:
     """Format name -> description of its generic exporter."""
     _load_builtin()
-    return {name: entries[0].description for name, entries in sorted(_EXPORTERS.items())}
+    out = {}
+    for name, entries in sorted(_EXPORTERS.items()):
+        generic = [e.description for e in entries if e.applies is None]
+        out[name] = generic[-1] if generic else entries[-1].description
+    return out
 
 
 def exporter_for(name: str, model: Model) -> Exporter:
@@ -49,10 +53,13 @@ def exporter_for(name: str, model: Model) -> Exporter:
     entries = _EXPORTERS.get(name)
     if not entries:
         raise KeyError(f"unknown export format {name!r}; formats: {', '.join(formats())}")
-    for entry in reversed(entries):
-        if entry.applies is None or entry.applies(model):
+    for entry in reversed(entries):  # the most specific that applies, newest first
+        if entry.applies is not None and entry.applies(model):
             return entry
-    return entries[0]
+    generic = [e for e in entries if e.applies is None]
+    if not generic:
+        raise KeyError(f"format {name!r} does not apply to model {model.name!r}")
+    return generic[-1]
 
 
 def export(model: Model, name: str, path: str | os.PathLike[str]) -> None:

@@ -1,0 +1,154 @@
+"""The Groningen Twister: habitats, rules, targets, exports and exact resume."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import ezdxf
+import numpy as np
+import pytest
+import rhino3dm
+
+import zora
+from zora.apps.twister import twister
+from zora.apps.twister.habitat import HabitatError, read, stadsbalkon
+from zora.cli import main
+
+SMALL = {
+    "slab": {"outline": [[0, 0], [30, 0], [30, 22], [12, 22], [12, 14], [0, 14]],
+             "height": 4.0},
+    "openings": [[[20, 6], [24, 6], [24, 10], [20, 10]]],
+    "joints": [[[16, 0], [16, 22]]],
+    "paths": [{"centreline": [[-2, 4], [32, 7]], "width": 2.5}],
+}
+
+
+@pytest.fixture
+def small(tmp_path):
+    path = tmp_path / "small.json"
+    path.write_text(json.dumps(SMALL))
+    return path
+
+
+def assert_targets(metrics, economy=1.5):
+    assert metrics["violations"] == 0, metrics
+    assert metrics["carried_share"] >= 0.98, metrics
+    assert metrics["economy"] < economy, metrics
+
+
+def test_small_concave_habitat_settles_to_targets(small):
+    m = twister(habitat=str(small), seed=2)
+    result = m.run(until_stable=True, max_steps=20_000)
+    assert result.stable
+    # a slab this small is mostly edge, where circles must overlap the outline
+    assert_targets(m.metrics(), economy=1.8)
+
+
+@pytest.mark.parametrize("plan", ["builtin", "examples/habitats/courtyard.json"])
+def test_shipped_habitats_settle_to_targets(plan):
+    m = twister(habitat="" if plan == "builtin" else plan)
+    result = m.run(until_stable=True, max_steps=20_000)
+    metrics = m.metrics()
+    assert result.stable
+    assert_targets(metrics)
+    if plan == "builtin":
+        assert 120 <= metrics["columns"] <= 180  # "roughly 150"
+
+
+def test_resume_is_exact_through_splits_and_deaths(small, tmp_path):
+    def build():
+        return twister(habitat=str(small), seed=5)
+
+    straight = build()
+    straight.run(steps=300)
+    first = build()
+    first.run(steps=150)
+    zora.save(first, tmp_path / "s.xml")
+    resumed = zora.load(tmp_path / "s.xml")
+    resumed.run(steps=150)
+    assert resumed.find("swarm").last_event > 0  # agents did split or die on the way
+    for key in ("pos", "vel"):
+        assert np.array_equal(straight.world.bodies.col(key), resumed.world.bodies.col(key))
+    assert [c.diameter for c in straight.find("columns")] == \
+        [c.diameter for c in resumed.find("columns")]
+
+
+def test_fixed_column_stays_and_keeps_its_size(small):
+    m = twister(habitat=str(small), seed=1)
+    column = m.find("columns")[0]
+    column.fixed = True
+    where, size = column.top.position.copy(), column.diameter
+    m.run(steps=400)
+    assert not column.removed
+    assert np.array_equal(column.top.position, where) and column.diameter == size
+
+
+def test_exports(small, tmp_path, capsys):
+    state = tmp_path / "columns.xml"
+    assert main(["run", "twister", "--habitat", str(small), "--steps", "200", "--out",
+                 str(state), "--quiet"]) == 0
+    for fmt in ("csv", "dxf", "3dm", "vrml"):
+        assert main(["export", str(state), "--to", fmt, "-o", str(tmp_path / f"c.{fmt}")]) == 0
+    capsys.readouterr()
+    model = zora.load(state)
+    n = len(model.find("columns"))
+    rows = list(csv.DictReader((tmp_path / "c.csv").open()))
+    assert list(rows[0]) == ["id", "top_x", "top_y", "top_z", "foot_x", "foot_y", "foot_z",
+                             "diameter", "tilt_deg", "bearing_radius"]
+    assert len(rows) == n
+    assert all(float(r["tilt_deg"]) <= 10 + 1e-9 for r in rows)
+    doc = ezdxf.readfile(tmp_path / "c.dxf")
+    assert len(doc.modelspace().query("LINE[layer=='COLUMN_AXES']")) == n
+    assert len(doc.modelspace().query("CIRCLE[layer=='BEARING']")) == n
+    f = rhino3dm.File3dm.Read(str(tmp_path / "c.3dm"))
+    assert {"COLUMN_AXES", "BEARING", "SLAB"} <= {layer.Name for layer in f.Layers}
+    assert (tmp_path / "c.vrml").read_text().count("Cylinder") == n
+    assert main(["info", str(state), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["columns"] == n
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d.update(colour="red"), "unknown key 'colour'"),
+        (lambda d: d.pop("slab"), "'slab' is required"),
+        (lambda d: d["slab"].update(height="tall"), "expected a number"),
+        (lambda d: d["slab"].update(outline=[[0, 0], [1, 1]]), "at least 3"),
+        (lambda d: d.update(openings=[[[1, 1], [5, 1], [5, 5], [1, 5]],
+                                      [[3, 3], [7, 3], [7, 7], [3, 7]]]), "overlaps"),
+        (lambda d: d.update(openings=[[[40, 1], [45, 1], [45, 5]]]), "inside the slab"),
+        (lambda d: d.update(paths=[{"centreline": [[0, 0], [1, 1]], "width": -1}]),
+         "outside"),
+        (lambda d: d.update(columns={"max_diameter": 0.1}), "min_diameter exceeds"),
+    ],
+)
+def test_bad_habitats_are_rejected_in_one_line(tmp_path, capsys, change, message):
+    data = json.loads(json.dumps(SMALL))
+    change(data)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(HabitatError, match=message):
+        read(path)
+    assert main(["run", "twister", "--habitat", str(path), "--steps", "1"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(path) in err and err.count("\n") == 1
+
+
+def test_dxf_habitat(tmp_path):
+    doc = ezdxf.new()
+    msp = doc.modelspace()
+    plan = stadsbalkon()
+    msp.add_lwpolyline(plan.outline.tolist(), close=True, dxfattribs={"layer": "SLAB"})
+    for o in plan.openings:
+        msp.add_lwpolyline(o.tolist(), close=True, dxfattribs={"layer": "OPENING"})
+    for j in plan.joints:
+        msp.add_line(*[tuple(p) for p in j.tolist()], dxfattribs={"layer": "JOINT"})
+    for p in plan.paths:
+        msp.add_lwpolyline(p.centreline.tolist(), dxfattribs={"layer": "PATH"})
+    path = tmp_path / "plan.dxf"
+    doc.saveas(path)
+    read_back = read(path, path_width=3.5)
+    assert np.array_equal(read_back.outline, plan.outline)
+    assert len(read_back.openings) == 3 and len(read_back.joints) == 2
+    assert [p.width for p in read_back.paths] == [3.5, 3.5, 3.5]
