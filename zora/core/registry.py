@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 _TYPES: dict[str, type] = {}
-_PROVIDERS: list[Callable[[], None]] = []  # callables that register more types when a name is not known yet
+_PROVIDERS: list[Callable[[], None]] = []  # register more types when a name is unknown
 
 
 def add_provider(provider) -> None:
