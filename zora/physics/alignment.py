@@ -86,10 +86,6 @@ class AxisSpring(LocalRelation, type_name="zora.AxisSpring"):
         return math.degrees(math.atan2(float(np.linalg.norm(d - along * n)), abs(along)))
 
     @classmethod
-    def compile_table(cls, world: World, table: Table) -> tuple[np.ndarray, np.ndarray]:
-        return world.bodies.rows(table.col("a")), world.bodies.rows(table.col("b"))
-
-    @classmethod
     def batch_forces(cls, world: World, table: Table, plan: tuple[np.ndarray, np.ndarray],
                      state: State, plain: bool = True) -> None:
         a_rows, b_rows = plan

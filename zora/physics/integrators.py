@@ -18,7 +18,7 @@ from numba import njit, prange
 
 from zora.physics.numerics import HOT_MATH
 from zora.physics.rotation import integrate_orientation, omega_from_momentum
-from zora.physics.springs import Spring
+from zora.physics.springs import Spring, gathered
 from zora.physics.world import FIXED, HELD, World
 
 PINNED = FIXED | HELD
@@ -63,17 +63,10 @@ def fused_euler(pos, vel, force, use_force, mass, inv_mass, flags, accel, accel_
             force[i, 0] = 0.0
             force[i, 1] = 0.0
             force[i, 2] = 0.0
-        for e in range(indptr[i], indptr[i + 1]):
-            s = entry[e]
-            if s >= 0:
-                fx += per_spring[s, 0]
-                fy += per_spring[s, 1]
-                fz += per_spring[s, 2]
-            else:
-                s = ~s
-                fx -= per_spring[s, 0]
-                fy -= per_spring[s, 1]
-                fz -= per_spring[s, 2]
+        gx, gy, gz = gathered(i, indptr, entry, per_spring)
+        fx += gx
+        fy += gy
+        fz += gz
         w = inv_mass[i] * dt
         nu = ui + fx * w
         nv = vi + fy * w

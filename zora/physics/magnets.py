@@ -59,10 +59,6 @@ class Magnet(LocalRelation, type_name="zora.Magnet"):
         super().__init__(a, b, name, strength=strength, min_distance=min_distance, **props)
 
     @classmethod
-    def compile_table(cls, world: World, table: Table) -> tuple[np.ndarray, np.ndarray]:
-        return world.bodies.rows(table.col("a")), world.bodies.rows(table.col("b"))
-
-    @classmethod
     def batch_forces(cls, world: World, table: Table, plan: tuple[np.ndarray, np.ndarray],
                      state: State, plain: bool = True) -> None:
         a_rows, b_rows = plan

@@ -223,6 +223,12 @@ class LocalRelation(Relation):
     def _owned_ids(self) -> np.ndarray:
         return self._row_ids
 
+    @classmethod
+    def compile_table(cls, world: World, table: Table) -> Any:
+        """After a structural change: what ``batch_forces`` needs (default: the body rows
+        of both ends)."""
+        return world.bodies.rows(table.col("a")), world.bodies.rows(table.col("b"))
+
     def _row_fields(self) -> list[str]:
         return [p.field for p in self._props.values() if p.field is not None]
 

@@ -62,24 +62,31 @@ def spring_forces(pos, vel, a, b, k, c, rest, stride, out):  # pragma: no cover
             out[s, 2] = 0.0
 
 
+@njit(cache=True, inline="always")
+def gathered(i, indptr, entry, per_spring):  # pragma: no cover
+    """The sum of the per-spring forces listed for row i (entry s: +, entry ~s: -)."""
+    fx = 0.0
+    fy = 0.0
+    fz = 0.0
+    for e in range(indptr[i], indptr[i + 1]):
+        s = entry[e]
+        if s >= 0:
+            fx += per_spring[s, 0]
+            fy += per_spring[s, 1]
+            fz += per_spring[s, 2]
+        else:
+            s = ~s
+            fx -= per_spring[s, 0]
+            fy -= per_spring[s, 1]
+            fz -= per_spring[s, 2]
+    return fx, fy, fz
+
+
 @njit(cache=True, parallel=True)
 def gather_forces(indptr, entry, per_spring, force):  # pragma: no cover
-    """force[i] += the per-spring forces listed for row i (entry s: +, entry ~s: -)."""
+    """force[i] += the per-spring forces listed for row i, for every row."""
     for i in prange(indptr.shape[0] - 1):
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
-        for e in range(indptr[i], indptr[i + 1]):
-            s = entry[e]
-            if s >= 0:
-                fx += per_spring[s, 0]
-                fy += per_spring[s, 1]
-                fz += per_spring[s, 2]
-            else:
-                s = ~s
-                fx -= per_spring[s, 0]
-                fy -= per_spring[s, 1]
-                fz -= per_spring[s, 2]
+        fx, fy, fz = gathered(i, indptr, entry, per_spring)
         force[i, 0] += fx
         force[i, 1] += fy
         force[i, 2] += fz
