@@ -3,8 +3,9 @@
 Every exporter draws from this one extraction. Layers follow the model tree: a bulk group
 (``ParticleGroup``, ``SpringGroup``) is a layer of its own; single bodies and relations
 are drawn on their parent group's layer. Blocks become box meshes, planes quads.
-Application components add their own meshes by defining ``mesh() -> (vertices, faces)``
-(vertices (V, 3) in metres, faces a list of vertex-index tuples).
+Application components add their own meshes by defining
+``mesh_geometry() -> (vertices, faces)`` (vertices (V, 3) in metres, faces vertex-index
+tuples).
 """
 
 from __future__ import annotations
@@ -79,10 +80,11 @@ def extract(model: Model) -> list[Layer]:
         return layers[name]
 
     for node in model.walk():
-        mesh = getattr(node, "mesh", None)
+        mesh = getattr(node, "mesh_geometry", None)
         if node is not model and callable(mesh):
             vertices, faces = mesh()
-            layer(node.name).meshes.append(Mesh(np.asarray(vertices, float), list(faces)))
+            layer(node.name).meshes.append(Mesh(np.asarray(vertices, float),
+                                                [tuple(int(i) for i in f) for f in faces]))
         if isinstance(node, ParticleGroup):
             layer(node.name).points.append(node.positions)
         elif isinstance(node, Block | Plane):

@@ -1,0 +1,5 @@
+"""The QuadMesher: an adaptive quad mesh for a spherical pavilion (``zora run quadmesher``)."""
+
+from zora.apps.quadmesher.mesher import QuadMesher, QuadShape, Scene, quadmesher
+
+__all__ = ["QuadMesher", "QuadShape", "Scene", "quadmesher"]

@@ -1,0 +1,386 @@
+"""The growing quad mesh: nodes on springs to the centre, edges, diagonals, and the rules.
+
+Components, as in the paper: the centre (a fixed particle); nodes (a particle group, each
+tied to the centre by one group-endpoint spring whose rest length is the current
+radius); edges (springs at the target edge length); diagonals (springs whose rest length
+follows the mesh's edge lengths, so each quad tends to a rectangle); and, in the
+``QuadShape`` relation, the diagonal connections (the two diagonals' midpoints pulled
+together: convex and as planar as possible) and the magnetic planes (nodes near a plane
+are pulled onto it, face centres near it pushed off, so edges line up along it).
+
+The ``QuadMesher`` agent grows the radius to its target, then switches the planes on,
+and every ``check_every`` seconds edits the topology with the shape grammar of
+``topology.py``: it splits nodes whose edges pull too hard, collapses quads deformed
+beyond ``join_ratio``, and removes doublets.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+import zora
+from zora.apps.quadmesher.scene import from_dict as scene_from_dict
+from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
+from zora.physics.world import State, World
+
+
+class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
+    """Diagonal connections of every quad and the magnetic planes (a per-instance relation)."""
+
+    per_instance = True
+    connection_stiffness = zora.Property("float", 20.0, unit="N/m", min=0.0,
+                                         doc="pull between the midpoints of a quad's diagonals")
+    plane_stiffness = zora.Property("float", 0.0, unit="N/m", min=0.0,
+                                    doc="pull of a magnetic plane on nodes near it (0: off)")
+    plane_reach = zora.Property("float", 0.25, unit="m", min=0.0,
+                                doc="distance within which a plane acts")
+
+    def __init__(self, name: str | None = None, **props: Any) -> None:
+        super().__init__(name or "shape", **props)
+
+    def add_forces(self, world: World, state: State) -> None:
+        mesher = self._parent
+        rows = mesher.face_rows()
+        if rows is None or len(rows) == 0:
+            return
+        pos = state.pos
+        p = pos[rows]  # (F, 4, 3)
+        f = self._values["connection_stiffness"] * ((p[:, 1] + p[:, 3]) - (p[:, 0] + p[:, 2])) / 2
+        np.add.at(state.force, rows[:, 0], f / 2)
+        np.add.at(state.force, rows[:, 2], f / 2)
+        np.add.at(state.force, rows[:, 1], -f / 2)
+        np.add.at(state.force, rows[:, 3], -f / 2)
+        k = self._values["plane_stiffness"]
+        if k <= 0:
+            return
+        reach = self._values["plane_reach"]
+        node_rows = np.unique(rows)
+        nodes = pos[node_rows]
+        centres = p.mean(axis=1)
+        for _, point, normal, arc in mesher.planes():
+            d = (nodes - point) @ normal
+            near = (np.abs(d) < reach) & mesher.within_arc(nodes, arc)
+            np.add.at(state.force, node_rows[near], -(k * d[near])[:, None] * normal)
+            dc = (centres - point) @ normal
+            close = (np.abs(dc) < reach) & mesher.within_arc(centres, arc)
+            push = (k * np.sign(dc[close]) * (reach - np.abs(dc[close])) / 4)[:, None] * normal
+            for corner in range(4):
+                np.add.at(state.force, rows[close, corner], push)
+
+
+class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
+    """The mesh agent: its topology (saved as node-index quads) and its rules."""
+
+    radius = zora.Property("float", 1.0, unit="m", min=0.01, max=100.0,
+                           doc="current sphere radius")
+    target_radius = zora.Property("float", 2.0, unit="m", min=0.01, max=100.0,
+                                  doc="radius the sphere grows to")
+    growth_rate = zora.Property("float", 0.1, unit="m/s", min=0.0, max=100.0,
+                                doc="how fast the radius grows")
+    edge_length = zora.Property("float", 0.4, unit="m", min=0.01, max=100.0,
+                                doc="target edge length")
+    split_ratio = zora.Property("float", 1.15, min=1.0, max=10.0,
+                                doc="a node splits when its edges average this many targets")
+    join_ratio = zora.Property("float", 0.45, min=0.0, max=1.0,
+                               doc="a quad collapses when its short diagonal is this share "
+                                   "of its long one")
+    check_every = zora.Property("float", 0.25, unit="s", min=0.0, max=100.0,
+                                doc="how often the topology is checked")
+    last_check = zora.Property("float", -1e9, unit="s", doc="time of the last check")
+    last_edit = zora.Property("float", 0.0, unit="s", doc="time of the last topology edit")
+    planes_after = zora.Property("float", 2.0, unit="s", min=0.0, max=1000.0,
+                                 doc="the planes switch on this long after full size")
+    full_size_at = zora.Property("float", -1.0, unit="s",
+                                 doc="when the sphere reached its target radius (-1: not yet)")
+    plane_stiffness = zora.Property("float", 40.0, unit="N/m", min=0.0,
+                                    doc="pull of the magnetic planes once on")
+    calm_time = zora.Property("float", 4.0, unit="s", min=0.0, max=1000.0,
+                              doc="settled once the topology did not change for this long")
+
+    def __init__(self, name: str | None = None, faces: Any = None, **props: Any) -> None:
+        super().__init__(name or "mesher", **props)
+        self._saved_faces = None if faces is None else np.asarray(faces, dtype=np.int64)
+        self._mesh: QuadMesh | None = None
+        self._face_rows: tuple[Any, np.ndarray] | None = None
+        self._scene = None
+
+    # -- structure ----------------------------------------------------------------------------
+
+    @property
+    def nodes(self) -> zora.ParticleGroup:
+        return self.find("nodes")
+
+    @property
+    def mesh(self) -> QuadMesh:
+        """The topology over node body ids (built from the saved faces after a load)."""
+        if self._mesh is None:
+            ids = self.nodes._ids
+            faces = self._saved_faces if self._saved_faces is not None else np.zeros((0, 4))
+            self._mesh = QuadMesh(ids[faces.astype(np.int64)])
+        return self._mesh
+
+    def array_data(self) -> dict[str, np.ndarray]:
+        index = {int(i): k for k, i in enumerate(self.nodes._ids.tolist())}
+        faces = self.mesh.face_array()
+        return {"faces": np.vectorize(index.__getitem__, otypes=[np.int64])(faces)
+                if faces.size else faces}
+
+    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
+        self._saved_faces = arrays["faces"]
+        self._mesh = None
+
+    def scene(self):  # noqa: ANN201
+        if self._scene is None:
+            self._scene = scene_from_dict(json.loads(self.model.find("scene").spec))
+        return self._scene
+
+    def planes(self) -> list:
+        return self.scene().planes()
+
+    def within_arc(self, points: np.ndarray, arc: np.ndarray | None) -> np.ndarray:
+        """Which points lie (seen from the centre) between the arc's two ends; all if None."""
+        if arc is None:
+            return np.ones(len(points), dtype=bool)
+        c = self.scene().centre
+        a, b = arc[0] - c, arc[1] - c
+        d = points - c
+        n = np.cross(a, b)
+        return ((np.cross(a, d) @ n) > 0) & ((np.cross(d, b) @ n) > 0)
+
+    def face_rows(self) -> np.ndarray | None:
+        """(F, 4) body rows of the faces' nodes (cached per structure)."""
+        world = self.model.world
+        key = (world.bodies.version, id(self._mesh), len(self.mesh.faces), self._version)
+        if self._face_rows is None or self._face_rows[0] != key:
+            faces = self.mesh.face_array()
+            rows = world.bodies.rows(faces) if faces.size else faces
+            self._face_rows = (key, rows)
+        return self._face_rows[1]
+
+    def _index_pairs(self, pairs: np.ndarray) -> np.ndarray:
+        ids = self.nodes._ids
+        order = np.argsort(ids)
+        return order[np.searchsorted(ids, pairs, sorter=order)]
+
+    def rebuild_springs(self) -> None:
+        """Edges and diagonals from the current topology (after edits)."""
+        edges, diagonals = self.find("edges"), self.find("diagonals")
+        edges.disconnect(np.arange(len(edges)))
+        diagonals.disconnect(np.arange(len(diagonals)))
+        mesh = self.mesh
+        edges.connect(self._index_pairs(mesh.edges()), rest_length=self.edge_length)
+        faces = mesh.face_array()
+        diag = np.concatenate([faces[:, [0, 2]], faces[:, [1, 3]]])
+        diagonals.connect(self._index_pairs(diag), rest_length=self.edge_length * math.sqrt(2))
+        self._face_rows = None
+
+    # -- rules --------------------------------------------------------------------------------
+
+    def update(self, dt: float) -> None:
+        model = self.model
+        v = self._values
+        if v["radius"] < v["target_radius"]:
+            self.radius = min(v["target_radius"], v["radius"] + v["growth_rate"] * dt)
+            self.find("radial").rest_length = self.radius
+        elif v["full_size_at"] < 0:
+            self.set_property("full_size_at", model.time)
+        shape = self.find("shape")
+        if v["full_size_at"] >= 0 and model.time - v["full_size_at"] >= v["planes_after"]:
+            if shape.plane_stiffness != v["plane_stiffness"]:
+                shape.plane_stiffness = v["plane_stiffness"]
+        self._shape_diagonals()
+        if model.time - v["last_check"] >= v["check_every"] - 1e-9:
+            self.set_property("last_check", model.time)
+            if self._edit_topology():
+                self.set_property("last_edit", model.time)
+                self.rebuild_springs()
+                self._shape_diagonals()
+
+    def _shape_diagonals(self) -> None:
+        """Diagonal rest lengths from the mean opposite edges: each quad tends to a rectangle."""
+        rows = self.face_rows()
+        pos = self.model.world.bodies.col("pos")
+        p = pos[rows]
+        e = np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=2)  # edges 01 12 23 30
+        a = (e[:, 0] + e[:, 2]) / 2
+        b = (e[:, 1] + e[:, 3]) / 2
+        rest = np.sqrt(a * a + b * b)
+        self.find("diagonals").rest_lengths = np.concatenate([rest, rest])
+
+    def _edit_topology(self) -> bool:
+        mesh = self.mesh
+        nodes = self.nodes
+        world = self.model.world
+        pos = world.bodies.col("pos")
+        target = self._values["edge_length"]
+        changed = False
+        # joins: quads deformed beyond the threshold collapse along their short diagonal
+        blocked: set[int] = set()
+        for fid in sorted(mesh.faces):
+            if fid not in mesh.faces:
+                continue
+            f = mesh.faces[fid]
+            if blocked & set(f):
+                continue
+            p = pos[world.bodies.rows(np.array(f))]
+            d0, d1 = np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[3] - p[1])
+            if min(d0, d1) < self._values["join_ratio"] * max(d0, d1):
+                k = 0 if d0 < d1 else 1
+                kept = mesh.collapse(fid, k)
+                if kept is not None:
+                    a, c = kept
+                    ra, rc = world.bodies.rows(np.array([a, c]))
+                    pos[ra] = (pos[ra] + pos[rc]) / 2
+                    self._drop_node(c)
+                    blocked.update(f)
+                    changed = True
+        changed |= self._remove_doublets()
+        # splits: the most stretched nodes first, not two neighbours in one check
+        ids = np.array(mesh.nodes(), dtype=np.int64)
+        rows = world.bodies.rows(ids)
+        edges = mesh.edges()
+        er = world.bodies.rows(edges)
+        length = np.linalg.norm(pos[er[:, 1]] - pos[er[:, 0]], axis=1)
+        index = {int(i): k for k, i in enumerate(ids.tolist())}
+        ei = np.vectorize(index.__getitem__, otypes=[np.int64])(edges)
+        total = np.bincount(ei.ravel(), weights=np.repeat(length, 2), minlength=len(ids))
+        count = np.bincount(ei.ravel(), minlength=len(ids))
+        mean = total / np.maximum(count, 1)
+        candidates = np.flatnonzero(mean > self._values["split_ratio"] * target)
+        blocked = set()
+        for k in candidates[np.argsort(-mean[candidates], kind="stable")].tolist():
+            v = int(ids[k])
+            if v in blocked or mesh.valence(v) < 4:
+                continue
+            order, nbrs = mesh.fan(v)
+            blocked.add(v)
+            blocked.update(nbrs)
+            self._split(v, rows[k], nbrs, pos)
+            changed = True
+        return changed
+
+    def _split(self, v: int, row: int, nbrs: list[int], pos: np.ndarray) -> None:
+        """Split node v across its most stretched direction."""
+        world = self.model.world
+        mesh = self.mesh
+        p = pos[row]
+        nb = pos[world.bodies.rows(np.array(nbrs))] - p
+        normal = (p - self.scene().centre) / np.linalg.norm(p - self.scene().centre)
+        nb -= np.outer(nb @ normal, normal)
+        stretch = sum(np.outer(u, u) * np.linalg.norm(u) for u in nb)
+        w_, vecs = np.linalg.eigh(stretch)
+        pull = vecs[:, -1]
+        k = len(nbrs)
+        best, best_score = 0, np.inf
+        for i in range(k):
+            line = nb[(i + k // 2) % k] - nb[i]
+            score = abs(line @ pull) / max(np.linalg.norm(line), 1e-12)
+            if score < best_score - 1e-12:
+                best, best_score = i, score
+        i = best
+        j = (i + k // 2) % k
+        side = np.cross(normal, nb[j] - nb[i])
+        side /= max(np.linalg.norm(side), 1e-12)
+        step = 0.25 * self._values["edge_length"] * side
+        new_index = self.nodes.append((p + step)[None], velocities=world.bodies.col("vel")[row][None])
+        w = int(self.nodes._ids[new_index[0]])
+        pos = world.bodies.col("pos")
+        pos[world.bodies.row(v)] = p - step
+        mesh.split(v, i, w)
+        # the moved faces are on the w side: make sure w sits on their side
+        moved = [f for f in mesh.faces_of(w)]
+        others = {x for fid in moved for x in mesh.faces[fid]} - {v, w}
+        towards = pos[world.bodies.rows(np.array(sorted(others)))].mean(axis=0) - p
+        if towards @ side < 0:
+            rv, rw = world.bodies.row(v), world.bodies.row(w)
+            pos[[rv, rw]] = pos[[rw, rv]]
+
+    def _drop_node(self, node_id: int) -> None:
+        index = int(np.flatnonzero(self.nodes._ids == node_id)[0])
+        self.nodes.remove_rows([index])
+
+    def _remove_doublets(self) -> bool:
+        mesh = self.mesh
+        changed = False
+        again = True
+        while again:
+            again = False
+            for v in mesh.nodes():
+                if mesh.valence(v) == 2 and mesh.remove_doublet(v) is not None:
+                    self._drop_node(v)
+                    changed = again = True
+        return changed
+
+    def settled(self) -> bool:
+        v = self._values
+        if v["full_size_at"] < 0:
+            return False
+        on = self.model.time - v["full_size_at"] >= v["planes_after"]
+        return on and self.model.time - max(v["last_edit"], v["full_size_at"] +
+                                            v["planes_after"]) >= v["calm_time"]
+
+    def mesh_geometry(self) -> tuple[np.ndarray, np.ndarray]:
+        """Node positions (V, 3) in metres and quads (F, 4) as indices into them."""
+        nodes = self.nodes
+        index = {int(i): k for k, i in enumerate(nodes._ids.tolist())}
+        faces = self.mesh.face_array()
+        return nodes.positions, np.vectorize(index.__getitem__, otypes=[np.int64])(faces)
+
+    def metrics(self) -> dict[str, Any]:
+        from zora.apps.quadmesher.metrics import measure
+
+        return measure(self)
+
+
+class Scene(zora.Component, type_name="quadmesher.Scene"):
+    """The scene the mesh grows in, kept in the model (and its files) as JSON."""
+
+    spec = zora.Property("str", "{}", doc="the scene in the JSON scene format")
+
+    def __init__(self, spec: str = "{}", name: str | None = None, **props: Any) -> None:
+        super().__init__(name or "scene", spec=spec, **props)
+
+
+def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: float = 0.01,
+               start_radius: float = 1.0) -> zora.Model:
+    """The QuadMesher pavilion: a quad mesh grows on a sphere and aligns with floor and
+    windows.
+
+    Args:
+        scene: a scene file (JSON); empty for the built-in pavilion.
+        edge_length: target edge length (m); 0 keeps the scene's.
+        seed: seed of the model's random generator.
+        dt: time step (s).
+        start_radius: radius of the starting rhombic dodecahedron (m).
+    """
+    from zora.apps.quadmesher.scene import pavilion, read
+
+    sc = read(scene) if scene else pavilion()
+    if edge_length:
+        if not sc.radius / 50 <= edge_length <= sc.radius:
+            raise ValueError(f"edge_length must lie in {sc.radius / 50}..{sc.radius} m")
+        sc.edge_length = edge_length
+    model = zora.Model("quadmesher", dt=dt, seed=seed, tolerance=1e-5)
+    model.add(Scene(sc.to_json()))
+    start = min(start_radius, sc.radius)
+    mesher = model.add(QuadMesher(radius=start, target_radius=sc.radius,
+                                  edge_length=sc.edge_length))
+    points, faces = rhombic_dodecahedron(start)
+    centre = mesher.add(zora.Particle(position=sc.centre, fixed=True, name="centre"))
+    nodes = mesher.add(zora.ParticleGroup("nodes", positions=points + sc.centre))
+    mesher.add(zora.Spring(nodes, centre, stiffness=2000.0, damping=5.0, rest_length=start,
+                           name="radial"))
+    mesher.add(zora.SpringGroup("edges", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
+                                damping=1.0))
+    mesher.add(zora.SpringGroup("diagonals", nodes, pairs=np.zeros((0, 2)), stiffness=30.0,
+                                damping=0.5))
+    mesher.add(QuadShape())
+    mesher.add(zora.ViscousDrag(nodes, coefficient=2.0, name="drag"))
+    mesher._saved_faces = np.array(faces)
+    mesher._mesh = None
+    mesher.rebuild_springs()
+    return model

@@ -1,0 +1,98 @@
+"""The QuadMesher's quality measures (printed by ``zora info``, checked in the tests)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def measure(mesher: Any) -> dict[str, Any]:
+    """Faces, irregular nodes, Euler characteristic, edge lengths, corner angles,
+    planarity, distance from the sphere and alignment with the magnetic planes."""
+    mesh = mesher.mesh
+    pos, faces = mesher.mesh_geometry()
+    scene = mesher.scene()
+    index_edges = np.unique(np.sort(np.concatenate(
+        [faces[:, [k, (k + 1) % 4]] for k in range(4)]), axis=1), axis=0)
+    lengths = np.linalg.norm(pos[index_edges[:, 1]] - pos[index_edges[:, 0]], axis=1)
+    p = pos[faces]
+    prev, nxt = np.roll(p, 1, axis=1) - p, np.roll(p, -1, axis=1) - p
+    cos = (prev * nxt).sum(axis=2) / (np.linalg.norm(prev, axis=2) * np.linalg.norm(nxt, axis=2))
+    angle_dev = np.abs(np.degrees(np.arccos(np.clip(cos, -1, 1))) - 90.0)
+    d1, d2 = p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]
+    w = p[:, 1] - p[:, 0]
+    n = np.cross(d1, d2)
+    skew = np.abs((w * n).sum(axis=1)) / np.maximum(np.linalg.norm(n, axis=1), 1e-12)
+    planarity = skew / ((np.linalg.norm(d1, axis=1) + np.linalg.norm(d2, axis=1)) / 2)
+    radial = np.abs(np.linalg.norm(pos - scene.centre, axis=1) - scene.radius) / scene.radius
+    valence = np.bincount(faces.ravel(), minlength=len(pos))
+    out = {
+        "faces": len(faces),
+        "nodes": len(pos),
+        "all_quads": bool(faces.shape[1] == 4),
+        "closed_manifold": not mesh.problems(),
+        "euler_characteristic": mesh.euler(),
+        "irregular_nodes": int((valence != 4).sum()),
+        "edge_length_mean_m": float(lengths.mean()),
+        "edge_length_cv": float(lengths.std() / lengths.mean()),
+        "angle_deviation_mean_deg": float(angle_dev.mean()),
+        "angle_deviation_max_deg": float(angle_dev.max()),
+        "planarity_mean": float(planarity.mean()),
+        "sphere_distance_max": float(radial.max()),
+    }
+    out.update(alignment(mesher, pos, index_edges))
+    return out
+
+
+def alignment(mesher: Any, pos: np.ndarray, edges: np.ndarray,
+              tolerance: float | None = None) -> dict[str, float]:
+    """For the floor line and each opening's edges: the share of the curve (plane on
+    sphere) that mesh edges lying on that plane follow."""
+    scene = mesher.scene()
+    tol = tolerance if tolerance is not None else 0.05 * scene.edge_length
+    out: dict[str, float] = {}
+    shares = []
+    for name, point, normal, arc in scene.planes():
+        d = (pos - point) @ normal
+        on = (np.abs(d[edges[:, 0]]) < tol) & (np.abs(d[edges[:, 1]]) < tol)
+        samples = _curve(scene, point, normal, arc)
+        if not on.any():
+            share = 0.0
+        else:
+            a, b = pos[edges[on, 0]], pos[edges[on, 1]]
+            ab = b - a
+            t = np.clip(((samples[:, None] - a[None]) * ab[None]).sum(2)
+                        / np.maximum((ab * ab).sum(1), 1e-12)[None], 0, 1)
+            near = a[None] + t[..., None] * ab[None]
+            dist = np.linalg.norm(samples[:, None] - near, axis=2).min(axis=1)
+            share = float((dist < 0.5 * scene.edge_length).mean())
+        shares.append(share)
+        if name == "floor":
+            out["floor_alignment"] = share
+    openings = shares[1:]
+    out["opening_alignment_min"] = float(min(openings)) if openings else 1.0
+    out["opening_alignment_mean"] = float(np.mean(openings)) if openings else 1.0
+    return out
+
+
+def _curve(scene: Any, point: np.ndarray, normal: np.ndarray,
+           arc: np.ndarray | None, count: int = 200) -> np.ndarray:
+    """Points along the plane's intersection with the sphere (the arc, for an opening)."""
+    c = scene.centre
+    h = (point - c) @ normal
+    r = np.sqrt(max(scene.radius**2 - h * h, 0.0))
+    base = c + h * normal
+    if arc is None:
+        u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        v = np.cross(normal, u)
+        t = np.linspace(0, 2 * np.pi, count, endpoint=False)
+        return base + r * (np.outer(np.cos(t), u) + np.outer(np.sin(t), v))
+    a, b = arc[0] - base, arc[1] - base
+    angle = np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1, 1))
+    t = np.linspace(0, 1, count)
+    # slerp between the two corners on the circle
+    s = np.sin(angle)
+    weights = (np.sin((1 - t) * angle) / s)[:, None], (np.sin(t * angle) / s)[:, None]
+    return base + weights[0] * a + weights[1] * b

@@ -1,0 +1,178 @@
+"""The pavilion's scene: a sphere, a floor and window openings, from JSON or built in.
+
+JSON keys (anything else is rejected)::
+
+    {"radius": 2.0,              # sphere radius (m), required
+     "centre": [0, 0, 1.0],      # sphere centre (m), required
+     "floor_z": 0.0,             # height of the floor plane (m), required
+     "edge_length": 0.4,         # target edge length of the mesh (m), optional
+     "openings": [[[x, y, z], [x, y, z], [x, y, z], [x, y, z]], ...]}   # optional
+
+Each opening is four corners in order around it; they are projected onto the sphere
+along rays from the centre, must lie above the floor, and openings must not overlap.
+Each opening makes a four-sided pyramid from its corners to the centre; its side planes
+and the floor are the "magnetic planes" the mesh aligns with.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from zora.core.errors import ZoraError
+
+
+class SceneError(ZoraError, ValueError):
+    """A scene file that cannot be used (file, place, reason)."""
+
+
+@dataclass
+class Scene:
+    radius: float
+    centre: np.ndarray
+    floor_z: float
+    edge_length: float = 0.4
+    openings: list[np.ndarray] = field(default_factory=list)  # (4, 3) corners on the sphere
+
+    def to_json(self) -> str:
+        return json.dumps({"radius": self.radius, "centre": self.centre.tolist(),
+                           "floor_z": self.floor_z, "edge_length": self.edge_length,
+                           "openings": [o.tolist() for o in self.openings]})
+
+    def planes(self) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray | None]]:
+        """(name, point, unit normal, arc ends or None) of every magnetic plane. A side plane
+        of an opening holds the centre and two adjacent corners; its arc ends are those
+        corners (it acts only near the arc between them). The floor acts all round."""
+        out = [("floor", np.array([0.0, 0.0, self.floor_z]), np.array([0.0, 0.0, 1.0]), None)]
+        for k, corners in enumerate(self.openings):
+            for m in range(4):
+                a, b = corners[m], corners[(m + 1) % 4]
+                n = np.cross(a - self.centre, b - self.centre)
+                out.append((f"opening{k}.{m}", self.centre.copy(), n / np.linalg.norm(n),
+                            np.stack([a, b])))
+        return out
+
+
+def _vec(value: Any, n: int, where: str, path: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise SceneError(f"{path}: {where}: expected {n} numbers") from None
+    if arr.shape != (n,) or not np.isfinite(arr).all():
+        raise SceneError(f"{path}: {where}: expected {n} finite numbers")
+    return arr
+
+
+def _num(value: Any, where: str, path: str, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or \
+            not math.isfinite(value) or not low <= value <= high:
+        raise SceneError(f"{path}: {where}: expected a number in {low}..{high}, got {value!r}")
+    return float(value)
+
+
+def _angles(corners: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The opening's centre direction and its corners' angles around it."""
+    dirs = corners - centre
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    mid = dirs.mean(axis=0)
+    mid /= np.linalg.norm(mid)
+    u = np.cross(mid, [0.0, 0.0, 1.0] if abs(mid[2]) < 0.9 else [1.0, 0.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(mid, u)
+    return mid, np.arctan2(dirs @ v, dirs @ u)
+
+
+def from_dict(data: Any, path: str = "<scene>") -> Scene:
+    """Build and check a scene from the JSON structure."""
+    if not isinstance(data, dict):
+        raise SceneError(f"{path}: expected a JSON object")
+    allowed = {"radius", "centre", "floor_z", "edge_length", "openings"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise SceneError(f"{path}: unknown key {unknown[0]!r} (allowed: "
+                         f"{', '.join(sorted(allowed))})")
+    for key in ("radius", "centre", "floor_z"):
+        if key not in data:
+            raise SceneError(f"{path}: {key!r} is required")
+    radius = _num(data["radius"], "radius", path, 0.2, 100.0)
+    centre = _vec(data["centre"], 3, "centre", path)
+    floor_z = _num(data["floor_z"], "floor_z", path, -1e6, 1e6)
+    if not centre[2] - radius < floor_z < centre[2] + radius:
+        raise SceneError(f"{path}: floor_z: the floor must cut the sphere")
+    edge = _num(data.get("edge_length", 0.4), "edge_length", path, radius / 50, radius)
+    openings = []
+    raw = data.get("openings", [])
+    if not isinstance(raw, list):
+        raise SceneError(f"{path}: openings: expected a list")
+    for k, corners in enumerate(raw):
+        if not isinstance(corners, list) or len(corners) != 4:
+            raise SceneError(f"{path}: openings[{k}]: expected four corners")
+        pts = np.stack([_vec(c, 3, f"openings[{k}][{m}]", path) for m, c in enumerate(corners)])
+        rays = pts - centre
+        lengths = np.linalg.norm(rays, axis=1)
+        if (lengths < 1e-9).any():
+            raise SceneError(f"{path}: openings[{k}]: a corner sits at the centre")
+        on_sphere = centre + rays / lengths[:, None] * radius
+        if (on_sphere[:, 2] <= floor_z).any():
+            raise SceneError(f"{path}: openings[{k}]: corners must lie above the floor")
+        mid, ang = _angles(on_sphere, centre)
+        turns = np.diff(np.unwrap(np.append(ang, ang[0])))
+        if not (np.all(turns > 0) or np.all(turns < 0)):
+            raise SceneError(f"{path}: openings[{k}]: corners must be given in order around "
+                             f"the opening")
+        openings.append(on_sphere)
+    for k, a in enumerate(openings):
+        for j in range(k):
+            b = openings[j]
+            ma, _ = _angles(a, centre)
+            mb, _ = _angles(b, centre)
+            ra = max(math.acos(np.clip(((p - centre) / radius) @ ma, -1, 1)) for p in a)
+            rb = max(math.acos(np.clip(((p - centre) / radius) @ mb, -1, 1)) for p in b)
+            if math.acos(np.clip(ma @ mb, -1, 1)) < ra + rb:
+                raise SceneError(f"{path}: openings[{k}]: overlaps openings[{j}]")
+    return Scene(radius, centre, floor_z, edge, openings)
+
+
+def read(path: str | os.PathLike[str]) -> Scene:
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SceneError(f"{p}: no such file") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        line = getattr(exc, "lineno", None)
+        raise SceneError(f"{p}{':' + str(line) if line else ''}: not valid JSON: "
+                         f"{getattr(exc, 'msg', exc)}") from None
+    return from_dict(data, str(p))
+
+
+def _window(centre: np.ndarray, azimuth: float, elevation: float, width: float,
+            height: float, radius: float) -> list[list[float]]:
+    """Four corners of a window seen from the centre (angles in degrees)."""
+    out = []
+    for da, de in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        az = math.radians(azimuth + da * width / 2)
+        el = math.radians(elevation + de * height / 2)
+        out.append((centre + radius * np.array([math.cos(el) * math.cos(az),
+                                                math.cos(el) * math.sin(az),
+                                                math.sin(el)])).tolist())
+    return out
+
+
+def pavilion() -> Scene:
+    """The built-in trade-fair pavilion: a 2 m sphere 3 m high (centre 1 m above the
+    floor), one large opening and four smaller ones, placed asymmetrically."""
+    c = np.array([0.0, 0.0, 1.0])
+    openings = [_window(c, -90, -5, 46, 44, 2.0),      # the entrance, large
+                _window(c, 20, 20, 22, 20, 2.0),
+                _window(c, 75, 5, 18, 24, 2.0),
+                _window(c, 150, 30, 24, 18, 2.0),
+                _window(c, 215, 0, 20, 20, 2.0)]
+    return from_dict({"radius": 2.0, "centre": c.tolist(), "floor_z": 0.0, "edge_length": 0.4,
+                      "openings": openings}, "pavilion")

@@ -1,0 +1,233 @@
+"""The QuadMesher's shape grammar: a closed quad mesh and the three edits that keep it one.
+
+Faces are quads of node ids, counter-clockwise seen from outside. The edits:
+
+* ``split(v, i)``: the inverse of a diagonal collapse. Node v's fan of faces is cut along
+  two of its edges, ``i`` and the one opposite; the faces on one side move to a new node
+  w and a new quad (v, n_i, w, n_j) fills the gap. V+1, E+2, F+1.
+* ``collapse(f, k)``: a diagonal collapse. Face f is removed and its opposite nodes
+  ``f[k]`` and ``f[k+2]`` become one. V-1, E-2, F-1.
+* ``remove_doublet(v)``: a node with only two faces (they then share three nodes) is
+  removed and its two faces become one. V-1, E-2, F-1.
+
+Each keeps every face a quad and the mesh closed, manifold and oriented; each refuses
+(returns ``None``) an edit that would not.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable
+
+import numpy as np
+
+
+class QuadMesh:
+    """A closed, oriented quad mesh over integer node ids."""
+
+    def __init__(self, faces: Iterable[Iterable[int]]) -> None:
+        self.faces: dict[int, tuple[int, int, int, int]] = {}
+        self._next = 0
+        self._around: dict[int, set[int]] = defaultdict(set)
+        for f in faces:
+            self._add(tuple(int(v) for v in f))
+
+    # -- bookkeeping --------------------------------------------------------------------------
+
+    def _add(self, face: tuple[int, ...]) -> int:
+        if len(face) != 4 or len(set(face)) != 4:
+            raise ValueError(f"not a quad of four distinct nodes: {face}")
+        fid = self._next
+        self._next += 1
+        self.faces[fid] = face  # type: ignore[assignment]
+        for v in face:
+            self._around[v].add(fid)
+        return fid
+
+    def _remove(self, fid: int) -> tuple[int, int, int, int]:
+        face = self.faces.pop(fid)
+        for v in face:
+            self._around[v].discard(fid)
+            if not self._around[v]:
+                del self._around[v]
+        return face
+
+    def nodes(self) -> list[int]:
+        """Node ids in use, sorted."""
+        return sorted(self._around)
+
+    def faces_of(self, v: int) -> set[int]:
+        return set(self._around.get(v, ()))
+
+    def valence(self, v: int) -> int:
+        return len(self._around.get(v, ()))
+
+    def edges(self) -> np.ndarray:
+        """(E, 2) unique edges (smaller id first), sorted."""
+        pairs = set()
+        for f in self.faces.values():
+            for k in range(4):
+                a, b = f[k], f[(k + 1) % 4]
+                pairs.add((min(a, b), max(a, b)))
+        return np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)
+
+    def face_array(self) -> np.ndarray:
+        """(F, 4) faces in face-id order."""
+        return np.array([self.faces[k] for k in sorted(self.faces)], dtype=np.int64).reshape(-1, 4)
+
+    def euler(self) -> int:
+        return len(self._around) - len(self.edges()) + len(self.faces)
+
+    def fan(self, v: int) -> tuple[list[int], list[int]]:
+        """Faces around v in order, and the neighbours between them: face k lies between
+        neighbour k (the node after v in it) and neighbour k+1 (the node before v)."""
+        faces = self._around[v]
+        by_next = {}
+        for fid in faces:
+            f = self.faces[fid]
+            k = f.index(v)
+            by_next[f[(k + 1) % 4]] = fid
+        start = next(iter(sorted(faces)))
+        order, neighbours = [], []
+        fid = start
+        for _ in range(len(faces)):
+            f = self.faces[fid]
+            k = f.index(v)
+            order.append(fid)
+            neighbours.append(f[(k + 1) % 4])
+            prev = f[(k - 1) % 4]
+            fid = by_next.get(prev)
+            if fid is None:
+                raise ValueError(f"node {v}: its faces do not close around it")
+        if fid != start:
+            raise ValueError(f"node {v}: its faces form more than one fan")
+        return order, neighbours
+
+    def _has_edge(self, a: int, b: int) -> bool:
+        for fid in self._around.get(a, ()):
+            f = self.faces[fid]
+            k = f.index(a)
+            if b in (f[(k + 1) % 4], f[(k - 1) % 4]):
+                return True
+        return False
+
+    # -- the grammar ----------------------------------------------------------------------------
+
+    def split(self, v: int, i: int, w: int) -> int | None:
+        """Split node v into v and the new node id w along neighbour i of its fan and the
+        one opposite; returns the new face id, or None if v has fewer than four faces."""
+        order, nbrs = self.fan(v)
+        k = len(order)
+        if k < 4 or w in self._around:
+            return None
+        i %= k
+        j = (i + k // 2) % k
+        moving = [order[(i + m) % k] for m in range((j - i) % k)]
+        for fid in moving:
+            face = self._remove(fid)
+            self._add(tuple(w if x == v else x for x in face))
+        return self._add((v, nbrs[i], w, nbrs[j]))
+
+    def collapse(self, fid: int, k: int) -> tuple[int, int] | None:
+        """Remove face fid and merge its node f[k+2] into f[k]; returns (kept, removed)."""
+        f = self.faces[fid]
+        a, b, c, d = (f[(k + m) % 4] for m in range(4))
+        if self._has_edge(a, c) or self.valence(b) < 3 or self.valence(d) < 3:
+            return None
+        shared = (self._around[a] & self._around[c]) - {fid}
+        if shared:
+            return None
+        # no face around c may already hold a's other neighbours in a way that would make
+        # a face hold a twice or create a duplicate edge
+        nbrs_a = self._neighbours(a)
+        nbrs_c = self._neighbours(c) - {b, d}
+        if nbrs_a & nbrs_c:
+            return None
+        self._remove(fid)
+        for other in list(self._around.get(c, ())):
+            face = self._remove(other)
+            self._add(tuple(a if x == c else x for x in face))
+        return a, c
+
+    def _neighbours(self, v: int) -> set[int]:
+        out = set()
+        for fid in self._around.get(v, ()):
+            f = self.faces[fid]
+            k = f.index(v)
+            out.update((f[(k + 1) % 4], f[(k - 1) % 4]))
+        return out
+
+    def remove_doublet(self, v: int) -> int | None:
+        """Remove node v of valence two, joining its two faces; returns the new face id."""
+        if self.valence(v) != 2:
+            return None
+        f1, f2 = (self.faces[fid] for fid in sorted(self._around[v]))
+        k1, k2 = f1.index(v), f2.index(v)
+        r1 = [f1[(k1 + m) % 4] for m in range(4)]  # v, x, p, y
+        r2 = [f2[(k2 + m) % 4] for m in range(4)]  # v, y, q, x
+        x, p, y = r1[1], r1[2], r1[3]
+        if r2[1] != y or r2[3] != x:
+            r1, r2 = r2, r1
+            x, p, y = r1[1], r1[2], r1[3]
+        q = r2[2]
+        if p == q or self._has_edge(p, q):
+            return None
+        for fid in list(self._around[v]):
+            self._remove(fid)
+        return self._add((x, p, y, q))
+
+    # -- checks -------------------------------------------------------------------------------
+
+    def problems(self) -> list[str]:
+        """What is wrong with the mesh (empty if it is a closed, oriented quad manifold)."""
+        out = []
+        directed: dict[tuple[int, int], int] = {}
+        for fid, f in self.faces.items():
+            if len(set(f)) != 4:
+                out.append(f"face {fid} {f} repeats a node")
+            for k in range(4):
+                e = (f[k], f[(k + 1) % 4])
+                if e in directed:
+                    out.append(f"edge {e} is used twice in one direction")
+                directed[e] = fid
+        for (a, b) in directed:
+            if (b, a) not in directed:
+                out.append(f"edge {(a, b)} has one face (the mesh is open)")
+        for v in self._around:
+            try:
+                self.fan(v)
+            except ValueError as exc:
+                out.append(str(exc))
+        return out
+
+
+def rhombic_dodecahedron(radius: float = 1.0) -> tuple[np.ndarray, list[tuple[int, ...]]]:
+    """14 nodes (8 cube corners, 6 octahedron tips) on a sphere of ``radius`` and the 12
+    rhombic faces, counter-clockwise seen from outside."""
+    cube = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    tips = np.array([[2, 0, 0], [-2, 0, 0], [0, 2, 0], [0, -2, 0], [0, 0, 2], [0, 0, -2]],
+                    float)
+    points = np.vstack([cube, tips])
+    faces = []
+    for t in range(6):
+        tip = points[8 + t]
+        axis = np.flatnonzero(tip)[0]
+        # the four cube corners on the tip's side, in order around the axis
+        side = [c for c in range(8) if cube[c, axis] * tip[axis] > 0]
+        others = [a for a in range(3) if a != axis]
+        side.sort(key=lambda c: np.arctan2(cube[c, others[1]], cube[c, others[0]]))
+        for m in range(4):
+            c1, c2 = side[m], side[(m + 1) % 4]
+            # the face's fourth node: the tip of the neighbouring axis between c1 and c2
+            mid = (cube[c1] + cube[c2]) / 2
+            mid[axis] = 0
+            other_tip = 8 + int(np.argmin(np.linalg.norm(tips - 2 * mid, axis=1)))
+            if t < other_tip - 8:
+                faces.append((8 + t, c1, other_tip, c2))
+    points = points / np.linalg.norm(points, axis=1, keepdims=True) * radius
+    oriented = []
+    for f in faces:
+        p = points[list(f)]
+        normal = np.cross(p[1] - p[0], p[3] - p[0])
+        oriented.append(f if normal @ p.mean(axis=0) > 0 else (f[0], f[3], f[2], f[1]))
+    return points, oriented
