@@ -44,6 +44,9 @@ CATALOG: dict[str, ShippedModel] = {
         ShippedModel("hanging-net", "zora.apps.examples.hanging_net:hanging_net",
                      "a grid of particles and springs hung from its corners settles into a "
                      "catenary-like net"),
+        ShippedModel("quadmesher", "zora.apps.quadmesher.mesher:quadmesher",
+                     "the QuadMesher pavilion: a quad mesh grows on a 2 m sphere from a "
+                     "rhombic dodecahedron (--scene pavilion.json)"),
         ShippedModel("twister", "zora.apps.twister.build:twister",
                      "the Groningen Twister: about 150 columns find their places, sizes and "
                      "tilts under a slab (--habitat plan.json|plan.dxf)"),
@@ -51,7 +54,7 @@ CATALOG: dict[str, ShippedModel] = {
 }
 
 
-APPLICATIONS = ("zora.apps.twister",)  # packages that register component types
+APPLICATIONS = ("zora.apps.twister", "zora.apps.quadmesher")  # packages that register component types
 
 
 def import_applications() -> None:

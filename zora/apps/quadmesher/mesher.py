@@ -100,6 +100,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                                     doc="pull of the magnetic planes once on")
     calm_time = zora.Property("float", 4.0, unit="s", min=0.0, max=1000.0,
                               doc="settled once the topology did not change for this long")
+    regularity_weight = zora.Property("float", 0.5, min=0.0, max=10.0,
+                                      doc="how much a split prefers cuts that leave nodes "
+                                          "with four faces over cuts across the pull")
 
     def __init__(self, name: str | None = None, faces: Any = None, **props: Any) -> None:
         super().__init__(name or "mesher", **props)
@@ -133,7 +136,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         self._saved_faces = arrays["faces"]
         self._mesh = None
 
-    def scene(self):  # noqa: ANN201
+    def scene(self):
         if self._scene is None:
             self._scene = scene_from_dict(json.loads(self.model.find("scene").spec))
         return self._scene
@@ -239,6 +242,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                     blocked.update(f)
                     changed = True
         changed |= self._remove_doublets()
+        changed |= self._regularise(pos, target)
         # splits: the most stretched nodes first, not two neighbours in one check
         ids = np.array(mesh.nodes(), dtype=np.int64)
         rows = world.bodies.rows(ids)
@@ -278,7 +282,10 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         best, best_score = 0, np.inf
         for i in range(k):
             line = nb[(i + k // 2) % k] - nb[i]
-            score = abs(line @ pull) / max(np.linalg.norm(line), 1e-12)
+            across = abs(line @ pull) / max(np.linalg.norm(line), 1e-12)
+            # the two neighbours on the cut gain a face: good for valence 3, bad otherwise
+            gain = sum(-1 if mesh.valence(n) == 3 else 1 for n in (nbrs[i], nbrs[(i + k // 2) % k]))
+            score = across + self._values["regularity_weight"] * gain
             if score < best_score - 1e-12:
                 best, best_score = i, score
         i = best
@@ -298,6 +305,44 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         if towards @ side < 0:
             rv, rw = world.bodies.row(v), world.bodies.row(w)
             pos[[rv, rw]] = pos[[rw, rv]]
+
+    def _regularise(self, pos: np.ndarray, target: float) -> bool:
+        """Collapse small quads whose collapse leaves fewer nodes without four faces
+        (two opposite valence-3 nodes between two of valence five or more)."""
+        mesh = self.mesh
+        world = self.model.world
+        changed = False
+        blocked: set[int] = set()
+
+        def irregular(n: int) -> int:
+            return abs(4 - n)
+
+        for fid in sorted(mesh.faces):
+            if fid not in mesh.faces:
+                continue
+            f = mesh.faces[fid]
+            if blocked & set(f):
+                continue
+            val = [mesh.valence(x) for x in f]
+            for k in (0, 1):
+                a, b, c, d = (f[(k + m) % 4] for m in range(4))
+                va, vb, vc, vd = (val[(k + m) % 4] for m in range(4))
+                delta = (irregular(va + vc - 2) - irregular(va) - irregular(vc)
+                         + irregular(vb - 1) - irregular(vb) + irregular(vd - 1) - irregular(vd))
+                if delta > -3:
+                    continue
+                p = pos[world.bodies.rows(np.array(f))]
+                if np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1).mean() > target:
+                    continue
+                kept = mesh.collapse(fid, k)
+                if kept is not None:
+                    ra, rc = world.bodies.rows(np.array(kept))
+                    pos[ra] = (pos[ra] + pos[rc]) / 2
+                    self._drop_node(kept[1])
+                    blocked.update(f)
+                    changed = True
+                    break
+        return changed | self._remove_doublets()
 
     def _drop_node(self, node_id: int) -> None:
         index = int(np.flatnonzero(self.nodes._ids == node_id)[0])
