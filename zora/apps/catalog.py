@@ -54,7 +54,8 @@ CATALOG: dict[str, ShippedModel] = {
 }
 
 
-APPLICATIONS = ("zora.apps.twister", "zora.apps.quadmesher")  # packages that register component types
+# the packages that register component types and exporters
+APPLICATIONS = ("zora.apps.twister", "zora.apps.quadmesher")
 
 
 def import_applications() -> None:

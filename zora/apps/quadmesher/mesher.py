@@ -192,9 +192,10 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         elif v["full_size_at"] < 0:
             self.set_property("full_size_at", model.time)
         shape = self.find("shape")
-        if v["full_size_at"] >= 0 and model.time - v["full_size_at"] >= v["planes_after"]:
-            if shape.plane_stiffness != v["plane_stiffness"]:
-                shape.plane_stiffness = v["plane_stiffness"]
+        planes_on = v["full_size_at"] >= 0 and \
+            model.time - v["full_size_at"] >= v["planes_after"]
+        if planes_on and shape.plane_stiffness != v["plane_stiffness"]:
+            shape.plane_stiffness = v["plane_stiffness"]
         self._shape_diagonals()
         if model.time - v["last_check"] >= v["check_every"] - 1e-9:
             self.set_property("last_check", model.time)
@@ -216,7 +217,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
 
     def _edit_topology(self) -> bool:
         mesh = self.mesh
-        nodes = self.nodes
         world = self.model.world
         pos = world.bodies.col("pos")
         target = self._values["edge_length"]
@@ -260,7 +260,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             v = int(ids[k])
             if v in blocked or mesh.valence(v) < 4:
                 continue
-            order, nbrs = mesh.fan(v)
+            _, nbrs = mesh.fan(v)
             blocked.add(v)
             blocked.update(nbrs)
             self._split(v, rows[k], nbrs, pos)
@@ -276,7 +276,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         normal = (p - self.scene().centre) / np.linalg.norm(p - self.scene().centre)
         nb -= np.outer(nb @ normal, normal)
         stretch = sum(np.outer(u, u) * np.linalg.norm(u) for u in nb)
-        w_, vecs = np.linalg.eigh(stretch)
+        _, vecs = np.linalg.eigh(stretch)
         pull = vecs[:, -1]
         k = len(nbrs)
         best, best_score = 0, np.inf
@@ -293,7 +293,8 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         side = np.cross(normal, nb[j] - nb[i])
         side /= max(np.linalg.norm(side), 1e-12)
         step = 0.25 * self._values["edge_length"] * side
-        new_index = self.nodes.append((p + step)[None], velocities=world.bodies.col("vel")[row][None])
+        new_index = self.nodes.append((p + step)[None],
+                                      velocities=world.bodies.col("vel")[row][None])
         w = int(self.nodes._ids[new_index[0]])
         pos = world.bodies.col("pos")
         pos[world.bodies.row(v)] = p - step
@@ -325,7 +326,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 continue
             val = [mesh.valence(x) for x in f]
             for k in (0, 1):
-                a, b, c, d = (f[(k + m) % 4] for m in range(4))
                 va, vb, vc, vd = (val[(k + m) % 4] for m in range(4))
                 delta = (irregular(va + vc - 2) - irregular(va) - irregular(vc)
                          + irregular(vb - 1) - irregular(vb) + irregular(vd - 1) - irregular(vd))

@@ -121,7 +121,7 @@ def from_dict(data: Any, path: str = "<scene>") -> Scene:
         on_sphere = centre + rays / lengths[:, None] * radius
         if (on_sphere[:, 2] <= floor_z).any():
             raise SceneError(f"{path}: openings[{k}]: corners must lie above the floor")
-        mid, ang = _angles(on_sphere, centre)
+        _, ang = _angles(on_sphere, centre)
         turns = np.diff(np.unwrap(np.append(ang, ang[0])))
         if not (np.all(turns > 0) or np.all(turns < 0)):
             raise SceneError(f"{path}: openings[{k}]: corners must be given in order around "
