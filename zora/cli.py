@@ -151,6 +151,35 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0 if (result.stable or not args.until_stable) else EXIT_FAILED
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from zora.apps.catalog import load_factory, parse_overrides
+    from zora.sweep import Sweep, parse_vary, run_sweep
+
+    out = args.resume or args.out
+    if not out:
+        raise UsageError("sweep needs --out DIR (or --resume DIR)")
+    if args.out and args.resume and Path(args.out) != Path(args.resume):
+        raise UsageError("give --out or --resume, not two different folders")
+    if not args.model.endswith(".xml"):
+        load_factory(args.model)  # an unknown model fails here, before any worker starts
+    fixed = parse_overrides(args.set)
+    for option in ("habitat", "scene"):
+        if getattr(args, option):
+            fixed[option] = getattr(args, option)
+    sweep = Sweep(args.model, [parse_vary(v) for v in args.vary], Path(out), args.samples,
+                  args.seed, fixed, args.steps, args.max_steps, args.time_limit)
+    records = run_sweep(sweep, workers=args.workers, scheduler=args.scheduler,
+                        resume=bool(args.resume), show_progress=not args.quiet and None)
+    failed = [r for r in records.values() if r["status"] != "done"]
+    print(f"{len(records)} runs: {len(records) - len(failed)} done, {len(failed)} failed; "
+          f"{Path(out) / 'index.html'}")
+    for rec in failed:
+        print(f"  {rec['id']}: {rec['status']}: {rec['error']}", file=sys.stderr)
+    return 0
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from zora.io import validate_file
 
@@ -267,6 +296,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("sweep", help="run a model over a grid or sample of its parameters")
+    p.add_argument("model", help="anything zora run accepts")
+    p.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2|START:STOP:N",
+                   help="a parameter and its values (repeatable)")
+    p.add_argument("--samples", type=int, help="Latin-hypercube samples instead of the grid")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sampling and the models")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a fixed override for every run (repeatable)")
+    p.add_argument("--habitat", metavar="PLAN", help="twister: a habitat file")
+    p.add_argument("--scene", metavar="SCENE", help="quadmesher: a scene file")
+    p.add_argument("--steps", type=int, help="steps per run (default: until stable)")
+    p.add_argument("--max-steps", type=int, default=100_000, help="give up settling after")
+    p.add_argument("--time-limit", type=float, default=600.0, metavar="S",
+                   help="seconds per run before it is recorded as timed out")
+    p.add_argument("--workers", type=int, help="local worker processes (default: cores)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a dask.distributed cluster")
+    p.add_argument("--out", metavar="DIR", help="the folder to write")
+    p.add_argument("--resume", metavar="DIR", help="continue the sweep in DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("validate", help="check a saved model file; prints ok or the errors")
     p.add_argument("file")
     p.set_defaults(func=cmd_validate)
@@ -296,7 +346,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--steps must not be negative")
     try:
         return args.func(args)
-    except (UsageError, ZoraError, ValueError, OSError) as exc:
+    except (UsageError, ZoraError, ValueError, OSError, RuntimeError) as exc:
         if os.environ.get("ZORA_DEBUG"):
             raise
         prefix = _color("zora: error:", "31", sys.stderr)

@@ -380,6 +380,25 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
 
         return measure(self)
 
+    def preview(self, ax: Any) -> None:
+        """Draw the mesh from outside, faces shaded by their corner-angle deviation."""
+        from matplotlib.collections import PolyCollection
+
+        from zora.sweep.previews import _oblique
+
+        pos, faces = self.mesh_geometry()
+        p = pos[faces]
+        az, el = np.radians(-50.0), np.radians(30.0)
+        view = np.array([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), -np.sin(el)])
+        normal = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
+        front = normal @ view < 0
+        depth = (p.mean(axis=1) @ view)[front]
+        order = np.argsort(-depth)
+        polys = _oblique(p[front][order])
+        ax.add_collection(PolyCollection(polys, facecolors="#d9c7a3", edgecolors="#5a4a2a",
+                                         linewidths=0.5))
+        ax.autoscale()
+
 
 class Scene(zora.Component, type_name="quadmesher.Scene"):
     """The scene the mesh grows in, kept in the model (and its files) as JSON."""

@@ -309,3 +309,32 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         from zora.apps.twister.metrics import measure
 
         return measure(self.model)
+
+    def preview(self, ax: Any) -> None:
+        """Draw the plan: slab, openings, joints, paths, bearing circles and columns."""
+        import json
+
+        from matplotlib.collections import PatchCollection
+        from matplotlib.patches import Circle, Polygon
+
+        from zora.apps.twister.habitat import from_dict
+        from zora.apps.twister.metrics import column_table
+
+        plan = from_dict(json.loads(self.model.find("habitat").spec))
+        ax.add_patch(Polygon(plan.outline, closed=True, color="#e8e8e8"))
+        for opening in plan.openings:
+            ax.add_patch(Polygon(opening, closed=True, color="white"))
+        for joint in plan.joints:
+            ax.plot(*joint.T, "--", color="#66a", lw=0.6)
+        for path in plan.paths:
+            ax.plot(*path.centreline.T, color="#f0b060", lw=path.width * 1.2, alpha=0.5,
+                    solid_capstyle="butt")
+        t = column_table(self.model)
+        circles = [Circle(xy, r) for xy, r in zip(t["top"][:, :2], t["bearing_radius"],
+                                                    strict=True)]
+        ax.add_collection(PatchCollection(circles, facecolor="none", edgecolor="#3a7",
+                                          linewidths=0.4))
+        ax.plot(t["foot"][:, 0], t["foot"][:, 1], ".", ms=2, color="#a33")
+        x0, y0, x1, y1 = plan.bounds()
+        ax.set_xlim(x0 - 2, x1 + 2)
+        ax.set_ylim(y0 - 2, y1 + 2)

@@ -1,0 +1,79 @@
+"""Executors: where the runs of a sweep go. One interface, two implementations.
+
+``map_unordered(fn, items)`` yields ``fn(item)`` results as they finish. The local pool
+uses worker processes on this machine; the dask executor sends the same calls to an
+existing dask.distributed cluster. The sweep never knows which one it has.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any, Protocol
+
+
+class Executor(Protocol):
+    workers: int
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        """Results of ``fn`` over ``items``, in the order they finish."""
+
+    def close(self) -> None:
+        """Stop the workers (finished results are already yielded)."""
+
+
+class LocalPool:
+    """Worker processes on this machine (``workers`` defaults to the number of cores)."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = workers or os.cpu_count() or 1
+        context = multiprocessing.get_context("spawn")
+        self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        futures = [self._pool.submit(fn, item) for item in items]
+        try:
+            for future in cf.as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+class DaskExecutor:
+    """An existing dask.distributed cluster at ``address`` (e.g. ``tcp://10.0.0.5:8786``)."""
+
+    def __init__(self, address: str) -> None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise RuntimeError("--scheduler needs dask: pip install 'zora-toolbox[cluster]'") \
+                from None
+        try:
+            self._client = Client(address, timeout="10s")
+        except OSError as exc:
+            raise RuntimeError(f"cannot reach the dask scheduler at {address}: {exc}") from None
+        self.workers = max(1, sum(self._client.nthreads().values()))
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        from distributed import as_completed
+
+        futures = [self._client.submit(fn, item, pure=False) for item in items]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self) -> None:
+        self._client.close()
+
+
+def executor_for(workers: int | None = None, scheduler: str | None = None) -> Executor:
+    return DaskExecutor(scheduler) if scheduler else LocalPool(workers)
