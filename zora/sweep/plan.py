@@ -54,7 +54,9 @@ def parse_vary(spec: str) -> Axis:
     name = name.strip()
     if not sep or not name or not rest:
         raise SweepError(f"--vary {spec!r}: expected name=v1,v2,... or name=start:stop:count")
-    if rest.count(":") == 2 and "," not in rest:
+    if ":" in rest and (rest.count(":") != 2 or "," in rest):
+        raise SweepError(f"--vary {spec!r}: a range is start:stop:count")
+    if rest.count(":") == 2:
         start, stop, count = rest.split(":")
         try:
             a, b, n = float(start), float(stop), int(count)

@@ -1,0 +1,110 @@
+"""Sweeps: plans, the output folder, failures and resume, and the dask executor."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import matplotlib.image
+import pytest
+
+from zora.cli import main
+from zora.sweep import LocalPool, Sweep, SweepError, parse_vary, plan
+from zora.sweep.executors import DaskExecutor
+
+
+def test_plans():
+    axes = [parse_vary("rows=3,4"), parse_vary("stiffness=10:30:3")]
+    grid = plan(axes)
+    assert [v.params for v in grid][:2] == [{"rows": 3, "stiffness": 10.0},
+                                            {"rows": 3, "stiffness": 20.0}]
+    assert len(grid) == 6 and len({v.id for v in grid}) == 6
+    lhs = plan(axes, samples=5, seed=3)
+    assert lhs == plan(axes, samples=5, seed=3) and len(lhs) == 5
+    assert all(10.0 <= v.params["stiffness"] <= 30.0 for v in lhs)
+    # a Latin hypercube puts one sample in each fifth of every range
+    strata = sorted(int((v.params["stiffness"] - 10) / 20 * 5) for v in lhs)
+    assert strata == [0, 1, 2, 3, 4]
+    for bad in ("rows", "rows=", "rows=1:2", "rows=a:b:3", "rows=1:2:0"):
+        with pytest.raises(SweepError):
+            plan([parse_vary(bad)])
+
+
+def read_csv(path):
+    with open(path) as f:
+        return list(csv.reader(f))
+
+
+def check_folder(out, n):
+    rows = read_csv(out / "results.csv")
+    assert len(rows) == 1 + n
+    header = rows[0]
+    assert header[-2:] == ["img", "threeD"]
+    assert all(h.startswith(("in:", "out:")) for h in header[:-2])
+    page = (out / "index.html").read_text()
+    status = read_csv(out / "status.csv")[1:]
+    for run_id, state, _, _ in status:
+        assert run_id in page
+        if state == "done":
+            png = out / "runs" / run_id / "preview.png"
+            assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            assert matplotlib.image.imread(png).shape[2] in (3, 4)
+            assert (out / "runs" / run_id / "state.xml").exists()
+    assert "http://" not in page and "https://" not in page  # no network needed
+    return rows, status
+
+
+def test_sweep_of_the_net_with_a_failure_and_resume(tmp_path, capsys):
+    out = tmp_path / "net"
+    argv = ["sweep", "hanging-net", "--vary", "rows=3,4", "--vary", "dt=0.005,2.0",
+            "--set", "cols=3", "--steps", "100", "--workers", "2", "--out", str(out),
+            "--quiet"]
+    assert main(argv) == 0
+    rows, status = check_folder(out, 4)
+    assert rows[0][:2] == ["in:rows", "in:dt"] and "out:kinetic_energy [J]" in rows[0]
+    states = {r[0]: r[1] for r in status}
+    assert sorted(states.values()) == ["done", "done", "failed", "failed"]
+    assert all("diverged" in r[2] for r in status if r[1] == "failed")
+    assert "2 failed" in capsys.readouterr().out
+    # a run that never finished (its record lost) and the failed ones run again; not the rest
+    done = [k for k, v in states.items() if v == "done"]
+    (out / "runs" / done[0] / "result.json").unlink()
+    kept = (out / "runs" / done[1] / "result.json").stat().st_mtime_ns
+    assert main(argv[:-3] + ["--resume", str(out), "--quiet"]) == 0
+    assert (out / "runs" / done[1] / "result.json").stat().st_mtime_ns == kept
+    assert json.loads((out / "runs" / done[0] / "result.json").read_text())["status"] == "done"
+    assert main(argv) == 2  # the folder holds a sweep: --resume or another --out
+    assert "holds a sweep" in capsys.readouterr().err
+
+
+def test_sweep_of_the_twister(tmp_path, capsys):
+    habitat = tmp_path / "h.json"
+    habitat.write_text(json.dumps({"slab": {"outline": [[0, 0], [20, 0], [20, 12], [0, 12]],
+                                            "height": 4.0}}))
+    out = tmp_path / "tw"
+    assert main(["sweep", "twister", "--habitat", str(habitat), "--vary",
+                 "swarm.grow_below=15,20", "--steps", "150", "--workers", "2", "--out",
+                 str(out), "--quiet"]) == 0
+    rows, _ = check_folder(out, 2)
+    assert "out:carried_share" in rows[0] and "in:swarm.grow_below" in rows[0]
+
+
+def test_dask_gives_the_same_results_as_the_local_pool(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    axes = [parse_vary("rows=3,4,5"), parse_vary("stiffness=50,80")]
+    fixed = {"cols": "3"}
+    local = Sweep("hanging-net", axes, tmp_path / "local", fixed=fixed, steps=120)
+    local.run(LocalPool(2))
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+    try:
+        remote = Sweep("hanging-net", axes, tmp_path / "dask", fixed=fixed, steps=120)
+        executor = DaskExecutor(cluster.scheduler_address)
+        try:
+            remote.run(executor)
+        finally:
+            executor.close()
+    finally:
+        cluster.close()
+    assert (tmp_path / "local" / "results.csv").read_text() == \
+        (tmp_path / "dask" / "results.csv").read_text()
