@@ -70,7 +70,7 @@ def test_sweep_of_the_net_with_a_failure_and_resume(tmp_path, capsys):
     done = [k for k, v in states.items() if v == "done"]
     (out / "runs" / done[0] / "result.json").unlink()
     kept = (out / "runs" / done[1] / "result.json").stat().st_mtime_ns
-    assert main(argv[:-3] + ["--resume", str(out), "--quiet"]) == 0
+    assert main([*argv[:-3], "--resume", str(out), "--quiet"]) == 0
     assert (out / "runs" / done[1] / "result.json").stat().st_mtime_ns == kept
     assert json.loads((out / "runs" / done[0] / "result.json").read_text())["status"] == "done"
     assert main(argv) == 2  # the folder holds a sweep: --resume or another --out

@@ -45,7 +45,7 @@ def render(model: Any, path: str | os.PathLike[str], size: tuple[float, float] =
                 ax.add_collection(LineCollection(_oblique(lines), linewidths=0.4,
                                                  colors="#445"))
             for mesh in layer.meshes:
-                segs = [mesh.vertices[list(f) + [f[0]]] for f in mesh.faces]
+                segs = [mesh.vertices[[*list(f), f[0]]] for f in mesh.faces]
                 ax.add_collection(LineCollection([_oblique(s) for s in segs], linewidths=0.4,
                                                  colors="#a33"))
             pts = layer.point_array()

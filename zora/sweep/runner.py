@@ -54,8 +54,8 @@ def run_variant(spec: RunSpec) -> dict[str, Any]:
         result = model.run(steps=spec.steps, until_stable=spec.steps is None,
                            max_steps=spec.max_steps, stop=lambda: time.perf_counter() > deadline)
         timed_out = time.perf_counter() > deadline and (
-            spec.steps is None and not result.stable or
-            spec.steps is not None and result.steps < spec.steps)
+            (spec.steps is None and not result.stable) or
+            (spec.steps is not None and result.steps < spec.steps))
         save(model, folder / "state.xml")
         render(model, folder / "preview.png")
         export(model, "obj", folder / "model.obj")
