@@ -24,13 +24,25 @@ class Executor(Protocol):
         """Stop the workers (finished results are already yielded)."""
 
 
+def _share_cores(threads: int) -> None:
+    """Worker start-up: the numba kernels of each worker use its share of the cores, so
+    workers do not oversubscribe the machine (two workers of two threads on two cores run
+    slower than one)."""
+    import numba
+
+    numba.set_num_threads(threads)
+
+
 class LocalPool:
     """Worker processes on this machine (``workers`` defaults to the number of cores)."""
 
     def __init__(self, workers: int | None = None) -> None:
-        self.workers = workers or os.cpu_count() or 1
+        cores = os.cpu_count() or 1
+        self.workers = workers or cores
         context = multiprocessing.get_context("spawn")
-        self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+        self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
+                                            initializer=_share_cores,
+                                            initargs=(max(1, cores // self.workers),))
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
         futures = [self._pool.submit(fn, item) for item in items]

@@ -223,12 +223,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         changed = False
         # joins: quads deformed beyond the threshold collapse along their short diagonal
         blocked: set[int] = set()
-        for fid in sorted(mesh.faces):
-            if fid not in mesh.faces:
-                continue
-            f = mesh.faces[fid]
-            if blocked & set(f):
-                continue
+        for fid, f in self._untouched_faces(blocked):
             p = pos[world.bodies.rows(np.array(f))]
             d0, d1 = np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[3] - p[1])
             if min(d0, d1) < self._values["join_ratio"] * max(d0, d1):
@@ -307,6 +302,15 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             rv, rw = world.bodies.row(v), world.bodies.row(w)
             pos[[rv, rw]] = pos[[rw, rv]]
 
+    def _untouched_faces(self, blocked: set[int]) -> Any:
+        """Faces in id order that still exist and share no node with an edit made in this
+        pass (``blocked`` grows as the caller edits)."""
+        mesh = self.mesh
+        for fid in sorted(mesh.faces):
+            f = mesh.faces.get(fid)
+            if f is not None and not blocked & set(f):
+                yield fid, f
+
     def _regularise(self, pos: np.ndarray, target: float) -> bool:
         """Collapse small quads whose collapse leaves fewer nodes without four faces
         (two opposite valence-3 nodes between two of valence five or more)."""
@@ -318,12 +322,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         def irregular(n: int) -> int:
             return abs(4 - n)
 
-        for fid in sorted(mesh.faces):
-            if fid not in mesh.faces:
-                continue
-            f = mesh.faces[fid]
-            if blocked & set(f):
-                continue
+        for fid, f in self._untouched_faces(blocked):
             val = [mesh.valence(x) for x in f]
             for k in (0, 1):
                 va, vb, vc, vd = (val[(k + m) % 4] for m in range(4))

@@ -20,12 +20,12 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from zora.core.errors import ZoraError
+from zora.io.jsonread import read_json
 
 
 class SceneError(ZoraError, ValueError):
@@ -140,16 +140,8 @@ def from_dict(data: Any, path: str = "<scene>") -> Scene:
 
 
 def read(path: str | os.PathLike[str]) -> Scene:
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise SceneError(f"{p}: no such file") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        line = getattr(exc, "lineno", None)
-        raise SceneError(f"{p}{':' + str(line) if line else ''}: not valid JSON: "
-                         f"{getattr(exc, 'msg', exc)}") from None
-    return from_dict(data, str(p))
+    """A scene file (JSON)."""
+    return from_dict(read_json(path, SceneError), str(path))
 
 
 def _window(centre: np.ndarray, azimuth: float, elevation: float, width: float,

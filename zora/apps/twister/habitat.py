@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from zora.core.errors import ZoraError
+from zora.io.jsonread import read_json as load_json
 
 
 class HabitatError(ZoraError, ValueError):
@@ -199,16 +200,8 @@ def _list(value: Any, where: str, path: str) -> list:
 
 
 def read_json(path: str | os.PathLike[str]) -> Habitat:
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise HabitatError(f"{p}: no such file") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        line = getattr(exc, "lineno", None)
-        where = f"{p}:{line}" if line else str(p)
-        raise HabitatError(f"{where}: not valid JSON: {getattr(exc, 'msg', exc)}") from None
-    return from_dict(data, str(p))
+    """A habitat file in the JSON format."""
+    return from_dict(load_json(path, HabitatError), str(path))
 
 
 def read_dxf(path: str | os.PathLike[str], path_width: float = 3.0,
