@@ -145,3 +145,34 @@ def test_bad_scenes_are_rejected(tmp_path, capsys, change, message):
     assert main(["run", "quadmesher", "--scene", str(path), "--steps", "1"]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_frames_and_cut_list(tmp_path, capsys):
+    import csv
+
+    import ezdxf
+    import rhino3dm
+
+    m = quadmesher()
+    m.run(until_stable=True, max_steps=8000)
+    state = tmp_path / "pavilion.xml"
+    zora.save(m, state)
+    for fmt in ("frames-obj", "frames-dxf", "frames-3dm", "cutlist"):
+        assert main(["export", str(state), "--to", fmt, "-o", str(tmp_path / fmt)]) == 0
+    capsys.readouterr()
+    from zora.apps.quadmesher.frames import kept_faces
+
+    mesher = m.find("mesher")
+    pos, kept = kept_faces(mesher)
+    assert 0 < len(kept) < m.metrics()["faces"]  # floor and openings are left out
+    assert (pos[kept].mean(axis=1)[:, 2] > 0.0).all()
+    rows = list(csv.DictReader((tmp_path / "cutlist").open()))
+    assert len(rows) == 4 * len(kept)
+    assert all(0.1 < float(r["length_m"]) < 1.0 for r in rows)
+    assert all(0 < float(r["mitre_start_deg"]) < 90 for r in rows)
+    doc = ezdxf.readfile(tmp_path / "frames-dxf")
+    assert len(doc.modelspace().query("POLYLINE[layer=='FRAMES']")) == len(rows)
+    f = rhino3dm.File3dm.Read(str(tmp_path / "frames-3dm"))
+    assert len(f.Objects) == len(rows)
+    obj = (tmp_path / "frames-obj").read_text()
+    assert obj.count("\nf ") == 6 * len(rows)

@@ -199,7 +199,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.list:
         print("formats (--to):")
         for name, desc in formats().items():
-            print(f"  {name:<8} {desc}")
+            print(f"  {name:<11} {desc}")
         print("stylesheets (--xsl NAME or a path):")
         for name, path in shipped_stylesheets().items():
             print(f"  {name:<14} {path}")

@@ -100,6 +100,10 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                                     doc="pull of the magnetic planes once on")
     calm_time = zora.Property("float", 4.0, unit="s", min=0.0, max=1000.0,
                               doc="settled once the topology did not change for this long")
+    board_depth = zora.Property("float", 0.12, unit="m", min=0.001, max=10.0,
+                                doc="depth of the frames' boards, inwards from the sphere")
+    board_thickness = zora.Property("float", 0.02, unit="m", min=0.001, max=1.0,
+                                    doc="thickness of the frames' boards")
     regularity_weight = zora.Property("float", 0.5, min=0.0, max=10.0,
                                       doc="how much a split prefers cuts that leave nodes "
                                           "with four faces over cuts across the pull")

@@ -7,16 +7,21 @@ import os
 import ezdxf
 
 from zora.io.atomic import atomic_path
-from zora.io.geometry import extract
+from zora.io.geometry import Layer, extract
 from zora.model import Model
 
 
 def write_dxf(model: Model, path: str | os.PathLike[str]) -> None:
     """Write the model's geometry as a DXF R2010 drawing in metres."""
+    write_dxf_layers(extract(model), path)
+
+
+def write_dxf_layers(layers: list[Layer], path: str | os.PathLike[str]) -> None:
+    """Write layers of geometry as a DXF R2010 drawing in metres, one DXF layer each."""
     doc = ezdxf.new("R2010")
     doc.units = ezdxf.units.M
     msp = doc.modelspace()
-    for layer in extract(model):
+    for layer in layers:
         doc.layers.add(layer.name)
         attribs = {"layer": layer.name}
         for point in layer.point_array().tolist():

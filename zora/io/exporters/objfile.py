@@ -5,15 +5,20 @@ from __future__ import annotations
 import os
 
 from zora.io.atomic import write_text_atomic
-from zora.io.geometry import extract
+from zora.io.geometry import Layer, extract
 from zora.model import Model
 
 
 def write_obj(model: Model, path: str | os.PathLike[str]) -> None:
     """Points as vertices, relations as ``l`` lines, meshes as ``f`` faces (1-based)."""
-    lines = [f"# zora model {model.name}, units: metres"]
+    write_obj_layers(extract(model), path, f"zora model {model.name}")
+
+
+def write_obj_layers(layers: list[Layer], path: str | os.PathLike[str], title: str) -> None:
+    """Write layers of geometry as OBJ, one group per layer."""
+    lines = [f"# {title}, units: metres"]
     base = 0
-    for layer in extract(model):
+    for layer in layers:
         lines.append(f"g {layer.name}")
         points = layer.point_array()
         for x, y, z in points.tolist():

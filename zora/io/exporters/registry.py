@@ -39,7 +39,10 @@ def register_exporter(name: str, write: Writer, description: str,
 
 def formats() -> dict[str, str]:
     """Format name -> description of its generic exporter."""
+    from zora.core.registry import registered
+
     _load_builtin()
+    registered()  # the shipped applications register their formats on import
     out = {}
     for name, entries in sorted(_EXPORTERS.items()):
         generic = [e.description for e in entries if e.applies is None]
@@ -51,6 +54,11 @@ def exporter_for(name: str, model: Model) -> Exporter:
     """The exporter to use for ``name`` on ``model``; ``KeyError`` if the format is unknown."""
     _load_builtin()
     entries = _EXPORTERS.get(name)
+    if not entries:
+        from zora.core.registry import registered
+
+        registered()  # the shipped applications register their formats on import
+        entries = _EXPORTERS.get(name)
     if not entries:
         raise KeyError(f"unknown export format {name!r}; formats: {', '.join(formats())}")
     for entry in reversed(entries):  # the most specific that applies, newest first

@@ -7,15 +7,20 @@ import os
 import rhino3dm
 
 from zora.io.atomic import atomic_path
-from zora.io.geometry import extract
+from zora.io.geometry import Layer, extract
 from zora.model import Model
 
 
 def write_3dm(model: Model, path: str | os.PathLike[str]) -> None:
     """Write the model's geometry as a Rhino 8 file in metres."""
+    write_3dm_layers(extract(model), path)
+
+
+def write_3dm_layers(layers: list[Layer], path: str | os.PathLike[str]) -> None:
+    """Write layers of geometry as a Rhino 8 file in metres, one Rhino layer each."""
     f = rhino3dm.File3dm()
     f.Settings.ModelUnitSystem = rhino3dm.UnitSystem.Meters
-    for layer in extract(model):
+    for layer in layers:
         rl = rhino3dm.Layer()
         rl.Name = layer.name
         index = f.Layers.Add(rl)
