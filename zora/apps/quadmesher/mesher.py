@@ -28,6 +28,15 @@ from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
 from zora.physics.world import State, World
 
 
+def positions_in(base: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """Where each of ``ids`` stands in the id array ``base`` (every id must be in it)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    if ids.size == 0:
+        return ids.copy()
+    order = np.argsort(base, kind="stable")
+    return order[np.searchsorted(base, ids, sorter=order)]
+
+
 class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
     """Diagonal connections of every quad and the magnetic planes (a per-instance relation)."""
 
@@ -131,10 +140,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         return self._mesh
 
     def array_data(self) -> dict[str, np.ndarray]:
-        index = {int(i): k for k, i in enumerate(self.nodes._ids.tolist())}
-        faces = self.mesh.face_array()
-        return {"faces": np.vectorize(index.__getitem__, otypes=[np.int64])(faces)
-                if faces.size else faces}
+        return {"faces": positions_in(self.nodes._ids, self.mesh.face_array())}
 
     def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
         self._saved_faces = arrays["faces"]
@@ -168,21 +174,17 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             self._face_rows = (key, rows)
         return self._face_rows[1]
 
-    def _index_pairs(self, pairs: np.ndarray) -> np.ndarray:
-        ids = self.nodes._ids
-        order = np.argsort(ids)
-        return order[np.searchsorted(ids, pairs, sorter=order)]
-
     def rebuild_springs(self) -> None:
         """Edges and diagonals from the current topology (after edits)."""
         edges, diagonals = self.find("edges"), self.find("diagonals")
         edges.disconnect(np.arange(len(edges)))
         diagonals.disconnect(np.arange(len(diagonals)))
         mesh = self.mesh
-        edges.connect(self._index_pairs(mesh.edges()), rest_length=self.edge_length)
+        edges.connect(positions_in(self.nodes._ids, mesh.edges()), rest_length=self.edge_length)
         faces = mesh.face_array()
         diag = np.concatenate([faces[:, [0, 2]], faces[:, [1, 3]]])
-        diagonals.connect(self._index_pairs(diag), rest_length=self.edge_length * math.sqrt(2))
+        diagonals.connect(positions_in(self.nodes._ids, diag),
+                          rest_length=self.edge_length * math.sqrt(2))
         self._face_rows = None
 
     # -- rules --------------------------------------------------------------------------------
@@ -248,8 +250,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         edges = mesh.edges()
         er = world.bodies.rows(edges)
         length = np.linalg.norm(pos[er[:, 1]] - pos[er[:, 0]], axis=1)
-        index = {int(i): k for k, i in enumerate(ids.tolist())}
-        ei = np.vectorize(index.__getitem__, otypes=[np.int64])(edges)
+        ei = positions_in(ids, edges)
         total = np.bincount(ei.ravel(), weights=np.repeat(length, 2), minlength=len(ids))
         count = np.bincount(ei.ravel(), minlength=len(ids))
         mean = total / np.maximum(count, 1)
@@ -374,9 +375,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     def mesh_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         """Node positions (V, 3) in metres and quads (F, 4) as indices into them."""
         nodes = self.nodes
-        index = {int(i): k for k, i in enumerate(nodes._ids.tolist())}
-        faces = self.mesh.face_array()
-        return nodes.positions, np.vectorize(index.__getitem__, otypes=[np.int64])(faces)
+        return nodes.positions, positions_in(nodes._ids, self.mesh.face_array())
 
     def metrics(self) -> dict[str, Any]:
         from zora.apps.quadmesher.metrics import measure

@@ -20,7 +20,17 @@ class Habitat(zora.Component, type_name="twister.Habitat"):
     spec = zora.Property("str", "{}", doc="the habitat in the JSON habitat format")
 
     def __init__(self, spec: str = "{}", name: str | None = None, **props: Any) -> None:
+        self._plan: tuple[str, habitats.Habitat] | None = None
         super().__init__(name or "habitat", spec=spec, **props)
+
+    def plan(self) -> habitats.Habitat:
+        """The habitat, parsed from ``spec`` (once per value of ``spec``)."""
+        import json
+
+        spec = self._values["spec"]
+        if self._plan is None or self._plan[0] != spec:
+            self._plan = (spec, habitats.from_dict(json.loads(spec)))
+        return self._plan[1]
 
 
 def _flatten(lines: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
 from typing import Any
 
 import numpy as np
 
-from zora.apps.twister.habitat import from_dict
 from zora.apps.twister.metrics import column_table
 from zora.io.atomic import atomic_path, write_text_atomic
 from zora.io.exporters import register_exporter
@@ -37,7 +35,7 @@ def write_columns_csv(model: Any, path: str | os.PathLike[str]) -> None:
 
 
 def _plan(model: Any):
-    return from_dict(json.loads(model.find("habitat").spec))
+    return model.find("habitat").plan()
 
 
 def _circle(centre: np.ndarray, radius: float, z: float, n: int = 48) -> np.ndarray:

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from zora.apps.twister.habitat import from_dict
 from zora.physics.repellers import nearest_on_segments
 
 COVERING_DENSITY = 1.2092  # thinnest covering of the plane by equal circles (Kershner)
@@ -24,6 +22,16 @@ def _distance_to_lines(points: np.ndarray, lines: list[np.ndarray],
         d, _ = nearest_on_segments(points, pts[:-1], pts[1:])
         out[:, k] = d.min(axis=1)
     return out
+
+
+def circles_over(points: np.ndarray, centres: np.ndarray, radii: np.ndarray,
+                 k: int) -> tuple[np.ndarray, np.ndarray]:
+    """For plan points (N, 2): the indices (N, k) of the k nearest circle centres, nearest
+    first, and whether each point lies inside each of those circles (N, k)."""
+    k = min(k, len(centres))
+    dist, idx = cKDTree(centres).query(points, k=k)
+    dist, idx = dist.reshape(len(points), k), idx.reshape(len(points), k)
+    return idx, dist <= radii[idx]
 
 
 def column_table(model: Any) -> dict[str, np.ndarray]:
@@ -43,7 +51,7 @@ def column_table(model: Any) -> dict[str, np.ndarray]:
 
 def measure(model: Any, spacing: float = 0.25) -> dict[str, Any]:
     """The metrics of the current state (zero violations and >= 98 % carried are the aims)."""
-    habitat = from_dict(json.loads(model.find("habitat").spec))
+    habitat = model.find("habitat").plan()
     swarm = model.find("swarm")
     t = column_table(model)
     n = len(t["id"])
@@ -70,10 +78,8 @@ def measure(model: Any, spacing: float = 0.25) -> dict[str, Any]:
     samples = habitat.sample(spacing)
     carried = 0.0
     if n and len(samples):
-        k = min(12, n)
-        dist, idx = cKDTree(top).query(samples, k=k)
-        dist, idx = dist.reshape(len(samples), k), idx.reshape(len(samples), k)
-        carried = float(np.any(dist <= t["bearing_radius"][idx], axis=1).mean())
+        _, inside = circles_over(samples, top, t["bearing_radius"], 12)
+        carried = float(np.any(inside, axis=1).mean())
     area = habitat.area()
     r_max = swarm.bearing_radius_per_diameter * swarm.max_diameter
     bound = COVERING_DENSITY * area / (math.pi * r_max**2)

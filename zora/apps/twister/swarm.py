@@ -226,25 +226,17 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         """Grid points (m) on the slab, ``sample_spacing`` apart (derived from the habitat)."""
         spacing = self._values["sample_spacing"]
         if self._samples is None or self._samples[0] != spacing:
-            import json
-
-            from zora.apps.twister.habitat import from_dict
-
-            plan = from_dict(json.loads(self.model.find("habitat").spec))
-            self._samples = (spacing, plan.sample(spacing))
+            self._samples = (spacing, self.model.find("habitat").plan().sample(spacing))
         return self._samples[1]
 
     def _sense(self, cols: list[Column], tops: np.ndarray, d: np.ndarray) -> None:
         """Measure every column's uncovered load (m^2) from the slab samples."""
-        from scipy.spatial import cKDTree
+        from zora.apps.twister.metrics import circles_over
 
         self.set_property("last_sense", self.model.time)
         samples = self.slab_samples()
-        k = min(8, len(cols))
-        dist, idx = cKDTree(tops).query(samples, k=k)
-        dist, idx = dist.reshape(len(samples), k), idx.reshape(len(samples), k)
         radius = self._values["bearing_radius_per_diameter"] * d
-        inside = dist <= radius[idx]
+        idx, inside = circles_over(samples, tops, radius, 8)
         by_others = np.any(inside[:, 1:], axis=1)
         bare = ~inside[:, 0] & ~by_others
         sole = inside[:, 0] & ~by_others
@@ -312,15 +304,12 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def preview(self, ax: Any) -> None:
         """Draw the plan: slab, openings, joints, paths, bearing circles and columns."""
-        import json
-
         from matplotlib.collections import PatchCollection
         from matplotlib.patches import Circle, Polygon
 
-        from zora.apps.twister.habitat import from_dict
         from zora.apps.twister.metrics import column_table
 
-        plan = from_dict(json.loads(self.model.find("habitat").spec))
+        plan = self.model.find("habitat").plan()
         ax.add_patch(Polygon(plan.outline, closed=True, color="#e8e8e8"))
         for opening in plan.openings:
             ax.add_patch(Polygon(opening, closed=True, color="white"))
