@@ -28,6 +28,6 @@ fi
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "zora: installing zora and its dependencies into .venv (first run takes a minute)" >&2
   "$venv/bin/python" -m pip install --quiet --upgrade pip >&2
-  "$venv/bin/python" -m pip install --quiet -e "$root[test]" >&2
+  "$venv/bin/python" -m pip install --quiet -e "$root[view,test]" >&2
   echo "$want" > "$stamp"
 fi

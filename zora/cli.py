@@ -180,6 +180,24 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    from zora.apps.catalog import build_model, parse_overrides
+
+    if importlib.util.find_spec("viser") is None:
+        raise UsageError("the GUI needs the view extra: pip install 'zora-toolbox[view]'")
+    from zora.view import serve
+
+    overrides = parse_overrides(args.set)
+    for option in ("habitat", "scene"):
+        if getattr(args, option):
+            overrides[option] = getattr(args, option)
+    name, model = build_model(args.model, overrides, seed=args.seed)
+    return serve(model, host=args.host, port=args.port, paused=args.paused,
+                 steps_per_frame=args.steps_per_frame, title=name)
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from zora.io import validate_file
 
@@ -316,6 +334,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", metavar="DIR", help="continue the sweep in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("view", help="open a model in the browser GUI (live, editable)")
+    p.add_argument("model", help="anything zora run accepts (name, file.py:function, .xml)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
+    p.add_argument("--paused", action="store_true", help="open paused")
+    p.add_argument("--steps-per-frame", type=int, default=1, metavar="N",
+                   help="simulation steps between two chances for the GUI to act")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a parameter (repeatable)")
+    p.add_argument("--seed", type=int, help="seed of the model's random generator")
+    p.add_argument("--habitat", metavar="PLAN", help="twister: a habitat file (.json or .dxf)")
+    p.add_argument("--scene", metavar="SCENE", help="quadmesher: a scene file (.json)")
+    p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("validate", help="check a saved model file; prints ok or the errors")
     p.add_argument("file")

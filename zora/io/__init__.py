@@ -5,7 +5,8 @@ and the bulk-data protocol (``array_data`` / ``load_array_data``).
 """
 
 from zora.io.errors import FileFormatError
-from zora.io.reader import load, validate_file
+from zora.io.reader import load, loads, validate_file
 from zora.io.writer import FORMAT_VERSION, save, to_bytes
 
-__all__ = ["FORMAT_VERSION", "FileFormatError", "load", "save", "to_bytes", "validate_file"]
+__all__ = ["FORMAT_VERSION", "FileFormatError", "load", "loads", "save", "to_bytes",
+           "validate_file"]

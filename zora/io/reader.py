@@ -28,7 +28,7 @@ from zora.core.component import Component
 from zora.core.group import Group
 from zora.io.codec import DecodeError, decode, decode_array, parse_ref
 from zora.io.errors import FileFormatError
-from zora.io.safexml import parse_file
+from zora.io.safexml import parse_bytes, parse_file
 from zora.io.writer import FORMAT_VERSION
 from zora.model import Model
 
@@ -243,7 +243,15 @@ def load(path: str | os.PathLike[str]) -> Model:
     Raises ``FileFormatError`` (file, line, reason) for anything malformed, hostile,
     of an unknown version or type, out of range, or not finite.
     """
-    tree = parse_file(path)
+    return _read_tree(parse_file(path), path)
+
+
+def loads(data: bytes, source: str = "<memory>") -> Model:
+    """Read a model from the bytes ``to_bytes`` wrote (``source`` names it in messages)."""
+    return _read_tree(parse_bytes(data, source), source)
+
+
+def _read_tree(tree: etree._ElementTree, path: str | os.PathLike[str]) -> Model:
     problems = check_document(tree, path)
     if problems:
         raise problems[0]

@@ -129,6 +129,24 @@ class World:
                 else:
                     table.remove(mine)
 
+    def hold(self, ids: np.ndarray, positions: np.ndarray) -> None:
+        """Hold bodies at ``positions`` (m): forces stop moving them until ``release``.
+
+        Used for dragging; unlike ``fixed`` it is not a property and is never saved.
+        """
+        b = self.bodies
+        rows = b.rows(np.asarray(ids, dtype=np.int64))
+        b.col("flags")[rows] |= HELD
+        b.col("pos")[rows] = positions
+        b.col("vel")[rows] = 0.0
+
+    def release(self, ids: np.ndarray) -> None:
+        """Let held bodies move again (ids no longer alive are ignored)."""
+        b = self.bodies
+        ids = np.asarray(ids, dtype=np.int64)
+        rows = b.rows(ids[b.alive(ids)])
+        b.col("flags")[rows] &= ~HELD
+
     def fields_changed(self) -> None:
         """A linear field's parameters changed: rebuild the field arrays before the next step."""
         self._fields_dirty = True

@@ -84,6 +84,8 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
 class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     """The mesh agent: its topology (saved as node-index quads) and its rules."""
 
+    renderer = "zora.apps.quadmesher.view:MeshQualityRenderer"  # how zora view draws it
+
     radius = zora.Property("float", 1.0, unit="m", min=0.01, max=100.0,
                            doc="current sphere radius")
     target_radius = zora.Property("float", 2.0, unit="m", min=0.01, max=100.0,

@@ -17,6 +17,8 @@ from zora.physics.repellers import LineRepeller, PairRepeller
 class Habitat(zora.Component, type_name="twister.Habitat"):
     """The habitat the swarm lives in, kept in the model (and its files) as JSON."""
 
+    renderer = "zora.apps.twister.view:HabitatRenderer"  # how zora view draws it
+
     spec = zora.Property("str", "{}", doc="the habitat in the JSON habitat format")
 
     def __init__(self, spec: str = "{}", name: str | None = None, **props: Any) -> None:

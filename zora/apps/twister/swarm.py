@@ -77,6 +77,8 @@ class Column(zora.Group, type_name="twister.Column"):
 class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     """The population of columns and the rules they live by (see the module docstring)."""
 
+    renderer = "zora.apps.twister.view:SwarmRenderer"  # how zora view draws it
+
     min_diameter = zora.Property("float", 0.25, unit="m", min=0.05, max=5.0,
                                  doc="smallest column")
     max_diameter = zora.Property("float", 0.6, unit="m", min=0.05, max=5.0,

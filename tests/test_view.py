@@ -1,0 +1,286 @@
+"""The GUI's model side, without a browser: the generated editor, the session, renderers,
+picking and dragging through the viewer's own handlers."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import zora
+from zora.apps.catalog import build_model
+from zora.io import load, save
+from zora.physics.world import HELD
+from zora.view import editor
+from zora.view.session import Session
+
+
+class Louvre(zora.Component, type_name="tests.Louvre"):
+    """A user's component class: the editor must offer exactly these properties."""
+
+    angle = zora.Property("float", 15.0, unit="deg", min=-80.0, max=80.0, doc="blade angle")
+    blades = zora.Property("int", 12, min=1, max=200, doc="number of blades")
+    open = zora.Property("bool", True, doc="whether it is open")
+    finish = zora.Property("choice", "oak", choices=("oak", "larch", "steel"))
+    axis = zora.Property("vec3", (0.0, 0.0, 1.0), unit="m", min=-1.0, max=1.0)
+    note = zora.Property("str", "", doc="free text")
+    load = zora.Property("float", 0.0, unit="N", readonly=True, saved=False)
+
+
+def net(rows: int = 6) -> zora.Model:
+    m = zora.Model(dt=5e-3, seed=3)
+    ii, jj = np.meshgrid(np.arange(rows), np.arange(rows), indexing="ij")
+    P = np.stack([jj.ravel() * 0.5, ii.ravel() * 0.5, np.zeros(rows * rows)], axis=1)
+    g = m.add(zora.ParticleGroup("net", positions=P))
+    g[0].fixed = True
+    g[rows - 1].fixed = True
+    idx = np.arange(rows * rows).reshape(rows, rows)
+    E = np.concatenate([np.stack([idx[:, :-1].ravel(), idx[:, 1:].ravel()], 1),
+                        np.stack([idx[:-1].ravel(), idx[1:].ravel()], 1)])
+    m.add(zora.SpringGroup("edges", g, pairs=E, stiffness=80.0, damping=0.5,
+                           rest_length=0.5))
+    m.add(zora.Gravity(g, acceleration=(0, 0, -9.81)))
+    return m
+
+
+def test_editor_offers_exactly_the_properties_of_a_user_class():
+    louvre = Louvre(name="louvre")
+    rows = {f.name: f for f in editor.fields(louvre)}
+    assert list(rows) == ["name", "angle", "blades", "open", "finish", "axis", "note", "load"]
+    assert rows["angle"].widget == "number"
+    assert (rows["angle"].min, rows["angle"].max, rows["angle"].unit) == (-80.0, 80.0, "deg")
+    assert rows["angle"].label == "angle [deg]" and rows["angle"].doc == "blade angle"
+    assert rows["angle"].step == pytest.approx(0.1)
+    assert rows["blades"].widget == "integer" and rows["blades"].step == 1
+    assert (rows["blades"].min, rows["blades"].max) == (1, 200)
+    assert rows["open"].widget == "checkbox" and rows["open"].value is True
+    assert rows["finish"].widget == "dropdown"
+    assert rows["finish"].choices == ("oak", "larch", "steel")
+    assert rows["axis"].widget == "vector3" and rows["axis"].value == (0.0, 0.0, 1.0)
+    assert rows["load"].readonly and not rows["angle"].readonly
+
+
+def test_an_edit_reaches_the_model_through_the_same_validation():
+    m = zora.Model()
+    louvre = m.add(Louvre(name="louvre"))
+    session = Session(m, paused=True)
+    assert session.edit(louvre, "angle", 30.0) is None
+    assert louvre.angle == 30.0
+    error = session.edit(louvre, "angle", 95.0)
+    assert error == "Louvre 'model/louvre'.angle: 95.0 is above the maximum 80.0 deg"
+    assert louvre.angle == 30.0  # a refused value changes nothing
+    assert session.edit(louvre, "finish", "teak").startswith("Louvre 'model/louvre'.finish:")
+    assert session.edit(louvre, "load", 3.0) == \
+        "Louvre 'model/louvre': property 'load' is read-only"
+    axis = editor.parse(louvre.property_meta("axis"), (0.0, 0.6, 0.8))
+    assert session.edit(louvre, "axis", axis) is None
+    np.testing.assert_array_equal(louvre.axis, [0.0, 0.6, 0.8])
+
+
+def test_viewing_does_not_change_what_the_simulation_computes():
+    """Frames are read while the session steps; the result is bit for bit a headless run."""
+    from zora.view.viewer import Viewer
+
+    headless = net()
+    headless.run(400)
+    viewed = net()
+    session = Session(viewed, paused=True, steps_per_frame=7)
+    viewer = Viewer(session, port=0, fps=200)
+    try:
+        session.start()
+        session.play()
+        while session.steps_taken < 300:
+            time.sleep(0.01)
+        session.pause()
+        session.step(400 - session.steps_taken)
+        assert viewer.frames > 3
+    finally:
+        session.close()
+        viewer.close()
+    assert viewed.step_count == 400
+    np.testing.assert_array_equal(viewed.find("net").positions,
+                                  headless.find("net").positions)
+
+
+def test_held_bodies_stay_at_the_pointer_and_move_again_after_release(tmp_path):
+    m = net()
+    session = Session(m, paused=True)
+    group = m.find("net")
+    i = 14
+    target = np.array([1.0, 1.2, 0.7])
+    session.hold([group[i].id], target)
+    session.step(200)
+    np.testing.assert_array_equal(group.positions[i], target)
+    assert group.positions[i + 1, 2] < 0.7  # the rest of the net reacts around it
+    save(m, tmp_path / "held.xml")
+    session.release()
+    assert session.held == []
+    session.step(50)
+    assert group.positions[i, 2] < target[2]  # it falls again
+    again = load(tmp_path / "held.xml")
+    assert not (again.world.bodies.col("flags") & HELD).any()  # holding is never saved
+
+
+def test_reset_goes_back_to_the_first_state_exactly():
+    m = net()
+    first = m.find("net").positions.copy()
+    session = Session(m, paused=True)
+    session.step(100)
+    session.reset()
+    assert session.model is not m and session.model.step_count == 0
+    np.testing.assert_array_equal(session.model.find("net").positions, first)
+    session.step(100)
+    m2 = net()
+    m2.run(100)
+    np.testing.assert_array_equal(session.model.find("net").positions,
+                                  m2.find("net").positions)
+
+
+def test_divergence_pauses_with_the_message():
+    m = zora.Model(dt=1.0)
+    a = m.add(zora.Particle(position=(0, 0, 0), fixed=True))
+    b = m.add(zora.Particle(position=(2, 0, 0)))
+    m.add(zora.Spring(a, b, stiffness=1e9, rest_length=1.0))
+    session = Session(m, paused=True)
+    assert not session.step(200)
+    assert not session.playing
+    assert session.error.startswith("step ") and "non-finite" in session.error
+
+
+def test_metrics_history_keeps_application_figures():
+    _, m = build_model("quadmesher")
+    session = Session(m, paused=True)
+    session.step(5)
+    assert {"kinetic_energy_J", "faces", "irregular_nodes", "time_s"} <= set(
+        session.history.columns)
+    assert len(session.history.series("faces")) == len(session.history.series("time_s"))
+
+
+def renderers_of(model):
+    from zora.view import renderers
+
+    class Scene:  # stands in for viser's scene API: records what is added
+        def __getattr__(self, name):
+            return lambda *a, **k: None
+
+    return renderers.build(model, Scene(), renderers.mark_size(model))
+
+
+def test_default_renderers_cover_the_toolbox_classes():
+    from zora.view import renderers as r
+
+    m = net()
+    m.add(zora.Block(position=(0, 0, 2), size=(0.5, 0.5, 0.5)))
+    m.add(zora.Plane(position=(0, 0, -3), size=(5, 5, 0), fixed=True))
+    loose = m.add(zora.Group("loose"))
+    p = loose.add(zora.Particle(position=(3, 3, 3)))
+    q = loose.add(zora.Particle(position=(4, 3, 3)))
+    loose.add(zora.Spring(p, q, stiffness=1.0))
+    kinds = [type(x).__name__ for x in renderers_of(m)]
+    assert kinds == ["ParticlesRenderer", "SpringsRenderer", "RigidBodyRenderer",
+                     "RigidBodyRenderer", "MemberBodiesRenderer", "MemberRelationsRenderer"]
+    rs = renderers_of(m)
+    particles = rs[0]
+    assert particles.pick(7) is not None and particles.pick(7).path == m.find("net")[7].path
+    ids, pos, _flags = particles.read()
+    np.testing.assert_array_equal(pos, m.find("net").positions)
+    particles._ids = ids
+    assert particles.drag_bodies(7).tolist() == [m.find("net")[7].id]
+    springs = rs[1].read()
+    assert springs.shape == (len(m.find("edges")), 2, 3)
+    assert rs[5].read().shape == (1, 2, 3)
+    assert rs[4].pick(1).position.tolist() == [4.0, 3.0, 3.0]
+    assert r.triangles([(0, 1, 2, 3)]).tolist() == [[0, 1, 2], [0, 2, 3]]
+
+
+def test_applications_draw_with_their_own_renderers():
+    _, twister = build_model("twister")
+    kinds = [type(x).__name__ for x in renderers_of(twister)]
+    assert kinds[:2] == ["HabitatRenderer", "SwarmRenderer"]
+    swarm = renderers_of(twister)[1]
+    cols, _table, _ = swarm.read()
+    swarm._cols = cols
+    assert swarm.pick(3) is cols[3]
+    assert swarm.drag_bodies(3).tolist() == [cols[3].foot.id, cols[3].top.id]
+    _, mesher = build_model("quadmesher")
+    kinds = [type(x).__name__ for x in renderers_of(mesher)]
+    assert kinds == ["MeshQualityRenderer"]
+
+
+def test_quad_quality_bands_measure_corner_angles():
+    from zora.apps.quadmesher.view import angle_deviation
+
+    square = np.array([[[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]], dtype=float)
+    rhomb = np.array([[[0, 0, 0], [1, 0, 0], [1.5, 0.866, 0], [0.5, 0.866, 0]]])
+    assert angle_deviation(square)[0] == pytest.approx(0.0, abs=1e-9)
+    assert angle_deviation(rhomb)[0] == pytest.approx(30.0, abs=0.01)
+
+
+def test_dragging_through_the_viewer_holds_and_releases():
+    from zora.view.viewer import Viewer
+
+    m = net()
+    session = Session(m, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        particles = viewer.renderers[0]
+        viewer.frame()
+        group = m.find("net")
+        start = group.positions[20].copy()
+        grab = start + np.array([0.01, 0.0, 0.0])
+        viewer.drag(particles, "start", 20, grab, grab, (0, -5, 5))
+        assert viewer.selected.path == group[20].path
+        viewer.drag(particles, "update", 20, grab, (*grab, 0.4, 0.0, 0.3), (0, -5, 5))
+        np.testing.assert_allclose(group.positions[20], (*start, 0.4, 0.0, 0.3))
+        assert session.held == [group[20].id]
+        viewer.drag(particles, "end", 20, grab, grab, (0, -5, 5))
+        assert session.held == []
+    finally:
+        viewer.close()
+
+
+def test_columns_are_dragged_on_the_ground():
+    from zora.view.viewer import Viewer, _on_level
+
+    np.testing.assert_allclose(_on_level(np.array([0.0, 0, 10]), np.array([1.0, 0, 5]), 0.0),
+                               [2.0, 0.0, 0.0])
+    _, m = build_model("twister")
+    session = Session(m, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        swarm = next(r for r in viewer.renderers if type(r).__name__ == "SwarmRenderer")
+        col = swarm.pick(0)
+        foot = np.asarray(col.foot.position)
+        top = np.asarray(col.top.position)
+        camera = (*foot, 0.0, -10.0, 10.0)
+        viewer.drag(swarm, "start", 0, foot, foot, camera)
+        pointer = camera + 0.98 * ((*foot, 1.0, 0.0, 0.0) - camera)  # on the ray to foot+1 m x
+        viewer.drag(swarm, "update", 0, foot, pointer, camera)
+        np.testing.assert_allclose(np.asarray(col.foot.position), (*foot, 1.0, 0.0, 0.0),
+                                   atol=1e-9)
+        np.testing.assert_allclose(np.asarray(col.top.position), (*top, 1.0, 0.0, 0.0),
+                                   atol=1e-9)
+        viewer.drag(swarm, "end", 0, foot, pointer, camera)
+        assert session.held == []
+    finally:
+        viewer.close()
+
+
+def test_headless_runs_never_import_the_gui():
+    code = ("import sys, zora; from zora.apps.catalog import build_model; "
+            "_, m = build_model('twister'); m.run(3); from zora.io import to_bytes; "
+            "to_bytes(m); print(any(k.split('.')[0] == 'viser' or k.startswith('zora.view') "
+            "for k in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_view_command_rejects_bad_input_in_one_line():
+    from zora.cli import main
+
+    assert main(["view", "no-such-model", "--port", "0"]) == 2
+    assert main(["view", "hanging-net", "--set", "rows=-3", "--port", "0"]) == 2

@@ -1,0 +1,210 @@
+"""The GUI in a real browser: Playwright drives Debian's chromium with software WebGL.
+
+Assertions are on the model's state and on the client's three.js scene (read through
+three.js's devtools hook), never on pixel timing. Screenshots of each application go to
+``test-artifacts/``.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from zora.apps.catalog import build_model
+from zora.physics.rotation import rotate
+from zora.view.session import Session
+from zora.view.viewer import Viewer
+
+CHROMIUM = os.environ.get("ZORA_CHROMIUM", "/usr/bin/chromium")
+ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-sandbox",
+        "--disable-background-networking", "--disable-component-update",
+        "--disable-default-apps", "--no-first-run"]
+W, H = 1280, 800
+ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
+
+# three.js announces every Scene it creates to __THREE_DEVTOOLS__; keep them for the tests
+HOOK = """
+window.__zoraScenes = [];
+window.__THREE_DEVTOOLS__ = new EventTarget();
+window.__THREE_DEVTOOLS__.addEventListener('observe', e => {
+  if (e.detail && e.detail.isScene) window.__zoraScenes.push(e.detail);
+});
+"""
+
+SCENE_OBJECTS = """() => {
+  const out = [];
+  for (const s of window.__zoraScenes) s.traverse(o => {
+    if (!o.visible) return;
+    if (o.isInstancedMesh) out.push(['instances', o._instancesCount ?? o.count]);
+    else if (o.type === 'LineSegments2')
+      out.push(['segments', o.geometry.attributes.instanceStart.count]);
+    else if (o.isMesh && o.geometry && o.geometry.index)
+      out.push(['triangles', o.geometry.index.count / 3,
+                o.geometry.attributes.position.count]);
+  });
+  return out;
+}"""
+
+
+@pytest.fixture(scope="module")
+def browser():
+    playwright = pytest.importorskip("playwright.sync_api")
+    if not Path(CHROMIUM).exists():
+        pytest.fail(f"{CHROMIUM} is missing: ./test.sh installs it (scripts/browser.sh)")
+    with playwright.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def open_view(browser):
+    opened: list[tuple[Session, Viewer]] = []
+    pages = []
+
+    def open_(model, paused: bool = True, steps_per_frame: int = 1):
+        session = Session(model, paused=paused, steps_per_frame=steps_per_frame)
+        viewer = Viewer(session, port=0)
+        session.start()
+        opened.append((session, viewer))
+        page = browser.new_page(viewport={"width": W, "height": H})
+        page.add_init_script(HOOK)
+        page.goto(viewer.url)
+        page.wait_for_selector("canvas", timeout=60_000)
+        pages.append(page)
+        wait_for(lambda: viewer.server.get_clients(), "the browser to connect")
+        return session, viewer, page
+
+    yield open_
+    for page in pages:
+        page.close()
+    for session, viewer in opened:
+        session.close()
+        viewer.close()
+
+
+def wait_for(condition: Callable[[], object], what: str, timeout: float = 60.0) -> object:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def scene_objects(page) -> list[tuple]:
+    """What the client's three.js scene holds: (kind, count[, vertices]) per object."""
+    return [tuple(x) for x in page.evaluate(SCENE_OBJECTS)]
+
+
+def project(viewer: Viewer, point: np.ndarray) -> tuple[float, float]:
+    """Pixel coordinates of a world point (m) in the page, from the client's camera."""
+    cam = next(iter(viewer.server.get_clients().values())).camera
+    q = np.asarray(cam.wxyz, dtype=float) * np.array([1.0, -1.0, -1.0, -1.0])
+    x, y, z = rotate(q, np.asarray(point, dtype=float) - np.asarray(cam.position))
+    f = (H / 2) / np.tan(cam.fov / 2)
+    return W / 2 + f * x / z, H / 2 + f * y / z
+
+
+def shoot(page, name: str) -> None:
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
+    time.sleep(0.5)  # (that hides viser's notice that WebGL runs in software)
+    page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
+
+
+def test_page_loads_with_webgl_and_the_model_in_the_scene(open_view):
+    _, model = build_model("hanging-net")
+    _session, _viewer, page = open_view(model)
+    webgl = page.evaluate("""() => [...document.querySelectorAll('canvas')].some(c =>
+        c.width > 0 && (c.getContext('webgl2') || c.getContext('webgl')) !== null)""")
+    assert webgl
+    particles = len(model.find("net"))
+    springs = len(model.find("edges"))
+    want = {("instances", particles), ("segments", springs)}
+    wait_for(lambda: want <= set(scene_objects(page)), "the net in the client's scene")
+    assert page.get_by_text("net · ParticleGroup · 400").count() == 1
+
+
+def test_a_property_changed_in_the_page_reaches_the_model(open_view):
+    _, model = build_model("hanging-net")
+    _session, _viewer, page = open_view(model)
+    drag = model.find("drag")
+    page.get_by_role("button", name="drag · ViscousDrag").click()
+    field = page.get_by_label("coefficient [N s/m]")
+    wait_for(lambda: field.count() == 1, "the property editor")
+    field.fill("2.5")
+    field.press("Enter")
+    wait_for(lambda: drag.coefficient == 2.5, "the edit to reach the model")
+    field.fill("-4")  # below the minimum: refused with the reason, nothing changes
+    field.press("Enter")
+    wait_for(lambda: page.get_by_text("Not changed").count() == 1, "the refusal")
+    assert drag.coefficient == 2.5
+    assert page.get_by_text("is below the minimum").count() == 1
+    wait_for(lambda: field.input_value() == "2.5", "the field to show the model's value")
+
+
+def test_dragging_a_particle_moves_it_in_the_model(open_view):
+    _, model = build_model("hanging-net")
+    session, viewer, page = open_view(model, paused=True)
+    net = model.find("net")
+    wait_for(lambda: ("instances", len(net)) in scene_objects(page), "the particles")
+    initial = np.asarray(viewer.server.initial_camera.position)
+    wait_for(lambda: np.allclose(next(iter(viewer.server.get_clients().values())).camera.position,
+                                 initial, atol=1e-3), "the client to report its camera")
+    time.sleep(1.0)  # the drag bindings follow the objects
+    i = 10 * 20 + 10
+    start = net.positions[i].copy()
+    u, v = project(viewer, start)
+    page.mouse.move(u, v)
+    page.mouse.down()
+    for k in range(1, 11):
+        page.mouse.move(u + 10 * k, v, steps=2)
+        time.sleep(0.05)
+    wait_for(lambda: session.held == [net[i].id], "the particle to be held")
+    session.play()  # the simulation runs while the particle is held at the pointer
+    wait_for(lambda: session.steps_taken > 100, "steps while dragging")
+    held_at = net.positions[i].copy()
+    assert np.linalg.norm(held_at - start) > 0.5  # moved to the pointer, to the right
+    u2, v2 = project(viewer, held_at)
+    assert abs(u2 - (u + 100)) < 15 and abs(v2 - v) < 15
+    neighbour = net.positions[i + 1].copy()
+    time.sleep(0.3)
+    np.testing.assert_array_equal(net.positions[i], held_at)  # held while running
+    page.mouse.up()
+    wait_for(lambda: session.held == [], "the release")
+    assert viewer.selected is not None and viewer.selected.path == net[i].path
+    time.sleep(0.3)
+    assert not np.array_equal(net.positions[i], held_at)  # free again, it moves
+    assert not np.array_equal(net.positions[i + 1], neighbour)
+
+
+@pytest.mark.parametrize("name, steps, objects", [
+    ("twister", 1500, "instances"),
+    ("quadmesher", 1500, "triangles"),
+])
+def test_applications_in_the_gui(open_view, name, steps, objects):
+    _, model = build_model(name)
+    model.run(steps)
+    session, _viewer, page = open_view(model, paused=True, steps_per_frame=5)
+    if name == "twister":
+        count = len(model.find("swarm").column_list()[0])
+        wait_for(lambda: ("instances", count) in scene_objects(page), "one cylinder per column")
+    else:
+        mesher = model.find("mesher")
+        quads, nodes = len(mesher.mesh.face_array()), len(mesher.nodes)
+        wait_for(lambda: sum(o[1] for o in scene_objects(page)
+                             if o[0] == "triangles" and o[2] == nodes) == 2 * quads,
+                 "two triangles per quad")
+        assert ("instances", nodes) in scene_objects(page)
+    session.play()
+    wait_for(lambda: session.steps_taken > 50, "the simulation to run")
+    time.sleep(2)
+    shoot(page, f"view-{name}")
+    assert (ARTIFACTS / f"view-{name}.png").stat().st_size > 10_000

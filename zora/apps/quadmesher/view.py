@@ -1,0 +1,84 @@
+"""How the QuadMesher looks in ``zora view``: the quads shaded by how far their corners are
+from right angles, the nodes (which can be picked and dragged) and the edges.
+
+Imported only by the GUI (``QuadMesher.renderer`` names it).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from zora.core.component import Component
+from zora.view.renderers import ParticlesRenderer, Renderer, SpringsRenderer, scene_name
+
+# corner-angle deviation bands (degrees) and their colours: good to poor
+BANDS = ((0.0, 5.0, (120, 190, 120)), (5.0, 10.0, (200, 200, 110)),
+         (10.0, 20.0, (230, 150, 80)), (20.0, 180.0, (220, 70, 60)))
+
+
+def angle_deviation(p: np.ndarray) -> np.ndarray:
+    """Per quad (F, 4, 3): the largest deviation of its corner angles from 90 degrees."""
+    prev = np.roll(p, 1, axis=1) - p
+    nxt = np.roll(p, -1, axis=1) - p
+    cos = (prev * nxt).sum(-1) / np.maximum(
+        np.linalg.norm(prev, axis=-1) * np.linalg.norm(nxt, axis=-1), 1e-12)
+    return np.abs(np.degrees(np.arccos(np.clip(cos, -1, 1))) - 90.0).max(axis=1)
+
+
+class MeshQualityRenderer(Renderer):
+    """The quad mesh in four colour bands of corner-angle deviation, with its nodes and
+    edges drawn by the default renderers (so nodes can be dragged)."""
+
+    covers = True
+
+    def __init__(self, component: Component, scene: Any, size: float) -> None:
+        super().__init__(component, scene, size)
+        self.bands: dict[int, Any] = {}
+        self.nodes_renderer = ParticlesRenderer(component.nodes, scene, size)
+        self.edges_renderer = SpringsRenderer(component.find("edges"), scene, size)
+        self.label = f"{component.name} (quad mesh)"
+
+    def read(self) -> Any:
+        pos, quads = self.component.mesh_geometry()
+        return (np.asarray(pos, dtype=np.float32), np.asarray(quads),
+                self.nodes_renderer.read(), self.edges_renderer.read())
+
+    def draw(self, state: Any) -> None:
+        pos, quads, nodes, edges = state
+        self.nodes_renderer.visible = self.edges_renderer.visible = self.visible
+        self.nodes_renderer.draw(nodes)
+        self.edges_renderer.draw(edges)
+        self.handle = self.nodes_renderer.handle  # picking and dragging act on the nodes
+        dev = angle_deviation(pos[quads]) if len(quads) else np.zeros(0)
+        for k, (lo, hi, color) in enumerate(BANDS):
+            mine = quads[(dev >= lo) & (dev < hi)]
+            tris = np.concatenate([mine[:, [0, 1, 2]], mine[:, [0, 2, 3]]]).astype(np.uint32)
+            old = self.bands.get(k)
+            if len(tris) == 0:
+                if old is not None:
+                    old.visible = False
+                continue
+            if old is not None and old.faces.shape == tris.shape and \
+                    np.array_equal(old.faces, tris):
+                old.vertices = pos
+                old.visible = self.visible
+                continue
+            if old is not None:
+                old.remove()
+            self.bands[k] = self.scene.add_mesh_simple(
+                scene_name(self.component, f"/quads{k}"), pos, tris, color=color,
+                side="double", flat_shading=True, visible=self.visible)
+
+    draggable = True
+
+    def nodes(self) -> list[Any]:
+        return [*self.bands.values(), *self.nodes_renderer.nodes(),
+                *self.edges_renderer.nodes()]
+
+    def pick(self, instance: int | None) -> Component | None:
+        return self.nodes_renderer.pick(instance)
+
+    def drag_bodies(self, instance: int | None) -> np.ndarray | None:
+        return self.nodes_renderer.drag_bodies(instance)

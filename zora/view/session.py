@@ -1,0 +1,221 @@
+"""A model being viewed: it runs in a thread of its own, and every edit lands between steps.
+
+The session owns the model and one lock. The simulation thread takes the lock for a batch
+of ``steps_per_frame`` steps at a time; the GUI takes it to read a frame, apply a property
+edit or hold a dragged body. So what the simulation computes never depends on when frames
+are drawn: the view drops frames, never steps. Nothing here imports the GUI library.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from zora.core.errors import SimulationDiverged
+from zora.io import loads, to_bytes
+from zora.model import Model
+
+Listener = Callable[[str], None]
+
+
+class History:
+    """The model's numeric metrics over time, as columns (a bounded window)."""
+
+    def __init__(self, length: int = 600) -> None:
+        self.length = length
+        self.columns: dict[str, deque[float]] = {}
+
+    def record(self, values: dict[str, Any]) -> None:
+        numeric = {k: float(v) for k, v in values.items()
+                   if isinstance(v, int | float | np.integer | np.floating)
+                   and not isinstance(v, bool | np.bool_) and math.isfinite(float(v))}
+        if "time_s" not in numeric:
+            return
+        for key in numeric.keys() - self.columns.keys():
+            self.columns[key] = deque([math.nan] * len(self), maxlen=self.length)
+        for key, column in self.columns.items():
+            column.append(numeric.get(key, math.nan))
+
+    def __len__(self) -> int:
+        return len(self.columns.get("time_s", ()))
+
+    def series(self, key: str) -> np.ndarray:
+        return np.array(self.columns.get(key, ()), dtype=np.float64)
+
+    def clear(self) -> None:
+        self.columns.clear()
+
+
+class Session:
+    """Runs ``model`` in a background thread and serialises every access to it.
+
+    Args:
+        model: the model to run.
+        paused: start paused (``play()`` starts it).
+        steps_per_frame: steps taken per batch, between two chances for the GUI to act.
+        metrics_every: seconds (wall clock) between two records of the model's metrics.
+    """
+
+    def __init__(self, model: Model, *, paused: bool = False, steps_per_frame: int = 1,
+                 metrics_every: float = 0.25) -> None:
+        self.lock = threading.RLock()
+        self.model = model
+        self.initial = to_bytes(model)
+        self.steps_per_frame = max(1, int(steps_per_frame))
+        self.metrics_every = metrics_every
+        self.history = History()
+        self.error: str | None = None
+        self.steps_taken = 0  # by this session's thread, for speed figures
+        self._playing = threading.Event()
+        self._stop = threading.Event()
+        self._listeners: list[Listener] = []
+        self._held: dict[int, np.ndarray] = {}
+        self._last_metrics = 0.0
+        self._thread: threading.Thread | None = None
+        if not paused:
+            self._playing.set()
+        self.record_metrics()
+
+    # -- listeners ----------------------------------------------------------------------------
+
+    def listen(self, listener: Listener) -> None:
+        """Call ``listener(event)`` on "reset", "paused", "playing", "error" and "step"."""
+        self._listeners.append(listener)
+
+    def _emit(self, event: str) -> None:
+        for listener in tuple(self._listeners):
+            listener(event)
+
+    # -- the simulation thread ----------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start the simulation thread (idempotent)."""
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._loop, name="zora-simulation",
+                                            daemon=True)
+            self._thread.start()
+
+    def close(self) -> None:
+        """Stop the simulation thread and wait for it."""
+        self._stop.set()
+        self._playing.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+            self._thread = None
+
+    def _loop(self) -> None:
+        while not self._stop.is_set():
+            if not self._playing.wait(timeout=0.2):
+                continue
+            if self._stop.is_set():
+                break
+            self._advance(self.steps_per_frame)
+            time.sleep(0)  # let the GUI threads take the lock between batches
+
+    def _advance(self, steps: int) -> bool:
+        with self.lock:
+            model = self.model
+            try:
+                for _ in range(steps):
+                    model.step()
+                    self.steps_taken += 1
+            except SimulationDiverged as exc:
+                self.error = str(exc)
+                self._playing.clear()
+                self._emit("error")
+                return False
+            now = time.perf_counter()
+            if now - self._last_metrics >= self.metrics_every:
+                self.record_metrics()
+        return True
+
+    def record_metrics(self) -> None:
+        """Append the model's current metrics to the history."""
+        with self.lock:
+            self.history.record(self.model.metrics())
+            self._last_metrics = time.perf_counter()
+
+    # -- run controls -------------------------------------------------------------------------
+
+    @property
+    def playing(self) -> bool:
+        return self._playing.is_set() and not self._stop.is_set()
+
+    def play(self) -> None:
+        self.error = None
+        self._playing.set()
+        self._emit("playing")
+
+    def pause(self) -> None:
+        self._playing.clear()
+        with self.lock:  # returns once the batch in progress is done
+            self.record_metrics()
+        self._emit("paused")
+
+    def step(self, steps: int = 1) -> bool:
+        """Pause, then take ``steps`` steps; false if the model diverged."""
+        if self.playing:
+            self.pause()
+        ok = self._advance(steps)
+        self.record_metrics()
+        self._emit("step")
+        return ok
+
+    def reset(self) -> None:
+        """Pause and go back to the state the session started with."""
+        self.pause()
+        with self.lock:
+            self.model = loads(self.initial, "<initial state>")
+            self._held.clear()
+            self.error = None
+            self.history.clear()
+            self.record_metrics()
+        self._emit("reset")
+
+    # -- edits --------------------------------------------------------------------------------
+
+    def edit(self, component: Any, name: str, value: Any) -> str | None:
+        """Set ``component.name = value`` between steps; the error's text, or ``None``."""
+        with self.lock:
+            prop = component.property_meta(name)
+            if prop.readonly:
+                return f"{component.label}: property {name!r} is read-only"
+            try:
+                setattr(component, name, value)
+            except (ValueError, TypeError, AttributeError) as exc:
+                return str(exc)
+        return None
+
+    def hold(self, body_ids: Any, positions: Any) -> None:
+        """Hold bodies at ``positions`` (m) until ``release`` (dragging)."""
+        ids = np.atleast_1d(np.asarray(body_ids, dtype=np.int64))
+        pos = np.asarray(positions, dtype=np.float64).reshape(len(ids), 3)
+        if not np.all(np.isfinite(pos)):
+            return
+        with self.lock:
+            world = self.model.world
+            alive = world.bodies.alive(ids)
+            if alive.any():
+                world.hold(ids[alive], pos[alive])
+                for i, p in zip(ids[alive].tolist(), pos[alive], strict=True):
+                    self._held[i] = p
+
+    def release(self, body_ids: Any | None = None) -> None:
+        """Release held bodies (all of them if ``body_ids`` is None)."""
+        with self.lock:
+            ids = (np.array(list(self._held), dtype=np.int64) if body_ids is None
+                   else np.atleast_1d(np.asarray(body_ids, dtype=np.int64)))
+            self.model.world.release(ids)
+            for i in ids.tolist():
+                self._held.pop(i, None)
+
+    @property
+    def held(self) -> list[int]:
+        """Ids of the bodies held now."""
+        return list(self._held)
