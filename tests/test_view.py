@@ -233,8 +233,8 @@ def test_dragging_through_the_viewer_holds_and_releases():
         grab = start + np.array([0.01, 0.0, 0.0])
         viewer.drag(particles, "start", 20, grab, grab, (0, -5, 5))
         assert viewer.selected.path == group[20].path
-        viewer.drag(particles, "update", 20, grab, (*grab, 0.4, 0.0, 0.3), (0, -5, 5))
-        np.testing.assert_allclose(group.positions[20], (*start, 0.4, 0.0, 0.3))
+        viewer.drag(particles, "update", 20, grab, grab + np.array([0.4, 0.0, 0.3]), (0, -5, 5))
+        np.testing.assert_allclose(group.positions[20], start + np.array([0.4, 0.0, 0.3]))
         assert session.held == [group[20].id]
         viewer.drag(particles, "end", 20, grab, grab, (0, -5, 5))
         assert session.held == []
@@ -255,13 +255,14 @@ def test_columns_are_dragged_on_the_ground():
         col = swarm.pick(0)
         foot = np.asarray(col.foot.position)
         top = np.asarray(col.top.position)
-        camera = (*foot, 0.0, -10.0, 10.0)
+        camera = foot + np.array([0.0, -10.0, 10.0])
         viewer.drag(swarm, "start", 0, foot, foot, camera)
-        pointer = camera + 0.98 * ((*foot, 1.0, 0.0, 0.0) - camera)  # on the ray to foot+1 m x
+        east = np.array([1.0, 0.0, 0.0])
+        pointer = camera + 0.98 * (foot + east - camera)  # on the ray to 1 m east of it
         viewer.drag(swarm, "update", 0, foot, pointer, camera)
-        np.testing.assert_allclose(np.asarray(col.foot.position), (*foot, 1.0, 0.0, 0.0),
+        np.testing.assert_allclose(np.asarray(col.foot.position), foot + east,
                                    atol=1e-9)
-        np.testing.assert_allclose(np.asarray(col.top.position), (*top, 1.0, 0.0, 0.0),
+        np.testing.assert_allclose(np.asarray(col.top.position), top + east,
                                    atol=1e-9)
         viewer.drag(swarm, "end", 0, foot, pointer, camera)
         assert session.held == []

@@ -124,6 +124,7 @@ class BatchedBoxes:
         self.size = size
         self.handle: Any = None
         self._count = -1
+        self._sent: dict[str, np.ndarray] = {}
         self.on_create: list[Any] = []
 
     def draw(self, positions: np.ndarray, colors: np.ndarray, scales: np.ndarray | None = None,
@@ -143,13 +144,20 @@ class BatchedBoxes:
                 batched_scales=scales, batched_colors=colors, lod="off", visible=visible,
                 cast_shadow=False, receive_shadow=False)
             self._count = n
+            self._sent = {"batched_scales": np.asarray(scales, dtype=np.float32),
+                          "batched_wxyzs": np.asarray(wxyzs, dtype=np.float32),
+                          "batched_colors": np.asarray(colors, dtype=np.uint8)}
             for callback in self.on_create:
                 callback(self.handle)
             return
         self.handle.batched_positions = pos
-        self.handle.batched_scales = np.asarray(scales, dtype=np.float32)
-        self.handle.batched_wxyzs = np.asarray(wxyzs, dtype=np.float32)
-        self.handle.batched_colors = colors
+        # the rest only when it changed: each assignment is a message to every browser
+        for key, value in (("batched_scales", np.asarray(scales, dtype=np.float32)),
+                           ("batched_wxyzs", np.asarray(wxyzs, dtype=np.float32)),
+                           ("batched_colors", np.asarray(colors, dtype=np.uint8))):
+            if not np.array_equal(self._sent.get(key), value):
+                setattr(self.handle, key, value)
+                self._sent[key] = value
 
 
 def flag_colors(flags: np.ndarray, base: tuple[int, int, int] = PARTICLE) -> np.ndarray:

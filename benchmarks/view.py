@@ -1,0 +1,132 @@
+"""Benchmark: what the GUI costs the simulation, and how often updates reach the browser.
+
+For the hanging net at 100 x 100 and for the QuadMesher pavilion, in the same run:
+
+- baseline: the session's simulation thread with no viewer (headless speed);
+- GUI attached: the same with the viewer sending frames (and, with ``--browser``, a
+  headless chromium connected that renders them; software WebGL shares this machine's
+  cores with the simulation, which a user's GPU would not);
+
+printing steps per second, the ratio to the baseline, frames sent per second and, with a
+browser, updates applied per second in the page (how often the drawn bodies' positions
+change in the client's three.js scene, polled every 5 ms).
+
+    python benchmarks/view.py [--seconds 10] [--browser]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from zora.apps.catalog import build_model
+from zora.view.session import Session
+
+CHROMIUM = "/usr/bin/chromium"
+# counts, in the page, how often the batched marks of the model's bodies change
+COUNTER = """
+window.__zoraScenes = []; window.__zoraUpdates = 0;
+window.__THREE_DEVTOOLS__ = new EventTarget();
+window.__THREE_DEVTOOLS__.addEventListener('observe', e => {
+  if (e.detail && e.detail.isScene) window.__zoraScenes.push(e.detail); });
+let last = null;
+setInterval(() => {
+  let sum = 0;
+  for (const s of window.__zoraScenes) s.traverse(o => {
+    if (o.isInstancedMesh && (o._instancesCount ?? o.count) === window.__zoraBodies) {
+      const t = o.matricesTexture;  // three.ez InstancedMesh2 keeps matrices in a texture
+      const m = t && t.image && t.image.data ? t.image.data : o.instanceMatrix.array;
+      for (let i = 14; i < m.length; i += 16 * 37) sum += m[i];  // z of every 37th
+    }
+  });
+  if (last !== null && sum !== last) window.__zoraUpdates += 1;
+  last = sum;
+}, 5);
+window.__zoraPaints = 0;
+const paint = () => { window.__zoraPaints += 1; requestAnimationFrame(paint); };
+requestAnimationFrame(paint);
+"""
+ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-sandbox",
+        "--disable-background-networking"]
+
+
+def speed(session: Session, seconds: float) -> float:
+    """Steps per second the session's thread reaches over ``seconds``."""
+    session.play()
+    time.sleep(1.0)  # settle into the loop
+    n0, t0 = session.steps_taken, time.perf_counter()
+    time.sleep(seconds)
+    rate = (session.steps_taken - n0) / (time.perf_counter() - t0)
+    session.pause()
+    return rate
+
+
+def marked_bodies(model) -> int:
+    """How many bodies the largest batch of marks draws (the net's or the mesh's nodes)."""
+    from zora.physics.bodies import ParticleGroup
+
+    return max(len(g) for g in model.walk() if isinstance(g, ParticleGroup))
+
+
+def measure(spec: str, overrides: dict[str, str], warm: int, seconds: float,
+            browser: bool, steps_per_frame: int) -> None:
+    from zora.view.viewer import Viewer
+
+    _, model = build_model(spec, overrides)
+    model.run(warm)  # compile the kernels and get past the start
+    session = Session(model, paused=True, steps_per_frame=steps_per_frame)
+    session.start()
+    headless = speed(session, seconds)
+    viewer = Viewer(session, port=0)
+    received = [0]
+    pw = page = chrome = None
+    try:
+        if browser:
+            from playwright.sync_api import sync_playwright
+
+            pw = sync_playwright().start()
+            chrome = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            page = chrome.new_page(viewport={"width": 1280, "height": 800})
+            page.add_init_script(COUNTER.replace(
+                "window.__zoraBodies", str(marked_bodies(model))))
+            page.goto(viewer.url)
+            page.wait_for_selector("canvas", timeout=60_000)
+            time.sleep(3)
+        received[0] = page.evaluate("window.__zoraUpdates") if page else 0
+        paints = page.evaluate("window.__zoraPaints") if page else 0
+        f0, t0 = viewer.frames, time.perf_counter()
+        attached = speed(session, seconds)
+        wall = time.perf_counter() - t0
+        fps = (viewer.frames - f0) / wall
+        ws = (page.evaluate("window.__zoraUpdates") - received[0]) / wall if page else 0.0
+        paints = (page.evaluate("window.__zoraPaints") - paints) / wall if page else 0.0
+        cost = viewer.frame_seconds / max(viewer.frames, 1) * 1000
+    finally:
+        if chrome is not None:
+            chrome.close()
+        if pw is not None:
+            pw.stop()
+        session.close()
+        viewer.close()
+    bodies = model.world.bodies.n
+    extra = (f", browser applied {ws:5.1f} updates/s and painted {paints:5.1f} frames/s"
+             if browser else "")
+    print(f"{spec} {overrides or ''} ({bodies} bodies): headless {headless:7.1f} steps/s, "
+          f"GUI attached {attached:7.1f} steps/s, ratio {attached / headless:.2f} "
+          f"(cost {100 * (1 - attached / headless):4.1f} %); frames sent {fps:5.1f}/s, "
+          f"{cost:5.1f} ms each{extra}", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--browser", action="store_true",
+                        help="connect a headless chromium (software WebGL) as the client")
+    args = parser.parse_args()
+    measure("hanging-net", {"rows": "100", "cols": "100"}, 200, args.seconds, args.browser,
+            steps_per_frame=10)
+    measure("quadmesher", {}, 1500, args.seconds, args.browser, steps_per_frame=5)
+
+
+if __name__ == "__main__":
+    main()
