@@ -285,3 +285,32 @@ def test_view_command_rejects_bad_input_in_one_line():
 
     assert main(["view", "no-such-model", "--port", "0"]) == 2
     assert main(["view", "hanging-net", "--set", "rows=-3", "--port", "0"]) == 2
+
+
+def test_the_panels_follow_the_running_model_and_save_and_export(tmp_path):
+    from zora.view.viewer import Viewer
+
+    m = net()
+    session = Session(m, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        particle = m.find("net")[14]
+        viewer.select(particle)
+        assert set(viewer.properties.widgets) == set(particle.properties())
+        session.step(30)
+        viewer.properties.refresh()
+        np.testing.assert_allclose(viewer.properties.widgets["position"].value,
+                                   particle.position)
+        viewer.run_panel.refresh()
+        assert "step** 30" in viewer.run_panel.status.content
+        message = viewer.files.save(str(tmp_path / "state.xml"))
+        assert message == f"saved {tmp_path / 'state.xml'} (step 30)"
+        np.testing.assert_array_equal(load(tmp_path / "state.xml").find("net").positions,
+                                      m.find("net").positions)
+        assert viewer.files.export("obj", str(tmp_path / "net.obj")).startswith("exported")
+        springs = len(m.find("edges"))
+        assert (tmp_path / "net.obj").read_text().count("\nv ") == 36 + 2 * springs
+        bad = viewer.files.export("obj", str(tmp_path / "missing" / "net.obj"))
+        assert bad.startswith("could not export") and not (tmp_path / "missing").exists()
+    finally:
+        viewer.close()

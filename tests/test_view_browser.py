@@ -208,3 +208,38 @@ def test_applications_in_the_gui(open_view, name, steps, objects):
     time.sleep(2)
     shoot(page, f"view-{name}")
     assert (ARTIFACTS / f"view-{name}.png").stat().st_size > 10_000
+
+
+def test_a_column_is_picked_and_dragged_along_the_ground(open_view):
+    _, model = build_model("twister")
+    model.run(300)
+    session, viewer, page = open_view(model, paused=True)
+    swarm = model.find("swarm")
+    cols = swarm.column_list()[0]
+    wait_for(lambda: ("instances", len(cols)) in scene_objects(page), "the columns")
+    initial = np.asarray(viewer.server.initial_camera.position)
+    wait_for(lambda: np.allclose(next(iter(viewer.server.get_clients().values())).camera.position,
+                                 initial, atol=1e-3), "the client to report its camera")
+    time.sleep(1.0)
+    # the column nearest the middle of the view, grabbed at mid-height
+    mids = [(np.asarray(c.foot.position) + np.asarray(c.top.position)) / 2 for c in cols]
+    screen = [project(viewer, p) for p in mids]
+    k = int(np.argmin([np.hypot(u - W / 3, v - H / 2) for u, v in screen]))
+    column, (u, v) = cols[k], screen[k]
+    page.mouse.click(u, v)
+    wait_for(lambda: viewer.selected is column, "the column to be selected")
+    wait_for(lambda: page.get_by_text("diameter [m]").count() == 1, "its properties")
+    foot = np.asarray(column.foot.position).copy()
+    page.mouse.move(u, v)
+    page.mouse.down()
+    for step in range(1, 11):
+        page.mouse.move(u - 6 * step, v + 3 * step, steps=2)
+        time.sleep(0.05)
+    wait_for(lambda: sorted(session.held) == sorted([column.foot.id, column.top.id]),
+             "the column to be held")
+    time.sleep(0.5)
+    moved = np.asarray(column.foot.position)
+    assert np.linalg.norm(moved[:2] - foot[:2]) > 0.3  # it slid across the ground
+    assert moved[2] == pytest.approx(foot[2], abs=1e-9)  # and stayed on it
+    page.mouse.up()
+    wait_for(lambda: session.held == [], "the release")

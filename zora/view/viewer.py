@@ -69,7 +69,9 @@ class Viewer:
                f"{self.server.get_port()}"
 
     def notify(self, message: str) -> None:
-        self.server.add_notification("zora", message, auto_close_seconds=4.0)
+        """Show ``message`` in every connected browser for a few seconds."""
+        for client in self.server.get_clients().values():
+            client.add_notification("zora", message, auto_close_seconds=4.0)
 
     def close(self) -> None:
         """Stop sending frames and shut the server down (the session keeps running)."""
