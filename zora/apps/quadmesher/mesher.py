@@ -16,6 +16,7 @@ beyond ``join_ratio``, and removes doublets.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from typing import Any
@@ -47,6 +48,9 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                                     doc="pull of a magnetic plane on nodes near it (0: off)")
     plane_reach = zora.Property("float", 0.25, unit="m", min=0.0,
                                 doc="distance within which a plane acts")
+    anchor_stiffness = zora.Property("float", 2000.0, unit="N/m", min=0.0,
+                                     doc="pull of a magnetic plane on the nodes of the edge "
+                                         "path anchored to it")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
@@ -63,6 +67,17 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         np.add.at(state.force, rows[:, 2], f / 2)
         np.add.at(state.force, rows[:, 1], -f / 2)
         np.add.at(state.force, rows[:, 3], -f / 2)
+        anchored = mesher.anchor_rows()
+        if anchored is not None:
+            arows, points, normals = anchored
+            q = pos[arows]
+            d = ((q - points) * normals).sum(axis=1)
+            pull = -(self._values["anchor_stiffness"] * d)[:, None] * normals
+            # along the sphere only: the radial spring keeps the radius
+            radial = q - mesher.scene().centre
+            radial /= np.linalg.norm(radial, axis=1, keepdims=True)
+            pull -= (pull * radial).sum(axis=1)[:, None] * radial
+            np.add.at(state.force, arows, pull)
         k = self._values["plane_stiffness"]
         if k <= 0:
             return
@@ -96,7 +111,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                                 doc="target edge length")
     split_ratio = zora.Property("float", 1.15, min=1.0, max=10.0,
                                 doc="a node splits when its edges average this many targets")
-    join_ratio = zora.Property("float", 0.45, min=0.0, max=1.0,
+    join_ratio = zora.Property("float", 0.55, min=0.0, max=1.0,
                                doc="a quad collapses when its short diagonal is this share "
                                    "of its long one")
     check_every = zora.Property("float", 0.25, unit="s", min=0.0, max=100.0,
@@ -115,6 +130,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                                 doc="depth of the frames' boards, inwards from the sphere")
     board_thickness = zora.Property("float", 0.02, unit="m", min=0.001, max=1.0,
                                     doc="thickness of the frames' boards")
+    align_edges = zora.Property("bool", True,
+                                doc="once the planes are on, pull the edge chains nearest "
+                                    "the floor line and the openings' sides onto them")
+    turn_cost = zora.Property("float", 5.0, min=0.0, max=100.0,
+                              doc="extra cost, in edge lengths, of an aligned edge chain "
+                                  "turning inside a quad")
     regularity_weight = zora.Property("float", 0.5, min=0.0, max=10.0,
                                       doc="how much a split prefers cuts that leave nodes "
                                           "with four faces over cuts across the pull")
@@ -125,6 +146,10 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         self._mesh: QuadMesh | None = None
         self._face_rows: tuple[Any, np.ndarray] | None = None
         self._scene = None
+        # edge paths anchored to the magnetic planes: node ids and the plane of each
+        self._anchor_nodes = np.zeros(0, dtype=np.int64)
+        self._anchor_planes = np.zeros(0, dtype=np.int64)
+        self._anchor_rows: tuple[Any, tuple] | None = None
 
     # -- structure ----------------------------------------------------------------------------
 
@@ -142,11 +167,99 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         return self._mesh
 
     def array_data(self) -> dict[str, np.ndarray]:
-        return {"faces": positions_in(self.nodes._ids, self.mesh.face_array())}
+        return {"faces": positions_in(self.nodes._ids, self.mesh.face_array()),
+                "anchor_nodes": positions_in(self.nodes._ids, self._anchor_nodes),
+                "anchor_planes": self._anchor_planes.copy()}
 
     def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
         self._saved_faces = arrays["faces"]
         self._mesh = None
+        nodes = arrays.get("anchor_nodes", np.zeros(0, dtype=np.int64)).astype(np.int64)
+        planes = arrays.get("anchor_planes", np.zeros(0, dtype=np.int64)).astype(np.int64)
+        if len(nodes) != len(planes) or (len(nodes) and nodes.min() < 0):
+            raise ValueError("anchor arrays do not match")
+        self._saved_anchors = nodes  # node indices; ids once the nodes are loaded
+        self._anchor_planes = planes
+        self._anchor_rows = None
+
+    @property
+    def _anchor_nodes(self) -> np.ndarray:
+        """Body ids of the anchored nodes (one per entry of ``_anchor_planes``)."""
+        saved = self.__dict__.get("_saved_anchors")
+        if saved is not None:
+            ids = self.nodes._ids
+            if len(saved) and saved.max() >= len(ids):
+                raise ValueError("anchor arrays do not match the nodes")
+            self._anchor_ids = ids[saved]
+            self._saved_anchors = None
+        return self._anchor_ids
+
+    @_anchor_nodes.setter
+    def _anchor_nodes(self, value: np.ndarray) -> None:
+        self._anchor_ids = value
+        self._saved_anchors = None
+
+    # -- alignment ----------------------------------------------------------------------------
+
+    def anchor_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Body rows of the anchored nodes, and a point and unit normal of each one's plane."""
+        if len(self._anchor_nodes) == 0:
+            return None
+        world = self.model.world
+        key = (world.bodies.version, len(self._anchor_nodes), id(self._anchor_nodes))
+        if self._anchor_rows is None or self._anchor_rows[0] != key:
+            planes = self.planes()
+            points = np.array([planes[k][1] for k in self._anchor_planes])
+            normals = np.array([planes[k][2] for k in self._anchor_planes])
+            self._anchor_rows = (key, (world.bodies.rows(self._anchor_nodes), points, normals))
+        return self._anchor_rows[1]
+
+    def anchor_paths(self) -> None:
+        """Choose, for the floor line and every side of every opening, the chain of mesh
+        edges closest to it: the cheapest chain, where an edge costs more the farther its
+        ends are from the plane (less if they were anchored to it before) and turning
+        inside a quad costs ``turn_cost`` edge lengths. Its nodes are then pulled onto the
+        plane, so those edges follow the line."""
+        from zora.apps.quadmesher.metrics import _curve
+        from zora.apps.quadmesher.paths import straight_chain
+
+        mesh = self.mesh
+        world = self.model.world
+        ids = np.array(mesh.nodes(), dtype=np.int64)
+        pos = world.bodies.col("pos")[world.bodies.rows(ids)]
+        where = {int(v): k for k, v in enumerate(ids)}
+        edges = mesh.edges()
+        ei = positions_in(ids, edges)
+        length = np.linalg.norm(pos[ei[:, 1]] - pos[ei[:, 0]], axis=1)
+        h = self._values["edge_length"]
+        previous = {(int(p), int(n)) for p, n in zip(self._anchor_planes, self._anchor_nodes,
+                                                     strict=True)}
+        scene = self.scene()
+        nodes_out: list[int] = []
+        planes_out: list[int] = []
+        for k, (_, point, normal, arc) in enumerate(scene.planes()):
+            d = np.abs((pos - point) @ normal)
+            was = np.array([(k, int(v)) in previous for v in ids])
+            cost = d / h + np.where(was, 0.0, 0.25)
+            w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
+            edge_cost = {}
+            for (a, b), c in zip(edges.tolist(), w.tolist(), strict=True):
+                edge_cost[(a, b)] = edge_cost[(b, a)] = c
+            marks = _curve(scene, point, normal, None, count=6) if arc is None else arc
+            stops = [int(ids[np.argmin(np.linalg.norm(pos - m, axis=1))]) for m in marks]
+            if arc is None:
+                stops.append(stops[0])
+            chain: list[int] = []
+            for a, b in itertools.pairwise(stops):
+                chain.extend(straight_chain(mesh, ids, edge_cost, a, b,
+                                            self._values["turn_cost"] * h))
+            for v in dict.fromkeys(chain):
+                if v in where:
+                    nodes_out.append(v)
+                    planes_out.append(k)
+        self._anchor_nodes = np.array(nodes_out, dtype=np.int64)
+        self._anchor_planes = np.array(planes_out, dtype=np.int64)
+        self._anchor_rows = None
 
     def scene(self):
         if self._scene is None:
@@ -204,6 +317,8 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             model.time - v["full_size_at"] >= v["planes_after"]
         if planes_on and shape.plane_stiffness != v["plane_stiffness"]:
             shape.plane_stiffness = v["plane_stiffness"]
+            if v["align_edges"]:
+                self.anchor_paths()
         self._shape_diagonals()
         if model.time - v["last_check"] >= v["check_every"] - 1e-9:
             self.set_property("last_check", model.time)
@@ -211,6 +326,8 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 self.set_property("last_edit", model.time)
                 self.rebuild_springs()
                 self._shape_diagonals()
+                if planes_on and v["align_edges"]:
+                    self.anchor_paths()
 
     def _shape_diagonals(self) -> None:
         """Diagonal rest lengths from the mean opposite edges: each quad tends to a rectangle."""
@@ -230,7 +347,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         target = self._values["edge_length"]
         changed = False
         # joins: quads deformed beyond the threshold collapse along their short diagonal
-        blocked: set[int] = set()
+        # while aligning, the quads on the anchored chains keep their shape: they are
+        # sheared by the planes on purpose, and editing them churns
+        blocked: set[int] = set(self._anchor_nodes.tolist())
         for fid, f in self._untouched_faces(blocked):
             p = pos[world.bodies.rows(np.array(f))]
             d0, d1 = np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[3] - p[1])
@@ -257,7 +376,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         count = np.bincount(ei.ravel(), minlength=len(ids))
         mean = total / np.maximum(count, 1)
         candidates = np.flatnonzero(mean > self._values["split_ratio"] * target)
-        blocked = set()
+        blocked = set(self._anchor_nodes.tolist())
         for k in candidates[np.argsort(-mean[candidates], kind="stable")].tolist():
             v = int(ids[k])
             if v in blocked or mesh.valence(v) < 4:
@@ -348,7 +467,37 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                     blocked.update(f)
                     changed = True
                     break
+        changed |= self._rotate_edges(pos, target, blocked)
         return changed | self._remove_doublets()
+
+    def _rotate_edges(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
+        """Turn edges whose turning leaves fewer nodes without four faces (a node of
+        valence five or more next to one of three), if the new edge is not too long."""
+        mesh = self.mesh
+        world = self.model.world
+        changed = False
+        for a, b in mesh.edges().tolist():
+            va, vb = mesh.valence(a), mesh.valence(b)
+            if va < 4 or vb < 4 or va + vb < 9 or blocked & {a, b}:
+                continue
+            h = mesh.hexagon(a, b)
+            if h is None or blocked & set(h):
+                continue
+            best = None
+            for turn in (0, 1):
+                c, e = h[1 + turn], h[4 + turn]
+                vc, ve = mesh.valence(c), mesh.valence(e)
+                delta = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
+                         + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
+                rc, re = world.bodies.rows(np.array([c, e]))
+                length = float(np.linalg.norm(pos[rc] - pos[re]))
+                if delta <= -2 and length < 1.6 * target and \
+                        (best is None or (delta, length) < best[:2]):
+                    best = (delta, length, turn)
+            if best is not None and mesh.rotate(a, b, best[2]) is not None:
+                blocked.update(h)
+                changed = True
+        return changed
 
     def _drop_node(self, node_id: int) -> None:
         index = int(np.flatnonzero(self.nodes._ids == node_id)[0])
@@ -444,7 +593,7 @@ def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: flo
                            name="radial"))
     mesher.add(zora.SpringGroup("edges", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
                                 damping=1.0))
-    mesher.add(zora.SpringGroup("diagonals", nodes, pairs=np.zeros((0, 2)), stiffness=30.0,
+    mesher.add(zora.SpringGroup("diagonals", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
                                 damping=0.5))
     mesher.add(QuadShape())
     mesher.add(zora.ViscousDrag(nodes, coefficient=2.0, name="drag"))

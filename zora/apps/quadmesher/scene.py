@@ -161,7 +161,7 @@ def pavilion() -> Scene:
     """The built-in trade-fair pavilion: a 2 m sphere 3 m high (centre 1 m above the
     floor), one large opening and four smaller ones, placed asymmetrically."""
     c = np.array([0.0, 0.0, 1.0])
-    openings = [_window(c, -90, -5, 46, 44, 2.0),      # the entrance, large
+    openings = [_window(c, -90, 3, 46, 40, 2.0),       # the large one, 0.4 m above the floor
                 _window(c, 20, 20, 22, 20, 2.0),
                 _window(c, 75, 5, 18, 24, 2.0),
                 _window(c, 150, 30, 24, 18, 2.0),

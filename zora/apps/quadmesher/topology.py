@@ -9,6 +9,9 @@ Faces are quads of node ids, counter-clockwise seen from outside. The edits:
   ``f[k]`` and ``f[k+2]`` become one. V-1, E-2, F-1.
 * ``remove_doublet(v)``: a node with only two faces (they then share three nodes) is
   removed and its two faces become one. V-1, E-2, F-1.
+* ``rotate(a, b, turn)``: the edge a-b between two quads is replaced by another diagonal
+  of the hexagon they form (``turn`` 0 or 1 picks which): a and b lose a face, the new
+  edge's ends gain one. V, E, F unchanged; used to pair off nodes of valence 3 and 5.
 
 Each keeps every face a quad and the mesh closed, manifold and oriented; each refuses
 (returns ``None``) an edit that would not.
@@ -144,7 +147,7 @@ class QuadMesh:
         if nbrs_a & nbrs_c:
             return None
         self._remove(fid)
-        for other in list(self._around.get(c, ())):
+        for other in sorted(self._around.get(c, ())):  # face ids in a fixed order
             face = self._remove(other)
             self._add(tuple(a if x == c else x for x in face))
         return a, c
@@ -175,6 +178,40 @@ class QuadMesh:
         for fid in list(self._around[v]):
             self._remove(fid)
         return self._add((x, p, y, q))
+
+    def hexagon(self, a: int, b: int) -> list[int] | None:
+        """The six nodes around the two faces on edge a-b, counter-clockwise from a
+        (a, e, f, b, c, d for faces (a, b, c, d) and (b, a, e, f)); None if a-b is no edge."""
+        f1 = f2 = None
+        for fid in self._around.get(a, ()):
+            f = self.faces[fid]
+            k = f.index(a)
+            if f[(k + 1) % 4] == b:
+                f1 = f
+            elif f[(k - 1) % 4] == b:
+                f2 = f
+        if f1 is None or f2 is None:
+            return None
+        k1, k2 = f1.index(a), f2.index(b)
+        c, d = f1[(k1 + 2) % 4], f1[(k1 + 3) % 4]
+        e, f = f2[(k2 + 2) % 4], f2[(k2 + 3) % 4]
+        return [a, e, f, b, c, d]
+
+    def rotate(self, a: int, b: int, turn: int) -> tuple[int, int] | None:
+        """Replace edge a-b by the hexagon's diagonal e-c (turn 0) or f-d (turn 1); returns
+        the new edge, or None if a or b would keep fewer than three faces or the edge
+        exists already."""
+        h = self.hexagon(a, b)
+        if h is None or len(set(h)) != 6 or self.valence(a) < 4 or self.valence(b) < 4:
+            return None
+        t = 1 + (turn % 2)  # the new diagonal joins h[t] and h[t + 3]
+        if self._has_edge(h[t], h[t + 3]):
+            return None
+        for fid in list(self._around[a] & self._around[b]):
+            self._remove(fid)
+        self._add(tuple(h[(t + m) % 6] for m in range(4)))
+        self._add(tuple(h[(t + 3 + m) % 6] for m in range(4)))
+        return h[t], h[t + 3]
 
     # -- checks -------------------------------------------------------------------------------
 
