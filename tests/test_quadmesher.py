@@ -134,25 +134,26 @@ def test_mesh_without_alignment_meets_the_quality_targets(scene):
 
 
 def test_straight_chains_follow_grid_lines():
-    from zora.apps.quadmesher.paths import straight_chain
+    from zora.apps.quadmesher.paths import ChainFinder
 
     mesh, points = cube_sphere(4)
     ids = np.array(mesh.nodes())
-    cost = {}
-    for a, b in mesh.edges().tolist():
-        cost[(a, b)] = cost[(b, a)] = float(np.linalg.norm(points[a] - points[b]))
+    finder = ChainFinder(mesh)
+    cost = np.array([np.linalg.norm(points[a] - points[b]) for a, b in finder.edges.tolist()])
     # two nodes on the equator of the cube (z = 0 grid line), a quarter turn apart
     eq = [v for v in ids if abs(points[v][2]) < 1e-9]
     a = min(eq, key=lambda v: np.linalg.norm(points[v] - [1, 0, 0]))
     b = min(eq, key=lambda v: np.linalg.norm(points[v] - [0, 1, 0]))
-    chain = straight_chain(mesh, ids, cost, a, b, turn_cost=10.0)
+    chain = finder.chain(cost, a, b, turn_cost=10.0)
     assert chain[0] == a and chain[-1] == b
     assert all(abs(points[v][2]) < 1e-9 for v in chain)  # along the grid line
     corners = {(f[k - 1], f[k], f[(k + 1) % 4]) for f in mesh.faces.values() for k in range(4)}
     turns = sum((x, y, z) in corners or (z, y, x) in corners
                 for x, y, z in zip(chain, chain[1:], chain[2:], strict=False))
     assert turns == 0
-    assert straight_chain(mesh, ids, cost, a, a, 1.0) == [a]
+    assert finder.chain(cost, a, a, 1.0) == [a]
+    # without a price for turning, the same two nodes are joined as briefly, by any route
+    assert len(finder.chain(cost, a, b, turn_cost=0.0)) == len(chain)
 
 
 def cube_sphere(n: int) -> tuple[QuadMesh, dict[int, np.ndarray]]:

@@ -207,7 +207,9 @@ def test_applications_draw_with_their_own_renderers():
     assert swarm.drag_bodies(3).tolist() == [cols[3].foot.id, cols[3].top.id]
     _, mesher = build_model("quadmesher")
     kinds = [type(x).__name__ for x in renderers_of(mesher)]
-    assert kinds == ["MeshQualityRenderer"]
+    assert kinds == ["SceneRenderer", "MeshQualityRenderer"]
+    lines = renderers_of(mesher)[0].read()
+    assert lines.shape == (48 + 5 * 4 * 11, 2, 3)  # the floor circle and 20 opening sides
 
 
 def test_quad_quality_bands_measure_corner_angles():

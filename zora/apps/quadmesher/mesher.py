@@ -221,42 +221,35 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         inside a quad costs ``turn_cost`` edge lengths. Its nodes are then pulled onto the
         plane, so those edges follow the line."""
         from zora.apps.quadmesher.metrics import _curve
-        from zora.apps.quadmesher.paths import straight_chain
+        from zora.apps.quadmesher.paths import ChainFinder
 
         mesh = self.mesh
         world = self.model.world
         ids = np.array(mesh.nodes(), dtype=np.int64)
         pos = world.bodies.col("pos")[world.bodies.rows(ids)]
-        where = {int(v): k for k, v in enumerate(ids)}
-        edges = mesh.edges()
-        ei = positions_in(ids, edges)
+        finder = ChainFinder(mesh)
+        ei = positions_in(ids, finder.edges)
         length = np.linalg.norm(pos[ei[:, 1]] - pos[ei[:, 0]], axis=1)
         h = self._values["edge_length"]
-        previous = {(int(p), int(n)) for p, n in zip(self._anchor_planes, self._anchor_nodes,
-                                                     strict=True)}
+        turn = self._values["turn_cost"] * h
         scene = self.scene()
         nodes_out: list[int] = []
         planes_out: list[int] = []
         for k, (_, point, normal, arc) in enumerate(scene.planes()):
             d = np.abs((pos - point) @ normal)
-            was = np.array([(k, int(v)) in previous for v in ids])
+            was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
             cost = d / h + np.where(was, 0.0, 0.25)
             w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
-            edge_cost = {}
-            for (a, b), c in zip(edges.tolist(), w.tolist(), strict=True):
-                edge_cost[(a, b)] = edge_cost[(b, a)] = c
             marks = _curve(scene, point, normal, None, count=6) if arc is None else arc
             stops = [int(ids[np.argmin(np.linalg.norm(pos - m, axis=1))]) for m in marks]
             if arc is None:
                 stops.append(stops[0])
             chain: list[int] = []
             for a, b in itertools.pairwise(stops):
-                chain.extend(straight_chain(mesh, ids, edge_cost, a, b,
-                                            self._values["turn_cost"] * h))
+                chain.extend(finder.chain(w, a, b, turn))
             for v in dict.fromkeys(chain):
-                if v in where:
-                    nodes_out.append(v)
-                    planes_out.append(k)
+                nodes_out.append(v)
+                planes_out.append(k)
         self._anchor_nodes = np.array(nodes_out, dtype=np.int64)
         self._anchor_planes = np.array(planes_out, dtype=np.int64)
         self._anchor_rows = None
@@ -555,6 +548,8 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
 
 class Scene(zora.Component, type_name="quadmesher.Scene"):
     """The scene the mesh grows in, kept in the model (and its files) as JSON."""
+
+    renderer = "zora.apps.quadmesher.view:SceneRenderer"  # how zora view draws it
 
     spec = zora.Property("str", "{}", doc="the scene in the JSON scene format")
 

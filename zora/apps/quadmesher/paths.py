@@ -1,9 +1,10 @@
 """Chains of mesh edges that follow a line: shortest paths that prefer going straight.
 
 On a quad mesh, an edge chain that turns inside a face (two consecutive edges of one quad)
-makes a staircase; pulled onto a plane, the quads along it shear. ``straight_chain``
-searches over directed edges, so each turn can cost extra: at a node, leaving along an
-edge that shares a face with the arriving one is a turn.
+makes a staircase; pulled onto a plane, the quads along it shear. ``ChainFinder`` searches
+over directed edges, so each turn can cost extra: at a node, leaving along an edge that
+shares a face with the arriving one is a turn. The search graph is built once per mesh
+and reused for every line and every set of edge costs.
 """
 
 from __future__ import annotations
@@ -15,63 +16,67 @@ from scipy.sparse.csgraph import dijkstra
 from zora.apps.quadmesher.topology import QuadMesh
 
 
-def straight_chain(mesh: QuadMesh, ids: np.ndarray, edge_cost: dict[tuple[int, int], float],
-                   start: int, end: int, turn_cost: float) -> list[int]:
-    """Node ids of the cheapest edge chain from node ``start`` to node ``end``.
+class ChainFinder:
+    """Cheapest edge chains on ``mesh`` between nodes, with a price for turning.
 
-    ``edge_cost[(a, b)]`` (both orders) is the cost of an edge; each turn inside a face
-    adds ``turn_cost``. Returns ``[start]`` if start is end, and ``[]`` if no chain exists.
+    ``edges`` (E, 2) are the mesh's undirected edges (node ids), in the order the edge
+    costs given to ``chain`` follow.
     """
-    if start == end:
-        return [start]
-    directed = list(edge_cost)
-    index = {e: k for k, e in enumerate(directed)}
-    n = len(directed)
-    turns = _face_corners(mesh)
-    rows, cols, vals = [], [], []
-    out_of: dict[int, list[int]] = {}
-    for k, (a, _) in enumerate(directed):
-        out_of.setdefault(a, []).append(k)
-    for k, (a, b) in enumerate(directed):
-        for m in out_of.get(b, ()):
-            c = directed[m][1]
-            if c == a:
-                continue
-            rows.append(k)
-            cols.append(m)
-            vals.append(edge_cost[(b, c)] + (turn_cost if (a, b, c) in turns else 0.0))
-    # a virtual source joined to every edge leaving ``start`` with that edge's cost
-    source = n
-    for m in out_of.get(start, ()):
-        rows.append(source)
-        cols.append(m)
-        vals.append(edge_cost[directed[m]])
-    graph = csr_matrix((vals, (rows, cols)), shape=(n + 1, n + 1))
-    dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
-    arriving = [index[(a, end)] for a in _neighbours(edge_cost, end) if (a, end) in index]
-    if not arriving:
-        return []
-    best = min(arriving, key=lambda k: dist[k])
-    if not np.isfinite(dist[best]):
-        return []
-    chain = [end]
-    k = best
-    while k != source and k >= 0:
-        chain.append(directed[k][0])
-        k = pred[k]
-    return list(reversed(chain))
 
+    def __init__(self, mesh: QuadMesh) -> None:
+        self.edges = mesh.edges()
+        e = self.edges
+        n = len(e)
+        # directed edge k < n runs e[k, 0] -> e[k, 1]; k + n runs the other way
+        self.tail = np.concatenate([e[:, 0], e[:, 1]])
+        self.head = np.concatenate([e[:, 1], e[:, 0]])
+        self.undirected = np.concatenate([np.arange(n), np.arange(n)])
+        order = np.argsort(self.tail, kind="stable")
+        tails = self.tail[order]
+        # transitions (u->v) then (v->w), w != u
+        starts = np.searchsorted(tails, self.head, side="left")
+        ends = np.searchsorted(tails, self.head, side="right")
+        counts = ends - starts
+        src = np.repeat(np.arange(2 * n), counts)
+        offsets = np.concatenate([np.arange(s, t) for s, t in zip(starts, ends, strict=True)]) \
+            if len(src) else np.zeros(0, dtype=np.int64)
+        dst = order[offsets]
+        keep = self.head[dst] != self.tail[src]
+        self.src, self.dst = src[keep], dst[keep]
+        corners = set()
+        for f in mesh.faces.values():
+            for k in range(4):
+                a, b, c = f[k - 1], f[k], f[(k + 1) % 4]
+                corners.add((a, b, c))
+                corners.add((c, b, a))
+        self.turn = np.array([(int(self.tail[s]), int(self.head[s]), int(self.head[d]))
+                              in corners for s, d in zip(self.src, self.dst, strict=True)],
+                             dtype=np.float64)
+        self.n_states = 2 * n
 
-def _neighbours(edge_cost: dict[tuple[int, int], float], v: int) -> list[int]:
-    return [a for (a, b) in edge_cost if b == v]
-
-
-def _face_corners(mesh: QuadMesh) -> set[tuple[int, int, int]]:
-    """(a, b, c) for every two consecutive edges a-b, b-c of a face, in both directions."""
-    out = set()
-    for f in mesh.faces.values():
-        for k in range(4):
-            a, b, c = f[k - 1], f[k], f[(k + 1) % 4]
-            out.add((a, b, c))
-            out.add((c, b, a))
-    return out
+    def chain(self, costs: np.ndarray, start: int, end: int, turn_cost: float) -> list[int]:
+        """Node ids of the cheapest chain from node ``start`` to node ``end``, where edge k
+        of ``edges`` costs ``costs[k]`` and each turn inside a face ``turn_cost``.
+        ``[start]`` if start is end; ``[]`` if no chain joins them."""
+        if start == end:
+            return [start]
+        c = np.asarray(costs, dtype=np.float64)[self.undirected]
+        source = self.n_states  # a virtual state before every edge leaving start
+        leaving = np.flatnonzero(self.tail == start)
+        rows = np.concatenate([self.src, np.full(len(leaving), source)])
+        cols = np.concatenate([self.dst, leaving])
+        vals = np.concatenate([c[self.dst] + turn_cost * self.turn, c[leaving]])
+        graph = csr_matrix((vals, (rows, cols)), shape=(source + 1, source + 1))
+        dist, pred = dijkstra(graph, indices=source, return_predecessors=True)
+        arriving = np.flatnonzero(self.head == end)
+        if len(arriving) == 0:
+            return []
+        best = int(arriving[np.argmin(dist[arriving])])
+        if not np.isfinite(dist[best]):
+            return []
+        out = [end]
+        k = best
+        while k != source and k >= 0:
+            out.append(int(self.tail[k]))
+            k = int(pred[k])
+        return list(reversed(out))

@@ -1,17 +1,18 @@
 """How the QuadMesher looks in ``zora view``: the quads shaded by how far their corners are
 from right angles, the nodes (which can be picked and dragged) and the edges.
 
-Imported only by the GUI (``QuadMesher.renderer`` names it).
+Imported only by the GUI (``QuadMesher.renderer`` and ``Scene.renderer`` name these).
 """
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
 
 from zora.core.component import Component
-from zora.view.renderers import ParticlesRenderer, Renderer, SpringsRenderer, scene_name
+from zora.view.renderers import Lines, ParticlesRenderer, Renderer, SpringsRenderer, scene_name
 
 # corner-angle deviation bands (degrees) and their colours: good to poor
 BANDS = ((0.0, 5.0, (120, 190, 120)), (5.0, 10.0, (200, 200, 110)),
@@ -82,3 +83,27 @@ class MeshQualityRenderer(Renderer):
 
     def drag_bodies(self, instance: int | None) -> np.ndarray | None:
         return self.nodes_renderer.drag_bodies(instance)
+
+
+class SceneRenderer(Lines):
+    """The lines the mesh aligns with: the floor circle and every opening's sides, drawn
+    on the sphere (they do not move, so they are sent once)."""
+
+    color = (30, 90, 200)
+
+    def segments(self) -> np.ndarray:
+        from zora.apps.quadmesher.metrics import _curve
+        from zora.apps.quadmesher.scene import from_dict
+
+        scene = from_dict(json.loads(self.component.spec))
+        parts = []
+        for _, point, normal, arc in scene.planes():
+            pts = _curve(scene, point, normal, arc, count=48 if arc is None else 12)
+            if arc is None:
+                pts = np.vstack([pts, pts[:1]])
+            parts.append(np.stack([pts[:-1], pts[1:]], axis=1))
+        return np.concatenate(parts)
+
+    def draw(self, state: Any) -> None:
+        if self.handle is None:
+            super().draw(state)
