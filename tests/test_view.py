@@ -287,6 +287,7 @@ def test_view_command_rejects_bad_input_in_one_line():
 
     assert main(["view", "no-such-model", "--port", "0"]) == 2
     assert main(["view", "hanging-net", "--set", "rows=-3", "--port", "0"]) == 2
+    assert main(["view", "hanging-net", "--port", "80800"]) == 2
 
 
 def test_the_panels_follow_the_running_model_and_save_and_export(tmp_path):

@@ -187,6 +187,8 @@ def cmd_view(args: argparse.Namespace) -> int:
 
     if importlib.util.find_spec("viser") is None:
         raise UsageError("the GUI needs the view extra: pip install 'zora-toolbox[view]'")
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"--port {args.port}: a TCP port is 0..65535")
     from zora.view import serve
 
     overrides = parse_overrides(args.set)
