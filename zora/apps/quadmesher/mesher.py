@@ -220,7 +220,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         ends are from the plane (less if they were anchored to it before) and turning
         inside a quad costs ``turn_cost`` edge lengths. Its nodes are then pulled onto the
         plane, so those edges follow the line."""
-        from zora.apps.quadmesher.metrics import _curve
+        from zora.apps.quadmesher.metrics import plane_curve
         from zora.apps.quadmesher.paths import ChainFinder
 
         mesh = self.mesh
@@ -240,7 +240,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
             cost = d / h + np.where(was, 0.0, 0.25)
             w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
-            marks = _curve(scene, point, normal, None, count=6) if arc is None else arc
+            marks = plane_curve(scene, point, normal, None, count=6) if arc is None else arc
             stops = [int(ids[np.argmin(np.linalg.norm(pos - m, axis=1))]) for m in marks]
             if arc is None:
                 stops.append(stops[0])

@@ -17,9 +17,7 @@ def measure(mesher: Any) -> dict[str, Any]:
         [faces[:, [k, (k + 1) % 4]] for k in range(4)]), axis=1), axis=0)
     lengths = np.linalg.norm(pos[index_edges[:, 1]] - pos[index_edges[:, 0]], axis=1)
     p = pos[faces]
-    prev, nxt = np.roll(p, 1, axis=1) - p, np.roll(p, -1, axis=1) - p
-    cos = (prev * nxt).sum(axis=2) / (np.linalg.norm(prev, axis=2) * np.linalg.norm(nxt, axis=2))
-    angle_dev = np.abs(np.degrees(np.arccos(np.clip(cos, -1, 1))) - 90.0)
+    angle_dev = corner_deviation(p)
     d1, d2 = p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]
     w = p[:, 1] - p[:, 0]
     n = np.cross(d1, d2)
@@ -45,6 +43,14 @@ def measure(mesher: Any) -> dict[str, Any]:
     return out
 
 
+def corner_deviation(p: np.ndarray) -> np.ndarray:
+    """For quads (F, 4, 3) in metres: each corner angle's deviation from 90 degrees (F, 4)."""
+    prev, nxt = np.roll(p, 1, axis=1) - p, np.roll(p, -1, axis=1) - p
+    cos = (prev * nxt).sum(axis=2) / np.maximum(
+        np.linalg.norm(prev, axis=2) * np.linalg.norm(nxt, axis=2), 1e-12)
+    return np.abs(np.degrees(np.arccos(np.clip(cos, -1, 1))) - 90.0)
+
+
 def alignment(mesher: Any, pos: np.ndarray, edges: np.ndarray,
               tolerance: float | None = None) -> dict[str, float]:
     """For the floor line and each opening's edges: the share of the curve (plane on
@@ -56,7 +62,7 @@ def alignment(mesher: Any, pos: np.ndarray, edges: np.ndarray,
     for name, point, normal, arc in scene.planes():
         d = (pos - point) @ normal
         on = (np.abs(d[edges[:, 0]]) < tol) & (np.abs(d[edges[:, 1]]) < tol)
-        samples = _curve(scene, point, normal, arc)
+        samples = plane_curve(scene, point, normal, arc)
         if not on.any():
             share = 0.0
         else:
@@ -76,7 +82,7 @@ def alignment(mesher: Any, pos: np.ndarray, edges: np.ndarray,
     return out
 
 
-def _curve(scene: Any, point: np.ndarray, normal: np.ndarray,
+def plane_curve(scene: Any, point: np.ndarray, normal: np.ndarray,
            arc: np.ndarray | None, count: int = 200) -> np.ndarray:
     """Points along the plane's intersection with the sphere (the arc, for an opening)."""
     c = scene.centre

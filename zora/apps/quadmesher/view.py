@@ -21,11 +21,9 @@ BANDS = ((0.0, 5.0, (120, 190, 120)), (5.0, 10.0, (200, 200, 110)),
 
 def angle_deviation(p: np.ndarray) -> np.ndarray:
     """Per quad (F, 4, 3): the largest deviation of its corner angles from 90 degrees."""
-    prev = np.roll(p, 1, axis=1) - p
-    nxt = np.roll(p, -1, axis=1) - p
-    cos = (prev * nxt).sum(-1) / np.maximum(
-        np.linalg.norm(prev, axis=-1) * np.linalg.norm(nxt, axis=-1), 1e-12)
-    return np.abs(np.degrees(np.arccos(np.clip(cos, -1, 1))) - 90.0).max(axis=1)
+    from zora.apps.quadmesher.metrics import corner_deviation
+
+    return corner_deviation(p).max(axis=1)
 
 
 class MeshQualityRenderer(Renderer):
@@ -92,13 +90,13 @@ class SceneRenderer(Lines):
     color = (30, 90, 200)
 
     def segments(self) -> np.ndarray:
-        from zora.apps.quadmesher.metrics import _curve
+        from zora.apps.quadmesher.metrics import plane_curve
         from zora.apps.quadmesher.scene import from_dict
 
         scene = from_dict(json.loads(self.component.spec))
         parts = []
         for _, point, normal, arc in scene.planes():
-            pts = _curve(scene, point, normal, arc, count=48 if arc is None else 12)
+            pts = plane_curve(scene, point, normal, arc, count=48 if arc is None else 12)
             if arc is None:
                 pts = np.vstack([pts, pts[:1]])
             parts.append(np.stack([pts[:-1], pts[1:]], axis=1))
