@@ -1,6 +1,7 @@
 """Benchmark: what the GUI costs the simulation, and how often updates reach the browser.
 
-For the hanging net at 100 x 100 and for the QuadMesher pavilion, in the same run:
+For the hanging net at 100 x 100, the QuadMesher pavilion and a 30 x 30 net that keeps
+swinging, in the same run:
 
 - baseline: the session's simulation thread with no viewer (headless speed);
 - GUI attached: the same with the viewer sending frames (and, with ``--browser``, a
@@ -23,7 +24,8 @@ from zora.apps.catalog import build_model
 from zora.view.session import Session
 
 CHROMIUM = "/usr/bin/chromium"
-# counts, in the page, how often the batched marks of the model's bodies change
+VIEW = (1280, 800)  # browser viewport (px); --small uses 400 x 300
+# counts, in the page, how often the biggest batch of marks (the bodies) changes
 COUNTER = """
 window.__zoraScenes = []; window.__zoraUpdates = 0;
 window.__THREE_DEVTOOLS__ = new EventTarget();
@@ -31,14 +33,16 @@ window.__THREE_DEVTOOLS__.addEventListener('observe', e => {
   if (e.detail && e.detail.isScene) window.__zoraScenes.push(e.detail); });
 let last = null;
 setInterval(() => {
-  let sum = 0;
-  for (const s of window.__zoraScenes) s.traverse(o => {
-    if (o.isInstancedMesh && (o._instancesCount ?? o.count) === window.__zoraBodies) {
-      const t = o.matricesTexture;  // three.ez InstancedMesh2 keeps matrices in a texture
-      const m = t && t.image && t.image.data ? t.image.data : o.instanceMatrix.array;
-      for (let i = 14; i < m.length; i += 16 * 37) sum += m[i];  // z of every 37th
-    }
+  let sum = 0, best = null;
+  for (const s of window.__zoraScenes) s.traverse(o => {  // the biggest batch of marks
+    if (o.isInstancedMesh && (!best || (o._instancesCount ?? o.count) >
+                              (best._instancesCount ?? best.count))) best = o;
   });
+  if (best) {
+    const t = best.matricesTexture;  // three.ez InstancedMesh2 keeps matrices in a texture
+    const m = t && t.image && t.image.data ? t.image.data : best.instanceMatrix.array;
+    for (let i = 14; i < m.length; i += 16 * 37) sum += m[i];  // z of every 37th
+  }
   if (last !== null && sum !== last) window.__zoraUpdates += 1;
   last = sum;
 }, 5);
@@ -61,13 +65,6 @@ def speed(session: Session, seconds: float) -> float:
     return rate
 
 
-def marked_bodies(model) -> int:
-    """How many bodies the largest batch of marks draws (the net's or the mesh's nodes)."""
-    from zora.physics.bodies import ParticleGroup
-
-    return max(len(g) for g in model.walk() if isinstance(g, ParticleGroup))
-
-
 def measure(spec: str, overrides: dict[str, str], warm: int, seconds: float,
             browser: bool, steps_per_frame: int) -> None:
     from zora.view.viewer import Viewer
@@ -86,9 +83,8 @@ def measure(spec: str, overrides: dict[str, str], warm: int, seconds: float,
 
             pw = sync_playwright().start()
             chrome = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
-            page = chrome.new_page(viewport={"width": 1280, "height": 800})
-            page.add_init_script(COUNTER.replace(
-                "window.__zoraBodies", str(marked_bodies(model))))
+            page = chrome.new_page(viewport={"width": VIEW[0], "height": VIEW[1]})
+            page.add_init_script(COUNTER)
             page.goto(viewer.url)
             page.wait_for_selector("canvas", timeout=60_000)
             time.sleep(3)
@@ -122,10 +118,19 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--browser", action="store_true",
                         help="connect a headless chromium (software WebGL) as the client")
+    parser.add_argument("--small", action="store_true",
+                        help="a 400 x 300 viewport, so software WebGL paints faster")
     args = parser.parse_args()
+    global VIEW
+    if args.small:
+        VIEW = (400, 300)
     measure("hanging-net", {"rows": "100", "cols": "100"}, 200, args.seconds, args.browser,
             steps_per_frame=10)
     measure("quadmesher", {}, 1500, args.seconds, args.browser, steps_per_frame=5)
+    # a smaller net that keeps swinging: software WebGL can paint it, so the page's update
+    # rate shows what reaches the browser (the settled pavilion hardly moves)
+    measure("hanging-net", {"rows": "30", "cols": "30", "drag": "0.0"}, 50, args.seconds,
+            args.browser, steps_per_frame=2)
 
 
 if __name__ == "__main__":

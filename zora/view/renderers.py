@@ -239,14 +239,17 @@ class MemberBodiesRenderer(BodyMarks):
 
 
 class Lines(Renderer):
-    """Line segments (L, 2, 3) in metres, re-sent every frame."""
+    """Line segments (L, 2, 3) in metres, re-sent every frame (or, if ``static``, once)."""
 
     color: ClassVar[tuple[int, int, int]] = LINE
+    static: ClassVar[bool] = False  # lines that never move are read and sent once
 
     def segments(self) -> np.ndarray:
         raise NotImplementedError
 
     def read(self) -> Any:
+        if self.static and self.handle is not None:
+            return None  # nothing to do: no state means no draw
         return self.segments()
 
     def draw(self, state: Any) -> None:

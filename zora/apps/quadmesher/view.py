@@ -88,6 +88,7 @@ class SceneRenderer(Lines):
     on the sphere (they do not move, so they are sent once)."""
 
     color = (30, 90, 200)
+    static = True
 
     def segments(self) -> np.ndarray:
         from zora.apps.quadmesher.metrics import plane_curve
@@ -101,7 +102,3 @@ class SceneRenderer(Lines):
                 pts = np.vstack([pts, pts[:1]])
             parts.append(np.stack([pts[:-1], pts[1:]], axis=1))
         return np.concatenate(parts)
-
-    def draw(self, state: Any) -> None:
-        if self.handle is None:
-            super().draw(state)

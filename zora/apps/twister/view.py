@@ -111,6 +111,7 @@ class HabitatRenderer(Lines):
     """The slab outline and openings at slab height, joints dashed, paths on the ground."""
 
     color = (90, 90, 110)
+    static = True
 
     def segments(self) -> np.ndarray:
         plan = self.component.plan()
@@ -124,7 +125,3 @@ class HabitatRenderer(Lines):
                 pts = np.vstack([pts, pts[:1]])
             parts.append(np.stack([pts[:-1], pts[1:]], axis=1))
         return np.concatenate(parts) if parts else np.zeros((0, 2, 3))
-
-    def draw(self, state: Any) -> None:
-        if self.handle is None:  # the habitat does not move: draw it once
-            super().draw(state)
