@@ -84,8 +84,6 @@ def test_viewing_does_not_change_what_the_simulation_computes():
     """Frames are read while the session steps; the result is bit for bit a headless run."""
     from zora.view.viewer import Viewer
 
-    headless = net()
-    headless.run(400)
     viewed = net()
     session = Session(viewed, paused=True, steps_per_frame=7)
     viewer = Viewer(session, port=0, fps=200)
@@ -95,12 +93,14 @@ def test_viewing_does_not_change_what_the_simulation_computes():
         while session.steps_taken < 300:
             time.sleep(0.01)
         session.pause()
-        session.step(400 - session.steps_taken)
+        session.step(50)  # single steps after a paused batch, as the Step button does
         assert viewer.frames > 3
     finally:
         session.close()
         viewer.close()
-    assert viewed.step_count == 400
+    assert viewed.step_count == session.steps_taken >= 350
+    headless = net()
+    headless.run(viewed.step_count)
     np.testing.assert_array_equal(viewed.find("net").positions,
                                   headless.find("net").positions)
 
@@ -315,5 +315,24 @@ def test_the_panels_follow_the_running_model_and_save_and_export(tmp_path):
         assert (tmp_path / "net.obj").read_text().count("\nv ") == 36 + 2 * springs
         bad = viewer.files.export("obj", str(tmp_path / "missing" / "net.obj"))
         assert bad.startswith("could not export") and not (tmp_path / "missing").exists()
+    finally:
+        viewer.close()
+
+
+def test_reset_redraws_the_new_model():
+    from zora.view.viewer import Viewer
+
+    m = net()
+    session = Session(m, paused=True)
+    viewer = Viewer(session, port=0, fps=100)
+    try:
+        session.step(20)
+        viewer.select(m.find("net")[3])
+        session.reset()
+        assert viewer.selected is None
+        assert all(r.component.model is session.model for r in viewer.renderers)
+        viewer.frame()
+        np.testing.assert_array_equal(viewer.renderers[0].read()[1],
+                                      session.model.find("net").positions)
     finally:
         viewer.close()

@@ -42,6 +42,7 @@ class Viewer:
         self.server.scene.set_up_direction("+z")
         self.selected: Component | None = None
         self.renderers: list[rnd.Renderer] = []
+        self._scene_lock = threading.RLock()  # a frame never draws a scene being rebuilt
         self._wired: dict[int, Any] = {}
         self._drags: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]] = {}
         self._highlight: Any = None
@@ -82,6 +83,10 @@ class Viewer:
     # -- scene --------------------------------------------------------------------------------
 
     def _build_scene(self) -> None:
+        with self._scene_lock:
+            self._rebuild()
+
+    def _rebuild(self) -> None:
         for r in self.renderers:
             r.remove()
         for box in self._layer_boxes:
@@ -114,6 +119,10 @@ class Viewer:
 
     def frame(self) -> None:
         """Copy the model's state and send one frame (drops nothing in the simulation)."""
+        with self._scene_lock:
+            self._frame()
+
+    def _frame(self) -> None:
         start = time.perf_counter()
         with self.session.lock:
             states = []
