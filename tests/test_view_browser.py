@@ -243,3 +243,39 @@ def test_a_column_is_picked_and_dragged_along_the_ground(open_view):
     assert moved[2] == pytest.approx(foot[2], abs=1e-9)  # and stayed on it
     page.mouse.up()
     wait_for(lambda: session.held == [], "the release")
+
+
+def test_a_mesh_node_is_dragged_and_the_mesh_follows(open_view):
+    _, model = build_model("quadmesher")
+    model.run(1500)
+    session, viewer, page = open_view(model, paused=True)
+    nodes = model.find("mesher").nodes
+    wait_for(lambda: ("instances", len(nodes)) in scene_objects(page), "the nodes")
+    initial = np.asarray(viewer.server.initial_camera.position)
+    wait_for(lambda: np.allclose(next(iter(viewer.server.get_clients().values())).camera.position,
+                                 initial, atol=1e-3), "the client to report its camera")
+    time.sleep(1.0)
+    # the node facing the camera most directly (nothing in front of it)
+    centre = model.find("mesher").scene().centre
+    towards = (initial - centre) / np.linalg.norm(initial - centre)
+    out = (nodes.positions - centre) / np.linalg.norm(nodes.positions - centre, axis=1)[:, None]
+    i = int(np.argmax(out @ towards))
+    start = nodes.positions[i].copy()
+    u, v = project(viewer, start)
+    page.mouse.move(u, v)
+    page.mouse.down()
+    for step in range(1, 9):
+        page.mouse.move(u + 8 * step, v - 4 * step, steps=2)
+        time.sleep(0.05)
+    wait_for(lambda: session.held == [nodes[i].id], "the node to be held")
+    session.play()
+    neighbours = model.find("edges").pairs
+    j = int(neighbours[neighbours[:, 0] == i][0, 1]) if (neighbours[:, 0] == i).any() \
+        else int(neighbours[neighbours[:, 1] == i][0, 0])
+    held, neighbour = nodes[i], nodes[j]  # handles follow their bodies through edits
+    before = np.asarray(neighbour.position).copy()
+    wait_for(lambda: session.steps_taken > 50, "steps while dragging")
+    assert np.linalg.norm(np.asarray(held.position) - start) > 0.1  # moved with the pointer
+    assert np.linalg.norm(np.asarray(neighbour.position) - before) > 1e-3  # the mesh follows
+    page.mouse.up()
+    wait_for(lambda: session.held == [], "the release")
