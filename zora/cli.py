@@ -82,7 +82,6 @@ def _progress(total: int, enabled: bool) -> tuple[Callable[[int], None] | None, 
 def cmd_run(args: argparse.Namespace) -> int:
     import signal
 
-    from zora.apps.catalog import build_model, parse_overrides
     from zora.core.errors import SimulationDiverged
     from zora.io import save
 
@@ -90,11 +89,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         args.steps = 1000
     if args.checkpoint_every is not None and (args.checkpoint_every < 1 or not args.out):
         raise UsageError("--checkpoint-every needs a positive number of steps and --out")
-    overrides = parse_overrides(args.set)
-    for option in ("habitat", "scene"):
-        if getattr(args, option):
-            overrides[option] = getattr(args, option)
-    name, model = build_model(args.model, overrides, seed=args.seed)
+    name, model = _build(args)
     if args.checkpoint_every:
         every = args.checkpoint_every
         model.on_step(lambda m: save(m, args.out) if m.step_count % every == 0 else None)
@@ -183,19 +178,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     import importlib.util
 
-    from zora.apps.catalog import build_model, parse_overrides
-
     if importlib.util.find_spec("viser") is None:
         raise UsageError("the GUI needs the view extra: pip install 'zora-toolbox[view]'")
     if not 0 <= args.port <= 65535:
         raise UsageError(f"--port {args.port}: a TCP port is 0..65535")
     from zora.view import serve
 
-    overrides = parse_overrides(args.set)
-    for option in ("habitat", "scene"):
-        if getattr(args, option):
-            overrides[option] = getattr(args, option)
-    name, model = build_model(args.model, overrides, seed=args.seed)
+    name, model = _build(args)
     return serve(model, host=args.host, port=args.port, paused=args.paused,
                  steps_per_frame=args.steps_per_frame, title=name)
 
@@ -284,6 +273,26 @@ def cmd_info(args: argparse.Namespace) -> int:
 # -- parser -------------------------------------------------------------------------------
 
 
+def _model_options(p: argparse.ArgumentParser) -> None:
+    """The options that shape the model ``run`` and ``view`` build (see ``_build``)."""
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a model parameter or a component property (repeatable)")
+    p.add_argument("--seed", type=int, help="seed of the model's random generator")
+    p.add_argument("--habitat", metavar="PLAN", help="twister: a habitat file (.json or .dxf)")
+    p.add_argument("--scene", metavar="SCENE", help="quadmesher: a scene file (.json)")
+
+
+def _build(args: argparse.Namespace) -> tuple[str, Any]:
+    """The model named by ``args.model`` with the ``_model_options`` applied."""
+    from zora.apps.catalog import build_model, parse_overrides
+
+    overrides = parse_overrides(args.set)
+    for option in ("habitat", "scene"):
+        if getattr(args, option):
+            overrides[option] = getattr(args, option)
+    return build_model(args.model, overrides, seed=args.seed)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="zora", description="Self-organising, agent-based simulations for design.")
@@ -304,11 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "model's own, 1e-6 J unless it says otherwise)")
     p.add_argument("--max-steps", type=int, default=200_000,
                    help="give up settling after this many steps (default 200000)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a model parameter or a component property (repeatable)")
-    p.add_argument("--seed", type=int, help="seed of the model's random generator")
-    p.add_argument("--habitat", metavar="PLAN", help="twister: a habitat file (.json or .dxf)")
-    p.add_argument("--scene", metavar="SCENE", help="quadmesher: a scene file (.json)")
+    _model_options(p)
     p.add_argument("--out", metavar="STATE.xml", help="save the model here at the end")
     p.add_argument("--checkpoint-every", type=int, metavar="K",
                    help="also save to --out every K steps")
@@ -345,11 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--paused", action="store_true", help="open paused")
     p.add_argument("--steps-per-frame", type=int, default=1, metavar="N",
                    help="simulation steps between two chances for the GUI to act")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="override a parameter (repeatable)")
-    p.add_argument("--seed", type=int, help="seed of the model's random generator")
-    p.add_argument("--habitat", metavar="PLAN", help="twister: a habitat file (.json or .dxf)")
-    p.add_argument("--scene", metavar="SCENE", help="quadmesher: a scene file (.json)")
+    _model_options(p)
     p.set_defaults(func=cmd_view)
 
     p = sub.add_parser("validate", help="check a saved model file; prints ok or the errors")
