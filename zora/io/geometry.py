@@ -63,6 +63,19 @@ def box_mesh(body: RigidBody) -> Mesh:
     return Mesh(np.array([body.to_world(c) for c in local]), list(_BOX_FACES))
 
 
+def spring_segments(group: SpringGroup) -> np.ndarray:
+    """(L, 2, 3) end points (m) of a spring group between particles of a ParticleGroup."""
+    pos = group.nodes.positions
+    pairs = group.pairs
+    return np.stack([pos[pairs[:, 0]], pos[pairs[:, 1]]], axis=1)
+
+
+def relation_segments(relation: LocalRelation) -> np.ndarray:
+    """(L, 2, 3) anchor points (m) of every pair of a local relation (springs, magnets)."""
+    pa, pb = relation._endpoint_points(relation._table.rows(relation._row_ids))
+    return np.stack([pa, pb], axis=1)
+
+
 def _layer_name(component: Component) -> str:
     if isinstance(component, ParticleGroup | SpringGroup):
         return component.name
@@ -92,14 +105,8 @@ def extract(model: Model) -> list[Layer]:
         elif isinstance(node, Body):
             layer(_layer_name(node)).points.append(node.position.reshape(1, 3))
         elif isinstance(node, SpringGroup):
-            nodes = node.nodes
-            pos = nodes.positions if isinstance(nodes, ParticleGroup) else None
-            if pos is not None and len(node):
-                pairs = node.pairs
-                layer(node.name).lines.append(np.stack([pos[pairs[:, 0]], pos[pairs[:, 1]]],
-                                                       axis=1))
+            if len(node) and isinstance(node.nodes, ParticleGroup):
+                layer(node.name).lines.append(spring_segments(node))
         elif isinstance(node, LocalRelation) and len(node):
-            rows = node._table.rows(node._row_ids)
-            pa, pb = node._endpoint_points(rows)
-            layer(_layer_name(node)).lines.append(np.stack([pa, pb], axis=1))
+            layer(_layer_name(node)).lines.append(relation_segments(node))
     return [lay for lay in layers.values() if not lay.empty()]

@@ -184,9 +184,9 @@ class PropertyPanel:
         now = time.perf_counter()
         with self.session.lock:
             try:
-                current = {n: editor.display(component.property_meta(n),
-                                             component._prop_get(component.property_meta(n)))
-                           for n in self.widgets}
+                props = {n: component.property_meta(n) for n in self.widgets}
+                current = {n: editor.display(p, component._prop_get(p))
+                           for n, p in props.items()}
             except Exception:  # the component died between two frames
                 return
         for name, value in current.items():

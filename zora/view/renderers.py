@@ -24,13 +24,15 @@ import numpy as np
 
 from zora.core.component import Component
 from zora.core.group import Group
+from zora.io.geometry import relation_segments, spring_segments
 from zora.physics.bodies import Block, Body, Particle, ParticleGroup, Plane
 from zora.physics.relations import LocalRelation
 from zora.physics.springs import SpringGroup
+from zora.physics.world import FIXED, HELD
 
 PARTICLE = (40, 60, 90)
-FIXED = (200, 50, 40)
-HELD = (240, 150, 20)
+FIXED_COLOR = (200, 50, 40)
+HELD_COLOR = (240, 150, 20)
 LINE = (110, 120, 140)
 SOLID = (200, 185, 150)
 
@@ -162,13 +164,10 @@ class BatchedBoxes:
 
 def flag_colors(flags: np.ndarray, base: tuple[int, int, int] = PARTICLE) -> np.ndarray:
     """Per-body colours: fixed bodies red, held (dragged) bodies orange."""
-    from zora.physics.world import FIXED as FIXED_FLAG
-    from zora.physics.world import HELD as HELD_FLAG
-
     colors = np.empty((len(flags), 3), dtype=np.uint8)
     colors[:] = base
-    colors[(flags & FIXED_FLAG) != 0] = FIXED
-    colors[(flags & HELD_FLAG) != 0] = HELD
+    colors[(flags & FIXED) != 0] = FIXED_COLOR
+    colors[(flags & HELD) != 0] = HELD_COLOR
     return colors
 
 
@@ -269,24 +268,17 @@ class SpringsRenderer(Lines):
 
     def segments(self) -> np.ndarray:
         group = self.component
-        nodes = group.nodes
-        if not isinstance(nodes, ParticleGroup) or not len(group):
+        if not isinstance(group.nodes, ParticleGroup) or not len(group):
             return np.zeros((0, 2, 3))
-        pos = nodes.positions
-        pairs = group.pairs
-        return np.stack([pos[pairs[:, 0]], pos[pairs[:, 1]]], axis=1)
+        return spring_segments(group)
 
 
 class MemberRelationsRenderer(Lines):
     """A group's own single local relations (springs, magnets), as one set of lines."""
 
     def segments(self) -> np.ndarray:
-        parts = []
-        for member in self.component.members:
-            if isinstance(member, LocalRelation) and len(member):
-                rows = member._table.rows(member._row_ids)
-                pa, pb = member._endpoint_points(rows)
-                parts.append(np.stack([pa, pb], axis=1))
+        parts = [relation_segments(m) for m in self.component.members
+                 if isinstance(m, LocalRelation) and len(m)]
         return np.concatenate(parts) if parts else np.zeros((0, 2, 3))
 
 

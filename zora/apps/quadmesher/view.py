@@ -31,6 +31,7 @@ class MeshQualityRenderer(Renderer):
     edges drawn by the default renderers (so nodes can be dragged)."""
 
     covers = True
+    draggable = True
 
     def __init__(self, component: Component, scene: Any, size: float) -> None:
         super().__init__(component, scene, size)
@@ -69,8 +70,6 @@ class MeshQualityRenderer(Renderer):
             self.bands[k] = self.scene.add_mesh_simple(
                 scene_name(self.component, f"/quads{k}"), pos, tris, color=color,
                 side="double", flat_shading=True, visible=self.visible)
-
-    draggable = True
 
     def nodes(self) -> list[Any]:
         return [*self.bands.values(), *self.nodes_renderer.nodes(),
