@@ -61,7 +61,7 @@ def test_grammar_keeps_a_closed_quad_manifold(ops):
                 after = {v: mesh.valence(v) for v in mesh.nodes()}
                 changed = {v: after[v] - before[v] for v in before if after[v] != before[v]}
                 assert changed == {a: -1, b: -1, new[0]: 1, new[1]: 1}
-                assert not mesh._has_edge(a, b) and mesh._has_edge(*new)
+                assert not mesh.has_edge(a, b) and mesh.has_edge(*new)
         else:
             nodes = [v for v in mesh.nodes() if mesh.valence(v) == 2]
             if nodes:

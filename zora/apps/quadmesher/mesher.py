@@ -48,12 +48,35 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                                     doc="pull of a magnetic plane on nodes near it (0: off)")
     plane_reach = zora.Property("float", 0.25, unit="m", min=0.0,
                                 doc="distance within which a plane acts")
-    anchor_stiffness = zora.Property("float", 2000.0, unit="N/m", min=0.0,
+    anchor_stiffness = zora.Property("float", 6000.0, unit="N/m", min=0.0,
                                      doc="pull of a magnetic plane on the nodes of the edge "
                                          "path anchored to it")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
+
+    @staticmethod
+    def _diagonal_coupling(mesher: Any, state: State, p: np.ndarray, rows: np.ndarray) -> None:
+        """The diagonals' rest length R = sqrt(a^2 + b^2) follows the quad's mean opposite
+        edges a and b; the diagonal springs pull along the diagonals only, and this adds
+        the rest of the gradient of their energy k/2 (|d| - R)^2, through the edges. Without
+        it the moving rest lengths feed energy in and the mesh never comes to rest."""
+        diagonals = mesher.find("diagonals")
+        k = diagonals.stiffness
+        edge = np.roll(p, -1, axis=1) - p  # edges 01 12 23 30
+        length = np.linalg.norm(edge, axis=2)
+        unit = edge / np.maximum(length, 1e-12)[..., None]
+        a = (length[:, 0] + length[:, 2]) / 2
+        b = (length[:, 1] + length[:, 3]) / 2
+        rest = np.sqrt(a * a + b * b)
+        d1 = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
+        d2 = np.linalg.norm(p[:, 3] - p[:, 1], axis=1)
+        tension = k * ((d1 - rest) + (d2 - rest)) / np.maximum(rest, 1e-12)
+        for e, share in ((0, a), (1, b), (2, a), (3, b)):
+            # d(length_e)/d(p_e+1) = unit_e, d/d(p_e) = -unit_e; dR/d(length_e) = share/(2R)
+            g = (tension * share / 2)[:, None] * unit[:, e]
+            np.add.at(state.force, rows[:, (e + 1) % 4], g)
+            np.add.at(state.force, rows[:, e], -g)
 
     def add_forces(self, world: World, state: State) -> None:
         mesher = self._parent
@@ -67,6 +90,7 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         np.add.at(state.force, rows[:, 2], f / 2)
         np.add.at(state.force, rows[:, 1], -f / 2)
         np.add.at(state.force, rows[:, 3], -f / 2)
+        self._diagonal_coupling(mesher, state, p, rows)
         anchored = mesher.anchor_rows()
         if anchored is not None:
             arows, points, normals = anchored
@@ -85,13 +109,17 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         node_rows = np.unique(rows)
         nodes = pos[node_rows]
         centres = p.mean(axis=1)
+        # both forces fade smoothly to zero at the reach (and the push through zero on
+        # the plane): a force that jumps as a node crosses a threshold keeps it chattering
         for _, point, normal, arc in mesher.planes():
             d = (nodes - point) @ normal
             near = (np.abs(d) < reach) & mesher.within_arc(nodes, arc)
-            np.add.at(state.force, node_rows[near], -(k * d[near])[:, None] * normal)
+            fade = (1 - (d[near] / reach) ** 2) ** 2
+            np.add.at(state.force, node_rows[near], -(k * d[near] * fade)[:, None] * normal)
             dc = (centres - point) @ normal
             close = (np.abs(dc) < reach) & mesher.within_arc(centres, arc)
-            push = (k * np.sign(dc[close]) * (reach - np.abs(dc[close])) / 4)[:, None] * normal
+            fade = (1 - (dc[close] / reach) ** 2) ** 2
+            push = (k * dc[close] * fade)[:, None] * normal
             for corner in range(4):
                 np.add.at(state.force, rows[close, corner], push)
 
@@ -124,6 +152,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                                  doc="when the sphere reached its target radius (-1: not yet)")
     plane_stiffness = zora.Property("float", 40.0, unit="N/m", min=0.0,
                                     doc="pull of the magnetic planes once on")
+    edit_time = zora.Property("float", 12.0, unit="s", min=0.0, max=1e6,
+                              doc="the grammar edits the topology for this long after the "
+                                  "planes switch on, then the mesh only relaxes")
     calm_time = zora.Property("float", 4.0, unit="s", min=0.0, max=1000.0,
                               doc="settled once the topology did not change for this long")
     board_depth = zora.Property("float", 0.12, unit="m", min=0.001, max=10.0,
@@ -238,10 +269,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         for k, (_, point, normal, arc) in enumerate(scene.planes()):
             d = np.abs((pos - point) @ normal)
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
-            cost = d / h + np.where(was, 0.0, 0.25)
-            w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
             marks = plane_curve(scene, point, normal, None, count=6) if arc is None else arc
             stops = [int(ids[np.argmin(np.linalg.norm(pos - m, axis=1))]) for m in marks]
+            # a node another plane's path holds (but a shared corner) cannot lie on both
+            taken = np.isin(ids, nodes_out) & ~np.isin(ids, stops)
+            cost = d / h + np.where(was, 0.0, 0.25) + np.where(taken, 10.0, 0.0)
+            w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
             if arc is None:
                 stops.append(stops[0])
             chain: list[int] = []
@@ -260,7 +293,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         return self._scene
 
     def planes(self) -> list:
-        return self.scene().planes()
+        """The scene's magnetic planes (computed once per scene)."""
+        cached = self.__dict__.get("_planes")
+        if cached is None or cached[0] is not self._scene:
+            cached = (self.scene(), self.scene().planes())
+            self._planes = cached
+        return cached[1]
 
     def within_arc(self, points: np.ndarray, arc: np.ndarray | None) -> np.ndarray:
         """Which points lie (seen from the centre) between the arc's two ends; all if None."""
@@ -268,9 +306,10 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             return np.ones(len(points), dtype=bool)
         c = self.scene().centre
         a, b = arc[0] - c, arc[1] - c
-        d = points - c
         n = np.cross(a, b)
-        return ((np.cross(a, d) @ n) > 0) & ((np.cross(d, b) @ n) > 0)
+        # (a x d).n > 0 and (d x b).n > 0, as dot products with fixed vectors
+        d = points - c
+        return (d @ np.cross(n, a) > 0) & (d @ np.cross(b, n) > 0)
 
     def face_rows(self) -> np.ndarray | None:
         """(F, 4) body rows of the faces' nodes (cached per structure)."""
@@ -308,12 +347,16 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         shape = self.find("shape")
         planes_on = v["full_size_at"] >= 0 and \
             model.time - v["full_size_at"] >= v["planes_after"]
-        if planes_on and shape.plane_stiffness != v["plane_stiffness"]:
-            shape.plane_stiffness = v["plane_stiffness"]
-            if v["align_edges"]:
+        # once the grammar stops, the anchored paths hold the alignment on their own
+        frozen = planes_on and \
+            model.time - v["full_size_at"] - v["planes_after"] > v["edit_time"]
+        wanted = v["plane_stiffness"] if planes_on and not frozen else 0.0
+        if shape.plane_stiffness != wanted:
+            shape.plane_stiffness = wanted
+            if wanted and v["align_edges"]:
                 self.anchor_paths()
         self._shape_diagonals()
-        if model.time - v["last_check"] >= v["check_every"] - 1e-9:
+        if not frozen and model.time - v["last_check"] >= v["check_every"] - 1e-9:
             self.set_property("last_check", model.time)
             if self._edit_topology():
                 self.set_property("last_edit", model.time)

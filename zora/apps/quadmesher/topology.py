@@ -106,7 +106,7 @@ class QuadMesh:
             raise ValueError(f"node {v}: its faces form more than one fan")
         return order, neighbours
 
-    def _has_edge(self, a: int, b: int) -> bool:
+    def has_edge(self, a: int, b: int) -> bool:
         for fid in self._around.get(a, ()):
             f = self.faces[fid]
             k = f.index(a)
@@ -135,15 +135,15 @@ class QuadMesh:
         """Remove face fid and merge its node f[k+2] into f[k]; returns (kept, removed)."""
         f = self.faces[fid]
         a, b, c, d = (f[(k + m) % 4] for m in range(4))
-        if self._has_edge(a, c) or self.valence(b) < 3 or self.valence(d) < 3:
+        if self.has_edge(a, c) or self.valence(b) < 3 or self.valence(d) < 3:
             return None
         shared = (self._around[a] & self._around[c]) - {fid}
         if shared:
             return None
         # no face around c may already hold a's other neighbours in a way that would make
         # a face hold a twice or create a duplicate edge
-        nbrs_a = self._neighbours(a)
-        nbrs_c = self._neighbours(c) - {b, d}
+        nbrs_a = self.neighbours(a)
+        nbrs_c = self.neighbours(c) - {b, d}
         if nbrs_a & nbrs_c:
             return None
         self._remove(fid)
@@ -152,7 +152,7 @@ class QuadMesh:
             self._add(tuple(a if x == c else x for x in face))
         return a, c
 
-    def _neighbours(self, v: int) -> set[int]:
+    def neighbours(self, v: int) -> set[int]:
         out = set()
         for fid in self._around.get(v, ()):
             f = self.faces[fid]
@@ -173,7 +173,7 @@ class QuadMesh:
             r1, r2 = r2, r1
             x, p, y = r1[1], r1[2], r1[3]
         q = r2[2]
-        if p == q or self._has_edge(p, q):
+        if p == q or self.has_edge(p, q):
             return None
         for fid in list(self._around[v]):
             self._remove(fid)
@@ -205,7 +205,7 @@ class QuadMesh:
         if h is None or len(set(h)) != 6 or self.valence(a) < 4 or self.valence(b) < 4:
             return None
         t = 1 + (turn % 2)  # the new diagonal joins h[t] and h[t + 3]
-        if self._has_edge(h[t], h[t + 3]):
+        if self.has_edge(h[t], h[t + 3]):
             return None
         for fid in list(self._around[a] & self._around[b]):
             self._remove(fid)
