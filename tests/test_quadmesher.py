@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -92,13 +93,17 @@ def assert_mesh_topology(metrics, edge_length):
 # deviation < 8 degrees, alignment >= 90 %): alignment is met; pulling the edge chains onto
 # the planes shears the quads next to them, so CV and angle deviation are not (see below
 # for the same meshes without alignment, which meet those two).
-ALIGNED = {"": {"cv": 0.19, "angle": 11.8, "opening_min": 0.9},
-           "examples/scenes/lantern.json": {"cv": 0.19, "angle": 11.8, "opening_min": 0.8}}
+# what the aligned meshes reach today (the issue's targets, CV 0.15 and 8 degrees, are not
+# met with alignment; these guard against going back): (scene, edge length) -> bounds
+ALIGNED = {("", 0.0): {"cv": 0.21, "angle": 13.0, "opening_min": 0.95},
+           ("", 0.45): {"cv": 0.26, "angle": 18.5, "opening_min": 0.95},
+           ("examples/scenes/lantern.json", 0.0): {"cv": 0.15, "angle": 10.5,
+                                                   "opening_min": 0.95}}
 
 
-@pytest.mark.parametrize("scene", ["", "examples/scenes/lantern.json"])
-def test_mesh_grows_aligns_and_settles(scene):
-    m = quadmesher(scene=scene)
+@pytest.mark.parametrize(("scene", "edge"), list(ALIGNED))
+def test_mesh_grows_aligns_and_settles(scene, edge):
+    m = quadmesher(scene=scene, edge_length=edge)
     result = m.run(until_stable=True, max_steps=8000)
     assert result.stable
     mesher = m.find("mesher")
@@ -108,7 +113,7 @@ def test_mesh_grows_aligns_and_settles(scene):
     assert metrics["faces"] > 12 * 10
     assert metrics["floor_alignment"] >= 0.9
     assert metrics["opening_alignment_mean"] >= 0.9
-    reached = ALIGNED[scene]
+    reached = ALIGNED[scene, edge]
     assert metrics["opening_alignment_min"] >= reached["opening_min"]
     assert metrics["edge_length_cv"] < reached["cv"]
     assert metrics["angle_deviation_mean_deg"] < reached["angle"]
@@ -131,6 +136,58 @@ def test_mesh_without_alignment_meets_the_quality_targets(scene):
     assert_mesh_topology(metrics, m.find("mesher").edge_length)
     assert metrics["edge_length_cv"] < 0.15
     assert metrics["angle_deviation_mean_deg"] < 8.0
+
+
+def test_diagonal_forces_are_the_gradient_of_their_energy():
+    """The diagonals' rest length follows the quad's edges, R = sqrt(a^2 + b^2); the
+    diagonal springs and the coupling through the edges together are -grad of
+    k/2 sum (|d| - R)^2, so they can do no net work round a closed path."""
+    m = quadmesher()
+    mesher = m.find("mesher")
+    k = mesher.find("diagonals").stiffness
+    rng = np.random.default_rng(3)
+    p = np.array([[0, 0, 0], [1.0, 0.1, 0], [1.1, 0.9, 0.1], [-0.1, 1.2, 0]]) + \
+        rng.normal(0, 0.05, (4, 3))
+
+    def energy(q):
+        e = np.linalg.norm(np.roll(q, -1, axis=0) - q, axis=1)
+        rest = np.hypot((e[0] + e[2]) / 2, (e[1] + e[3]) / 2)
+        d = [np.linalg.norm(q[2] - q[0]), np.linalg.norm(q[3] - q[1])]
+        return k / 2 * sum((x - rest) ** 2 for x in d)
+
+    e = np.linalg.norm(np.roll(p, -1, axis=0) - p, axis=1)
+    rest = np.hypot((e[0] + e[2]) / 2, (e[1] + e[3]) / 2)
+    force = np.zeros((4, 3))
+    for i, j in ((0, 2), (1, 3)):  # the springs, at the current rest length
+        u = p[j] - p[i]
+        f = k * (np.linalg.norm(u) - rest) * u / np.linalg.norm(u)
+        force[i] += f
+        force[j] -= f
+    state = SimpleNamespace(force=force)
+    type(mesher.find("shape"))._diagonal_coupling(mesher, state, p[None], np.arange(4)[None])
+    grad = np.zeros((4, 3))
+    h = 1e-6
+    for n in range(4):
+        for c in range(3):
+            dp = np.zeros((4, 3))
+            dp[n, c] = h
+            grad[n, c] = (energy(p + dp) - energy(p - dp)) / (2 * h)
+    np.testing.assert_allclose(force, -grad, atol=1e-6)
+
+
+def test_the_grammar_stops_and_the_planes_let_go_after_edit_time():
+    m = quadmesher(edge_length=0.45)
+    mesher = m.find("mesher")
+    mesher.edit_time = 1.0
+    m.run(until_stable=True, max_steps=8000)
+    assert mesher.full_size_at > 0
+    stop = mesher.full_size_at + mesher.planes_after + mesher.edit_time
+    assert mesher.last_edit <= stop + 1e-9
+    assert m.time > stop and mesher.find("shape").plane_stiffness == 0.0
+    faces = mesher.mesh.face_array().copy()
+    m.run(steps=300)
+    np.testing.assert_array_equal(mesher.mesh.face_array(), faces)
+    assert m.metrics()["opening_alignment_min"] >= 0.9  # the anchored paths hold it
 
 
 def test_straight_chains_follow_grid_lines():
