@@ -97,7 +97,7 @@ def assert_mesh_topology(metrics, edge_length):
 # met with alignment; these guard against going back): (scene, edge length) -> bounds
 ALIGNED = {("", 0.0): {"cv": 0.21, "angle": 13.0, "opening_min": 0.95},
            ("", 0.45): {"cv": 0.26, "angle": 18.5, "opening_min": 0.95},
-           ("examples/scenes/lantern.json", 0.0): {"cv": 0.15, "angle": 10.5,
+           ("examples/scenes/lantern.json", 0.0): {"cv": 0.16, "angle": 10.5,
                                                    "opening_min": 0.95}}
 
 

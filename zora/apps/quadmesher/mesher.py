@@ -152,6 +152,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                                  doc="when the sphere reached its target radius (-1: not yet)")
     plane_stiffness = zora.Property("float", 40.0, unit="N/m", min=0.0,
                                     doc="pull of the magnetic planes once on")
+    snap_time = zora.Property("float", 1.5, unit="s", min=0.0, max=100.0,
+                              doc="the grammar waits this long after the paths are pulled "
+                                  "onto the planes")
     edit_time = zora.Property("float", 12.0, unit="s", min=0.0, max=1e6,
                               doc="the grammar edits the topology for this long after the "
                                   "planes switch on, then the mesh only relaxes")
@@ -355,6 +358,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             shape.plane_stiffness = wanted
             if wanted and v["align_edges"]:
                 self.anchor_paths()
+                # the snap onto the planes stretches edges for a moment: let it pass
+                # before the grammar judges them
+                self.set_property("last_check", model.time + v["snap_time"])
         self._shape_diagonals()
         if not frozen and model.time - v["last_check"] >= v["check_every"] - 1e-9:
             self.set_property("last_check", model.time)
