@@ -307,12 +307,15 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         """Which points lie (seen from the centre) between the arc's two ends; all if None."""
         if arc is None:
             return np.ones(len(points), dtype=bool)
-        c = self.scene().centre
-        a, b = arc[0] - c, arc[1] - c
-        n = np.cross(a, b)
-        # (a x d).n > 0 and (d x b).n > 0, as dot products with fixed vectors
-        d = points - c
-        return (d @ np.cross(n, a) > 0) & (d @ np.cross(b, n) > 0)
+        tests = self.__dict__.setdefault("_arc_tests", {})
+        key = (id(arc), arc.tobytes())
+        if key not in tests:
+            # (a x d).n > 0 and (d x b).n > 0, as dot products with two fixed vectors
+            a, b = arc[0] - self.scene().centre, arc[1] - self.scene().centre
+            n = np.cross(a, b)
+            tests[key] = np.stack([np.cross(n, a), np.cross(b, n)], axis=1)
+        side = (points - self.scene().centre) @ tests[key]
+        return (side[:, 0] > 0) & (side[:, 1] > 0)
 
     def face_rows(self) -> np.ndarray | None:
         """(F, 4) body rows of the faces' nodes (cached per structure)."""
