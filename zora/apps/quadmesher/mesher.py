@@ -111,13 +111,13 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         centres = p.mean(axis=1)
         # both forces fade smoothly to zero at the reach (and the push through zero on
         # the plane): a force that jumps as a node crosses a threshold keeps it chattering
-        for _, point, normal, arc in mesher.planes():
+        for plane, (_, point, normal, _) in enumerate(mesher.planes()):
             d = (nodes - point) @ normal
-            near = (np.abs(d) < reach) & mesher.within_arc(nodes, arc)
+            near = (np.abs(d) < reach) & mesher.within_arc(nodes, plane)
             fade = (1 - (d[near] / reach) ** 2) ** 2
             np.add.at(state.force, node_rows[near], -(k * d[near] * fade)[:, None] * normal)
             dc = (centres - point) @ normal
-            close = (np.abs(dc) < reach) & mesher.within_arc(centres, arc)
+            close = (np.abs(dc) < reach) & mesher.within_arc(centres, plane)
             fade = (1 - (dc[close] / reach) ** 2) ** 2
             push = (k * dc[close] * fade)[:, None] * normal
             for corner in range(4):
@@ -269,7 +269,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         scene = self.scene()
         nodes_out: list[int] = []
         planes_out: list[int] = []
-        for k, (_, point, normal, arc) in enumerate(scene.planes()):
+        for k, (_, point, normal, arc) in enumerate(self.planes()):
             d = np.abs((pos - point) @ normal)
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
             marks = plane_curve(scene, point, normal, None, count=6) if arc is None else arc
@@ -297,24 +297,33 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
 
     def planes(self) -> list:
         """The scene's magnetic planes (computed once per scene)."""
-        cached = self.__dict__.get("_planes")
-        if cached is None or cached[0] is not self._scene:
-            cached = (self.scene(), self.scene().planes())
-            self._planes = cached
-        return cached[1]
+        return self._plane_cache()[1]
 
-    def within_arc(self, points: np.ndarray, arc: np.ndarray | None) -> np.ndarray:
-        """Which points lie (seen from the centre) between the arc's two ends; all if None."""
-        if arc is None:
+    def _plane_cache(self) -> tuple:
+        cached = self.__dict__.get("_planes")
+        if cached is None or cached[0] is not self.scene():
+            planes = self.scene().planes()
+            c = self.scene().centre
+            sides = []
+            for _, _, _, arc in planes:
+                if arc is None:
+                    sides.append(None)
+                    continue
+                # (a x d).n > 0 and (d x b).n > 0, as dot products with two fixed vectors
+                a, b = arc[0] - c, arc[1] - c
+                n = np.cross(a, b)
+                sides.append(np.stack([np.cross(n, a), np.cross(b, n)], axis=1))
+            cached = (self.scene(), planes, sides)
+            self._planes = cached
+        return cached
+
+    def within_arc(self, points: np.ndarray, plane: int) -> np.ndarray:
+        """Which points lie (seen from the centre) between the ends of plane number
+        ``plane``'s arc; all of them for a plane without one (the floor)."""
+        sides = self._plane_cache()[2][plane]
+        if sides is None:
             return np.ones(len(points), dtype=bool)
-        tests = self.__dict__.setdefault("_arc_tests", {})
-        key = (id(arc), arc.tobytes())
-        if key not in tests:
-            # (a x d).n > 0 and (d x b).n > 0, as dot products with two fixed vectors
-            a, b = arc[0] - self.scene().centre, arc[1] - self.scene().centre
-            n = np.cross(a, b)
-            tests[key] = np.stack([np.cross(n, a), np.cross(b, n)], axis=1)
-        side = (points - self.scene().centre) @ tests[key]
+        side = (points - self.scene().centre) @ sides
         return (side[:, 0] > 0) & (side[:, 1] > 0)
 
     def face_rows(self) -> np.ndarray | None:
