@@ -323,7 +323,14 @@ def test_frames_and_cut_list(tmp_path, capsys):
 
     mesher = m.find("mesher")
     pos, kept = kept_faces(mesher)
-    assert 0 < len(kept) < m.metrics()["faces"]  # floor and openings are left out
+    metrics = m.metrics()
+    assert 0 < len(kept) < metrics["faces"]  # floor and openings are left out
+    assert metrics["frames"] == len(kept)
+    from zora.apps.quadmesher.metrics import corner_deviation
+
+    built = corner_deviation(pos[kept])
+    assert metrics["frame_angle_deviation_max_deg"] == built.max()
+    assert metrics["frame_corners_over_45_deg"] == int((built > 45).sum())
     assert (pos[kept].mean(axis=1)[:, 2] > 0.0).all()
     rows = list(csv.DictReader((tmp_path / "cutlist").open()))
     assert len(rows) == 4 * len(kept)

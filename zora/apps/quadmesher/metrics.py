@@ -8,8 +8,9 @@ import numpy as np
 
 
 def measure(mesher: Any) -> dict[str, Any]:
-    """Faces, irregular nodes, Euler characteristic, edge lengths, corner angles,
-    planarity, distance from the sphere and alignment with the magnetic planes."""
+    """Faces, irregular nodes, Euler characteristic, edge lengths, corner angles (of the
+    whole mesh and of the quads that become frames), planarity, distance from the sphere
+    and alignment with the magnetic planes."""
     mesh = mesher.mesh
     pos, faces = mesher.mesh_geometry()
     scene = mesher.scene()
@@ -39,6 +40,15 @@ def measure(mesher: Any) -> dict[str, Any]:
         "planarity_mean": float(planarity.mean()),
         "sphere_distance_max": float(radial.max()),
     }
+    # the quads that become frames (above the floor, outside the openings): what is built
+    from zora.apps.quadmesher.frames import kept_faces
+
+    _, kept = kept_faces(mesher)
+    built = corner_deviation(pos[kept]) if len(kept) else np.zeros((1, 4))
+    out["frames"] = len(kept)
+    out["frame_angle_deviation_mean_deg"] = float(built.mean())
+    out["frame_angle_deviation_max_deg"] = float(built.max())
+    out["frame_corners_over_45_deg"] = int((built > 45.0).sum())
     out.update(alignment(mesher, pos, index_edges))
     return out
 
