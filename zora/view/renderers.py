@@ -189,7 +189,7 @@ class BodyMarks(Renderer):
         self.handle = handle
 
     def body_ids(self) -> np.ndarray:
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} must implement body_ids")
 
     def read(self) -> Any:
         ids = self.body_ids()
@@ -244,7 +244,7 @@ class Lines(Renderer):
     static: ClassVar[bool] = False  # lines that never move are read and sent once
 
     def segments(self) -> np.ndarray:
-        raise NotImplementedError
+        raise NotImplementedError(f"{type(self).__name__} must implement segments")
 
     def read(self) -> Any:
         if self.static and self.handle is not None:

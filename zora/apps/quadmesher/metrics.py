@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 
+from zora.apps.quadmesher.frames import kept_faces
+
 
 def measure(mesher: Any) -> dict[str, Any]:
     """Faces, irregular nodes, Euler characteristic, edge lengths, corner angles (of the
@@ -41,8 +43,6 @@ def measure(mesher: Any) -> dict[str, Any]:
         "sphere_distance_max": float(radial.max()),
     }
     # the quads that become frames (above the floor, outside the openings): what is built
-    from zora.apps.quadmesher.frames import kept_faces
-
     _, kept = kept_faces(mesher)
     built = corner_deviation(pos[kept]) if len(kept) else np.zeros((1, 4))
     out["frames"] = len(kept)

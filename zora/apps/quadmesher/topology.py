@@ -142,8 +142,8 @@ class QuadMesh:
             return None
         # no face around c may already hold a's other neighbours in a way that would make
         # a face hold a twice or create a duplicate edge
-        nbrs_a = self.neighbours(a)
-        nbrs_c = self.neighbours(c) - {b, d}
+        nbrs_a = self._neighbours(a)
+        nbrs_c = self._neighbours(c) - {b, d}
         if nbrs_a & nbrs_c:
             return None
         self._remove(fid)
@@ -152,7 +152,7 @@ class QuadMesh:
             self._add(tuple(a if x == c else x for x in face))
         return a, c
 
-    def neighbours(self, v: int) -> set[int]:
+    def _neighbours(self, v: int) -> set[int]:
         out = set()
         for fid in self._around.get(v, ()):
             f = self.faces[fid]
