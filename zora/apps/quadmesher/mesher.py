@@ -52,8 +52,38 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                                      doc="pull of a magnetic plane on the nodes of the edge "
                                          "path anchored to it")
 
+    field_stiffness = zora.Property("float", 0.0, unit="J", min=0.0,
+                                    doc="pull turning each edge to the nearest of the "
+                                        "directions along and across the floor line "
+                                        "(0: off)")
+
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
+
+    @staticmethod
+    def _field_alignment(kappa: float, centre: np.ndarray, state: State,
+                         p: np.ndarray, rows: np.ndarray) -> None:
+        """Energy -kappa w cos(4 phi) per quad side, phi its angle from the horizontal in
+        the sphere's tangent plane and w = sin^2 of its polar angle (no pull at the poles):
+        the edges turn towards the horizontal and vertical, along and across the floor
+        line and the upright openings' sides."""
+        a = p.reshape(-1, 3)
+        b = np.roll(p, -1, axis=1).reshape(-1, 3)
+        m = (a + b) / 2 - centre
+        n = m / np.linalg.norm(m, axis=1, keepdims=True)
+        east = np.stack([-n[:, 1], n[:, 0], np.zeros(len(n))], axis=1)
+        w = (east * east).sum(axis=1)  # sin^2 of the polar angle
+        east /= np.sqrt(np.maximum(w, 1e-12))[:, None]
+        north = np.cross(n, east)
+        d = b - a
+        dx, dy = (d * east).sum(axis=1), (d * north).sum(axis=1)
+        r2 = np.maximum(dx * dx + dy * dy, 1e-12)
+        phi = np.arctan2(dy, dx)
+        torque = 2.0 * kappa * w * np.sin(4 * phi)  # dE/dphi, each side is in two quads
+        g = (torque / r2)[:, None] * (-dy[:, None] * east + dx[:, None] * north)
+        ra, rb = rows.reshape(-1), np.roll(rows, -1, axis=1).reshape(-1)
+        np.add.at(state.force, rb, -g)
+        np.add.at(state.force, ra, g)
 
     @staticmethod
     def _diagonal_coupling(mesher: Any, state: State, p: np.ndarray, rows: np.ndarray) -> None:
@@ -91,6 +121,9 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         np.add.at(state.force, rows[:, 1], -f / 2)
         np.add.at(state.force, rows[:, 3], -f / 2)
         self._diagonal_coupling(mesher, state, p, rows)
+        if self._values["field_stiffness"] > 0:
+            self._field_alignment(self._values["field_stiffness"], mesher.scene().centre,
+                                  state, p, rows)
         anchored = mesher.anchor_rows()
         if anchored is not None:
             arows, points, normals = anchored
@@ -170,6 +203,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     turn_cost = zora.Property("float", 5.0, min=0.0, max=100.0,
                               doc="extra cost, in edge lengths, of an aligned edge chain "
                                   "turning inside a quad")
+    straighten_steps = zora.Property("bool", True,
+                                     doc="turn the step edges of anchored chains so the "
+                                         "chains run straight")
     regularity_weight = zora.Property("float", 0.5, min=0.0, max=10.0,
                                       doc="how much a split prefers cuts that leave nodes "
                                           "with four faces over cuts across the pull")
@@ -400,6 +436,8 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         pos = world.bodies.col("pos")
         target = self._values["edge_length"]
         changed = False
+        if len(self._anchor_nodes) and self._values["straighten_steps"]:
+            changed |= self._straighten_steps()
         # joins: quads deformed beyond the threshold collapse along their short diagonal
         # while aligning, the quads on the anchored chains keep their shape: they are
         # sheared by the planes on purpose, and editing them churns
@@ -440,6 +478,51 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             blocked.update(nbrs)
             self._split(v, rows[k], nbrs, pos)
             changed = True
+        return changed
+
+    def _corner(self, a: int, b: int, c: int) -> bool:
+        """Whether a, b, c are consecutive corners of one face (a chain turning at b)."""
+        mesh = self.mesh
+        for fid in mesh.faces_of(b):
+            f = mesh.faces[fid]
+            k = f.index(b)
+            if {f[k - 1], f[(k + 1) % 4]} == {a, c}:
+                return True
+        return False
+
+    def _straighten_steps(self) -> bool:
+        """Where an anchored chain x-b-c-y steps from one row of quads to the next (it
+        turns at b one way and at c the other), turn the step edge b-c into x-y: the chain
+        runs straight from x to y, and instead of two quads folded flat along the line the
+        step leaves two pairs of valence 3 and 5 beside it."""
+        mesh = self.mesh
+        changed = False
+        anchored = self._anchor_nodes
+        owner: dict[int, int] = {}
+        for v, k in zip(anchored.tolist(), self._anchor_planes.tolist(), strict=True):
+            owner[v] = -1 if owner.get(v, k) != k else k  # -1: on two planes' chains
+        touched: set[int] = set()
+        for k in np.unique(self._anchor_planes).tolist():
+            chain = anchored[self._anchor_planes == k].tolist()
+            if self.planes()[k][3] is None and len(chain) > 3:
+                chain = chain + chain[:3]  # the floor line is closed
+            for i in range(len(chain) - 3):
+                x, b, c, y = chain[i:i + 4]
+                if owner.get(b) != k or owner.get(c) != k or touched & {x, b, c, y}:
+                    continue
+                if not (mesh.has_edge(x, b) and mesh.has_edge(b, c) and mesh.has_edge(c, y)):
+                    continue
+                if not (self._corner(x, b, c) and self._corner(b, c, y)):
+                    continue
+                h = mesh.hexagon(b, c)
+                if h is None:
+                    continue
+                for turn in (0, 1):
+                    if {h[1 + turn], h[4 + turn]} == {x, y} and \
+                            mesh.rotate(b, c, turn) is not None:
+                        touched.update(h)
+                        changed = True
+                        break
         return changed
 
     def _split(self, v: int, row: int, nbrs: list[int], pos: np.ndarray) -> None:
@@ -530,9 +613,11 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         mesh = self.mesh
         world = self.model.world
         changed = False
+        chain_nodes = set(self._anchor_nodes.tolist())  # the chains' edges stay
         for a, b in mesh.edges().tolist():
             va, vb = mesh.valence(a), mesh.valence(b)
-            if va < 4 or vb < 4 or va + vb < 9 or blocked & {a, b}:
+            if va < 4 or vb < 4 or va + vb < 9 or blocked & {a, b} or \
+                    {a, b} <= chain_nodes:
                 continue
             h = mesh.hexagon(a, b)
             if h is None or blocked & set(h):
