@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 import zora
+from zora.apps.quadmesher.field import SIDE_REACH, add_alignment_forces, cross_field
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
 from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
 from zora.physics.world import State, World
@@ -52,38 +53,13 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                                      doc="pull of a magnetic plane on the nodes of the edge "
                                          "path anchored to it")
 
-    field_stiffness = zora.Property("float", 0.0, unit="J", min=0.0,
-                                    doc="pull turning each edge to the nearest of the "
-                                        "directions along and across the floor line "
-                                        "(0: off)")
+    field_stiffness = zora.Property("float", 40.0, unit="N/m", min=0.0,
+                                    doc="pull turning each edge towards the directions "
+                                        "along and across the floor line and the "
+                                        "openings' sides (0: off)")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
-
-    @staticmethod
-    def _field_alignment(kappa: float, centre: np.ndarray, state: State,
-                         p: np.ndarray, rows: np.ndarray) -> None:
-        """Energy -kappa w cos(4 phi) per quad side, phi its angle from the horizontal in
-        the sphere's tangent plane and w = sin^2 of its polar angle (no pull at the poles):
-        the edges turn towards the horizontal and vertical, along and across the floor
-        line and the upright openings' sides."""
-        a = p.reshape(-1, 3)
-        b = np.roll(p, -1, axis=1).reshape(-1, 3)
-        m = (a + b) / 2 - centre
-        n = m / np.linalg.norm(m, axis=1, keepdims=True)
-        east = np.stack([-n[:, 1], n[:, 0], np.zeros(len(n))], axis=1)
-        w = (east * east).sum(axis=1)  # sin^2 of the polar angle
-        east /= np.sqrt(np.maximum(w, 1e-12))[:, None]
-        north = np.cross(n, east)
-        d = b - a
-        dx, dy = (d * east).sum(axis=1), (d * north).sum(axis=1)
-        r2 = np.maximum(dx * dx + dy * dy, 1e-12)
-        phi = np.arctan2(dy, dx)
-        torque = 2.0 * kappa * w * np.sin(4 * phi)  # dE/dphi, each side is in two quads
-        g = (torque / r2)[:, None] * (-dy[:, None] * east + dx[:, None] * north)
-        ra, rb = rows.reshape(-1), np.roll(rows, -1, axis=1).reshape(-1)
-        np.add.at(state.force, rb, -g)
-        np.add.at(state.force, ra, g)
 
     @staticmethod
     def _diagonal_coupling(mesher: Any, state: State, p: np.ndarray, rows: np.ndarray) -> None:
@@ -121,9 +97,9 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         np.add.at(state.force, rows[:, 1], -f / 2)
         np.add.at(state.force, rows[:, 3], -f / 2)
         self._diagonal_coupling(mesher, state, p, rows)
-        if self._values["field_stiffness"] > 0:
-            self._field_alignment(self._values["field_stiffness"], mesher.scene().centre,
-                                  state, p, rows)
+        if self._values["field_stiffness"] > 0 and mesher.align_edges and not mesher.frozen():
+            add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
+                                 mesher.scene().centre, mesher.field_sides(), state, p, rows)
         anchored = mesher.anchor_rows()
         if anchored is not None:
             arows, points, normals = anchored
@@ -140,6 +116,10 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
             return
         reach = self._values["plane_reach"]
         node_rows = np.unique(rows)
+        if anchored is not None:
+            # an anchored node answers to its own plane only: another plane's pull would
+            # slide it along its line (towards an opening's corner, say)
+            node_rows = node_rows[~np.isin(node_rows, anchored[0])]
         nodes = pos[node_rows]
         centres = p.mean(axis=1)
         # both forces fade smoothly to zero at the reach (and the push through zero on
@@ -206,6 +186,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     straighten_steps = zora.Property("bool", True,
                                      doc="turn the step edges of anchored chains so the "
                                          "chains run straight")
+    split_field_weight = zora.Property("float", 0.0, min=0.0, max=10.0,
+                                       doc="how much a split prefers to cut along the "
+                                           "direction field")
     regularity_weight = zora.Property("float", 0.5, min=0.0, max=10.0,
                                       doc="how much a split prefers cuts that leave nodes "
                                           "with four faces over cuts across the pull")
@@ -312,6 +295,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             stops = [int(ids[np.argmin(np.linalg.norm(pos - m, axis=1))]) for m in marks]
             # a node another plane's path holds (but a shared corner) cannot lie on both
             taken = np.isin(ids, nodes_out) & ~np.isin(ids, stops)
+            # a chain that runs past an opening's corner and back folds the corner quad
+            if arc is not None:
+                taken |= ~self.within_arc(pos, k) & ~np.isin(ids, stops)
             cost = d / h + np.where(was, 0.0, 0.25) + np.where(taken, 10.0, 0.0)
             w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
             if arc is None:
@@ -349,9 +335,17 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 a, b = arc[0] - c, arc[1] - c
                 n = np.cross(a, b)
                 sides.append(np.stack([np.cross(n, a), np.cross(b, n)], axis=1))
-            cached = (self.scene(), planes, sides)
+            arcs = [k for k, side in enumerate(sides) if side is not None]
+            field_sides = (np.array([planes[k][2] for k in arcs]).reshape(-1, 3),
+                           np.array([sides[k] for k in arcs]).reshape(-1, 3, 2))
+            cached = (self.scene(), planes, sides, field_sides)
             self._planes = cached
         return cached
+
+    def field_sides(self) -> tuple[np.ndarray, np.ndarray]:
+        """The openings' sides for the direction field: their planes' normals (S, 3) and
+        arc tests (S, 3, 2), as ``field.cross_field`` takes them."""
+        return self._plane_cache()[3]
 
     def within_arc(self, points: np.ndarray, plane: int) -> np.ndarray:
         """Which points lie (seen from the centre) between the ends of plane number
@@ -399,8 +393,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         planes_on = v["full_size_at"] >= 0 and \
             model.time - v["full_size_at"] >= v["planes_after"]
         # once the grammar stops, the anchored paths hold the alignment on their own
-        frozen = planes_on and \
-            model.time - v["full_size_at"] - v["planes_after"] > v["edit_time"]
+        frozen = self.frozen()
         wanted = v["plane_stiffness"] if planes_on and not frozen else 0.0
         if shape.plane_stiffness != wanted:
             shape.plane_stiffness = wanted
@@ -418,6 +411,13 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 self._shape_diagonals()
                 if planes_on and v["align_edges"]:
                     self.anchor_paths()
+
+    def frozen(self) -> bool:
+        """Whether the edit window is over: no more topology edits, the planes and the
+        direction field let go, the anchored paths hold the alignment."""
+        v = self._values
+        return v["full_size_at"] >= 0 and \
+            self.model.time - v["full_size_at"] - v["planes_after"] > v["edit_time"]
 
     def _shape_diagonals(self) -> None:
         """Diagonal rest lengths from the mean opposite edges: each quad tends to a rectangle."""
@@ -537,6 +537,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         _, vecs = np.linalg.eigh(stretch)
         pull = vecs[:, -1]
         k = len(nbrs)
+        field = None
+        if self._values["align_edges"] and self._values["split_field_weight"] > 0:
+            east, north, u, strength = cross_field(self.scene().centre, *self.field_sides(),
+                                                   SIDE_REACH * self._values["edge_length"],
+                                                   p[None])
+            field = (east[0], north[0], u[0], strength[0])
         best, best_score = 0, np.inf
         for i in range(k):
             line = nb[(i + k // 2) % k] - nb[i]
@@ -544,6 +550,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             # the two neighbours on the cut gain a face: good for valence 3, bad otherwise
             gain = sum(-1 if mesh.valence(n) == 3 else 1 for n in (nbrs[i], nbrs[(i + k // 2) % k]))
             score = across + self._values["regularity_weight"] * gain
+            if field is not None:
+                # a cut along the field keeps the new quads' rows along it
+                z = complex(line @ field[0], line @ field[1])
+                z4 = (z / max(abs(z), 1e-12)) ** 4
+                misfit = (1 - (z4 * field[2].conjugate()).real) / 2
+                score += self._values["split_field_weight"] * field[3] * misfit
             if score < best_score - 1e-12:
                 best, best_score = i, score
         i = best
