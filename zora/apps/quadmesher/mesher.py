@@ -186,6 +186,15 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     straighten_steps = zora.Property("bool", True,
                                      doc="turn the step edges of anchored chains so the "
                                          "chains run straight")
+    move_dipoles = zora.Property("bool", True,
+                                 doc="turn pairs of edges that move and cancel irregular "
+                                     "nodes")
+    dipole_reach = zora.Property("float", 2.4, min=1.0, max=5.0,
+                                 doc="longest new edge (in edge lengths) a dipole move "
+                                     "may make")
+    chain_length_weight = zora.Property("float", 2.0, min=0.0, max=100.0,
+                                        doc="how much a chain avoids edges that would be "
+                                            "far from the edge length on their line")
     split_field_weight = zora.Property("float", 0.0, min=0.0, max=10.0,
                                        doc="how much a split prefers to cut along the "
                                            "direction field")
@@ -300,6 +309,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 taken |= ~self.within_arc(pos, k) & ~np.isin(ids, stops)
             cost = d / h + np.where(was, 0.0, 0.25) + np.where(taken, 10.0, 0.0)
             w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
+            # an edge far from the edge length once on the plane is a bad board: its
+            # length then, with both ends moved onto the plane along the sphere
+            on = pos - np.outer((pos - point) @ normal, normal) - scene.centre
+            on = scene.centre + on * (scene.radius / np.linalg.norm(on, axis=1))[:, None]
+            snapped = np.linalg.norm(on[ei[:, 1]] - on[ei[:, 0]], axis=1) / h
+            w += self._values["chain_length_weight"] * h * (snapped - 1.0) ** 2
             if arc is None:
                 stops.append(stops[0])
             chain: list[int] = []
@@ -390,8 +405,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         elif v["full_size_at"] < 0:
             self.set_property("full_size_at", model.time)
         shape = self.find("shape")
-        planes_on = v["full_size_at"] >= 0 and \
-            model.time - v["full_size_at"] >= v["planes_after"]
+        planes_on = self.planes_on()
         # once the grammar stops, the anchored paths hold the alignment on their own
         frozen = self.frozen()
         wanted = v["plane_stiffness"] if planes_on and not frozen else 0.0
@@ -411,6 +425,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 self._shape_diagonals()
                 if planes_on and v["align_edges"]:
                     self.anchor_paths()
+
+    def planes_on(self) -> bool:
+        """Whether the mesh is full size and the magnetic planes have switched on."""
+        v = self._values
+        return v["full_size_at"] >= 0 and \
+            self.model.time - v["full_size_at"] >= v["planes_after"]
 
     def frozen(self) -> bool:
         """Whether the edit window is over: no more topology edits, the planes and the
@@ -617,6 +637,8 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                     changed = True
                     break
         changed |= self._rotate_edges(pos, target, blocked)
+        if self._values["move_dipoles"] and self.planes_on():
+            changed |= self._move_dipoles(pos, target, blocked)
         return changed | self._remove_doublets()
 
     def _rotate_edges(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
@@ -648,6 +670,76 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             if best is not None and mesh.rotate(a, b, best[2]) is not None:
                 blocked.update(h)
                 changed = True
+        return changed
+
+    def _rotation_gain(self, a: int, b: int, turn: int, pos: np.ndarray, longest: float,
+                       keep: set[int]) -> tuple[int, tuple[int, int]] | None:
+        """How the number of irregular nodes (summed |valence - 4|) changes if edge a-b
+        turns (``turn`` as in ``QuadMesh.rotate``), and the new edge; None if the turn is
+        refused: a chain edge (both ends in ``keep``), a node left with fewer than three
+        faces, or a new edge longer than ``longest`` (m)."""
+        mesh = self.mesh
+        if a in keep and b in keep:
+            return None
+        h = mesh.hexagon(a, b)
+        if h is None or len(set(h)) != 6:
+            return None
+        c, e = h[1 + turn], h[4 + turn]
+        va, vb, vc, ve = (mesh.valence(x) for x in (a, b, c, e))
+        if va < 4 or vb < 4 or mesh.has_edge(c, e):
+            return None
+        rc, re = self.model.world.bodies.rows(np.array([c, e]))
+        if np.linalg.norm(pos[rc] - pos[re]) >= longest:
+            return None
+        gain = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
+                + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
+        return gain, (c, e)
+
+    def _move_dipoles(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
+        """Pairs of edge turns that leave fewer irregular nodes: the first moves a pair of
+        valence 3 and 5 nodes without changing their number, the second then cancels it
+        against another irregular node. The best pair in the mesh goes first."""
+        mesh = self.mesh
+        keep = set(self._anchor_nodes.tolist())
+        # across two squares side by side the other diagonals are sqrt(5) edges long
+        longest = self._values["dipole_reach"] * target
+        changed = False
+        for _ in range(8):
+            irregular = {v for v in mesh.nodes() if mesh.valence(v) != 4}
+            best = None
+            for a, b in mesh.edges().tolist():
+                if blocked & {a, b}:
+                    continue
+                for turn in (0, 1):
+                    first = self._rotation_gain(a, b, turn, pos, longest, keep)
+                    if first is None or first[0] > 0:
+                        continue
+                    moved = {a, b, *first[1]}
+                    if len(moved & irregular) < 2 or blocked & moved:
+                        continue
+                    record = mesh.try_rotate(a, b, turn)
+                    if record is None:
+                        continue
+                    near = {(min(x, y), max(x, y)) for v in mesh.hexagon(*first[1])
+                            for x, y in ((v, n) for n in mesh.fan(v)[1])}
+                    for x, y in sorted(near):
+                        if blocked & {x, y}:
+                            continue
+                        for t2 in (0, 1):
+                            second = self._rotation_gain(x, y, t2, pos, longest, keep)
+                            if second is None:
+                                continue
+                            total = first[0] + second[0]
+                            if total < 0 and (best is None or total < best[0]):
+                                best = (total, (a, b, turn), (x, y, t2))
+                    mesh.undo(record)
+            if best is None:
+                break
+            for a, b, turn in best[1:]:
+                h = mesh.hexagon(a, b)
+                mesh.rotate(a, b, turn)
+                blocked.update(h)
+            changed = True
         return changed
 
     def _drop_node(self, node_id: int) -> None:

@@ -213,6 +213,28 @@ class QuadMesh:
         self._add(tuple(h[(t + 3 + m) % 6] for m in range(4)))
         return h[t], h[t + 3]
 
+    def try_rotate(self, a: int, b: int, turn: int) -> tuple | None:
+        """``rotate``, returning what ``undo`` needs to put the mesh back exactly (face ids
+        included), or None if the edit was refused."""
+        before = self._next
+        removed = [(fid, self.faces[fid]) for fid in sorted(self._around.get(a, set()) &
+                                                             self._around.get(b, set()))]
+        edge = self.rotate(a, b, turn)
+        if edge is None:
+            return None
+        return edge, removed, list(range(before, self._next)), before
+
+    def undo(self, record: tuple) -> None:
+        """Reverse the edit ``try_rotate`` made."""
+        _, removed, added, before = record
+        for fid in added:
+            self._remove(fid)
+        for fid, face in removed:
+            self.faces[fid] = face
+            for v in face:
+                self._around[v].add(fid)
+        self._next = before
+
     # -- checks -------------------------------------------------------------------------------
 
     def problems(self) -> list[str]:
