@@ -186,6 +186,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     straighten_steps = zora.Property("bool", True,
                                      doc="turn the step edges of anchored chains so the "
                                          "chains run straight")
+    step_reach = zora.Property("float", 1.5, min=0.0, max=5.0,
+                               doc="a chain step is straightened if the nodes before and "
+                                   "after it are at most this many edge lengths apart")
     move_dipoles = zora.Property("bool", True,
                                  doc="turn pairs of edges that move and cancel irregular "
                                      "nodes")
@@ -516,6 +519,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         runs straight from x to y, and instead of two quads folded flat along the line the
         step leaves two pairs of valence 3 and 5 beside it."""
         mesh = self.mesh
+        world = self.model.world
+        pos = world.bodies.col("pos")
+        h_len = self._values["edge_length"]
         changed = False
         anchored = self._anchor_nodes
         owner: dict[int, int] = {}
@@ -533,6 +539,11 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 if not (mesh.has_edge(x, b) and mesh.has_edge(b, c) and mesh.has_edge(c, y)):
                     continue
                 if not (self._corner(x, b, c) and self._corner(b, c, y)):
+                    continue
+                # a step the line has flattened: x and y about an edge apart (a chain
+                # that only zigzags topologically would lose an edge's length)
+                rx, ry = world.bodies.rows(np.array([x, y]))
+                if np.linalg.norm(pos[rx] - pos[ry]) > self._values["step_reach"] * h_len:
                     continue
                 h = mesh.hexagon(b, c)
                 if h is None:
@@ -645,39 +656,32 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         """Turn edges whose turning leaves fewer nodes without four faces (a node of
         valence five or more next to one of three), if the new edge is not too long."""
         mesh = self.mesh
-        world = self.model.world
         changed = False
         chain_nodes = set(self._anchor_nodes.tolist())  # the chains' edges stay
         for a, b in mesh.edges().tolist():
             va, vb = mesh.valence(a), mesh.valence(b)
-            if va < 4 or vb < 4 or va + vb < 9 or blocked & {a, b} or \
-                    {a, b} <= chain_nodes:
+            if va < 4 or vb < 4 or va + vb < 9 or blocked & {a, b}:
                 continue
             h = mesh.hexagon(a, b)
             if h is None or blocked & set(h):
                 continue
             best = None
             for turn in (0, 1):
-                c, e = h[1 + turn], h[4 + turn]
-                vc, ve = mesh.valence(c), mesh.valence(e)
-                delta = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
-                         + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
-                rc, re = world.bodies.rows(np.array([c, e]))
-                length = float(np.linalg.norm(pos[rc] - pos[re]))
-                if delta <= -2 and length < 1.6 * target and \
-                        (best is None or (delta, length) < best[:2]):
-                    best = (delta, length, turn)
-            if best is not None and mesh.rotate(a, b, best[2]) is not None:
+                r = self._rotation_gain(a, b, turn, pos, 1.6 * target, chain_nodes)
+                if r is not None and r[0] <= -2 and (best is None or r[::2] < best[::2]):
+                    best = (r[0], turn, r[2])
+            if best is not None and mesh.rotate(a, b, best[1]) is not None:
                 blocked.update(h)
                 changed = True
         return changed
 
     def _rotation_gain(self, a: int, b: int, turn: int, pos: np.ndarray, longest: float,
-                       keep: set[int]) -> tuple[int, tuple[int, int]] | None:
+                       keep: set[int]) -> tuple[int, tuple[int, int], float] | None:
         """How the number of irregular nodes (summed |valence - 4|) changes if edge a-b
-        turns (``turn`` as in ``QuadMesh.rotate``), and the new edge; None if the turn is
-        refused: a chain edge (both ends in ``keep``), a node left with fewer than three
-        faces, or a new edge longer than ``longest`` (m)."""
+        turns (``turn`` as in ``QuadMesh.rotate``), the new edge and its length (m); None
+        if the turn is
+        refused: an edge between two chain nodes (in ``keep``) removed or made, a node
+        left with fewer than three faces, or a new edge longer than ``longest`` (m)."""
         mesh = self.mesh
         if a in keep and b in keep:
             return None
@@ -685,15 +689,18 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         if h is None or len(set(h)) != 6:
             return None
         c, e = h[1 + turn], h[4 + turn]
+        if c in keep and e in keep:  # a short cut between two chain nodes
+            return None
         va, vb, vc, ve = (mesh.valence(x) for x in (a, b, c, e))
         if va < 4 or vb < 4 or mesh.has_edge(c, e):
             return None
         rc, re = self.model.world.bodies.rows(np.array([c, e]))
-        if np.linalg.norm(pos[rc] - pos[re]) >= longest:
+        length = float(np.linalg.norm(pos[rc] - pos[re]))
+        if length >= longest:
             return None
         gain = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
                 + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
-        return gain, (c, e)
+        return gain, (c, e), length
 
     def _move_dipoles(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
         """Pairs of edge turns that leave fewer irregular nodes: the first moves a pair of
