@@ -53,7 +53,7 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                                      doc="pull of a magnetic plane on the nodes of the edge "
                                          "path anchored to it")
 
-    field_stiffness = zora.Property("float", 40.0, unit="N/m", min=0.0,
+    field_stiffness = zora.Property("float", 80.0, unit="N/m", min=0.0,
                                     doc="pull turning each edge towards the directions "
                                         "along and across the floor line and the "
                                         "openings' sides (0: off)")
