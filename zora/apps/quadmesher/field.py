@@ -10,11 +10,17 @@ sides. At the poles the horizontal has no direction and the field lets go.
 
 Angles are taken in each point's tangent plane from the horizontal (east), anticlockwise
 seen from outside; a cross is held as ``exp(4i angle)``, so its four directions are one.
+The openings' sides are given by their planes' unit normals (S, 3) (planes through the
+centre) and, for each, two vectors (S, 3, 2) whose dot products with a point's offset from
+the centre are both positive along the side's arc.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from zora.physics.world import State
 
@@ -22,64 +28,92 @@ from zora.physics.world import State
 SIDE_REACH = 2.0
 
 
-def tangent_frames(centre: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Outward unit normals, unit east and north vectors at ``points`` (N, 3) in metres on
-    a sphere about ``centre``, and sin^2 of their polar angle (0 at the poles, where east
-    is arbitrary)."""
-    n = points - centre
-    n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    east = np.stack([-n[:, 1], n[:, 0], np.zeros(len(n))], axis=1)
-    s2 = (east * east).sum(axis=1)
-    east = east / np.sqrt(np.maximum(s2, 1e-12))[:, None]
-    return n, east, np.cross(n, east), s2
+@njit(cache=True, inline="always")
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, inline="always")
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(cache=True)
+def _field_at(r: np.ndarray, normals: np.ndarray, arc_tests: np.ndarray,
+              reach: float) -> tuple:
+    """East, north (unit tangent vectors), the cross exp(4i angle) and its strength at
+    offset ``r`` from the centre."""
+    length = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    n = r / length
+    east = np.array([-n[1], n[0], 0.0])
+    s2 = east[0] * east[0] + east[1] * east[1]  # sin^2 of the polar angle
+    east /= math.sqrt(max(s2, 1e-12))
+    north = _cross(n, east)
+    u = complex(s2, 0.0)  # the horizontal, fading out at the poles
+    strength = s2
+    for s in range(normals.shape[0]):
+        d = _dot(r, normals[s])
+        if abs(d) >= reach or _dot(r, arc_tests[s, :, 0]) <= 0 or \
+                _dot(r, arc_tests[s, :, 1]) <= 0:
+            continue
+        w = (1 - (d / reach) ** 2) ** 2
+        t = _cross(normals[s], n)  # the side's direction at the point
+        angle = math.atan2(_dot(t, north), _dot(t, east))
+        u += 4.0 * w * complex(math.cos(4 * angle), math.sin(4 * angle))
+        strength = max(strength, w)
+    size = abs(u)
+    return east, north, (u / size if size > 1e-12 else complex(1.0, 0.0)), strength
+
+
+@njit(cache=True)
+def _field_points(points: np.ndarray, centre: np.ndarray, normals: np.ndarray,
+                  arc_tests: np.ndarray, reach: float) -> tuple:
+    m = len(points)
+    east, north = np.empty((m, 3)), np.empty((m, 3))
+    u, strength = np.empty(m, dtype=np.complex128), np.empty(m)
+    for i in range(m):
+        east[i], north[i], u[i], strength[i] = _field_at(points[i] - centre, normals,
+                                                         arc_tests, reach)
+    return east, north, u, strength
+
+
+@njit(cache=True)
+def _alignment_forces(pos: np.ndarray, rows: np.ndarray, centre: np.ndarray,
+                      normals: np.ndarray, arc_tests: np.ndarray, reach: float, scale: float,
+                      force: np.ndarray) -> None:
+    for f in range(rows.shape[0]):
+        for k in range(4):
+            ia, ib = rows[f, k], rows[f, (k + 1) % 4]
+            east, north, u, w = _field_at((pos[ia] + pos[ib]) / 2 - centre, normals,
+                                          arc_tests, reach)
+            d = pos[ib] - pos[ia]
+            dx, dy = _dot(d, east), _dot(d, north)
+            r2 = max(dx * dx + dy * dy, 1e-12)
+            z4 = complex(dx, dy) ** 4 / (r2 * r2)
+            sin4 = (z4 * u.conjugate()).imag  # sin(4 (phi - theta))
+            g = (scale * w * sin4 / r2) * (dx * north - dy * east)
+            force[ib] -= g
+            force[ia] += g
 
 
 def cross_field(centre: np.ndarray, normals: np.ndarray, arc_tests: np.ndarray,
                 reach: float, points: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The field at ``points`` (N, 3): east and north vectors, the cross as
-    ``exp(4i angle)`` (unit complex) and its strength in 0..1.
-
-    The openings' sides are given by their planes' unit normals (S, 3) (planes through
-    the centre) and, for each, two vectors (S, 3, 2) whose dot products with a point's
-    offset from the centre are both positive along the side's arc. Within ``reach``
-    metres of a side the field turns to run along it.
-    """
-    n, east, north, s2 = tangent_frames(centre, points)
-    u = s2.astype(np.complex128)  # the horizontal, fading out at the poles
-    weight = s2.copy()
-    if len(normals):
-        r = points - centre
-        d = r @ normals.T  # (N, S)
-        side = r @ arc_tests.transpose(1, 0, 2).reshape(3, -1)  # (N, 2S)
-        pi, si = np.nonzero((np.abs(d) < reach) & (side[:, 0::2] > 0) & (side[:, 1::2] > 0))
-        if len(pi):
-            w = (1 - (d[pi, si] / reach) ** 2) ** 2
-            t = np.cross(normals[si], n[pi])  # the side's direction at the point
-            angle = np.arctan2((t * north[pi]).sum(axis=1), (t * east[pi]).sum(axis=1))
-            np.add.at(u, pi, 4.0 * w * np.exp(4j * angle))
-            np.maximum.at(weight, pi, w)
-    return east, north, np.exp(1j * np.angle(u)), weight
+    """The field at ``points`` (N, 3) in metres on the sphere about ``centre``: east and
+    north unit vectors (N, 3), the cross as ``exp(4i angle)`` (N,) and its strength in
+    0..1 (N,). Within ``reach`` metres of an opening's side it turns to run along it."""
+    return _field_points(np.ascontiguousarray(points, dtype=np.float64),
+                         np.asarray(centre, dtype=np.float64), normals, arc_tests, reach)
 
 
 def add_alignment_forces(stiffness: float, edge_length: float, centre: np.ndarray,
-                         sides: tuple[np.ndarray, np.ndarray], state: State, p: np.ndarray,
+                         sides: tuple[np.ndarray, np.ndarray], state: State,
                          rows: np.ndarray) -> None:
-    """Forces turning every side of the quads ``p`` (F, 4, 3) (body rows ``rows``) towards
-    the field: energy -k h^2 w cos(4 (phi - theta)) / 16 per side, with k the stiffness
+    """Forces turning every side of the quads with body rows ``rows`` (F, 4) towards the
+    field: energy -k h^2 w cos(4 (phi - theta)) / 16 per side, with k the stiffness
     (N/m), h the edge length (m), phi the side's angle and theta, w the field's angle and
-    strength at its midpoint (``sides`` as for ``cross_field``). Each side is in two
+    strength at its midpoint (``sides`` = (normals, arc_tests)). Each side is in two
     quads, so each adds half."""
-    a = p.reshape(-1, 3)
-    b = np.roll(p, -1, axis=1).reshape(-1, 3)
-    east, north, u, w = cross_field(centre, *sides, SIDE_REACH * edge_length, (a + b) / 2)
-    d = b - a
-    dx, dy = (d * east).sum(axis=1), (d * north).sum(axis=1)
-    r2 = np.maximum(dx * dx + dy * dy, 1e-12)
-    # sin(4 (phi - theta)) from exp(4i phi) and exp(4i theta)
-    z4 = ((dx + 1j * dy) ** 4) / (r2 * r2)
-    sin4 = (z4 * np.conj(u)).imag
-    torque = 0.5 * stiffness * edge_length ** 2 / 4 * w * sin4  # dE/dphi, half per quad
-    g = (torque / r2)[:, None] * (dx[:, None] * north - dy[:, None] * east)
-    ra, rb = rows.reshape(-1), np.roll(rows, -1, axis=1).reshape(-1)
-    np.add.at(state.force, rb, -g)
-    np.add.at(state.force, ra, g)
+    scale = 0.5 * stiffness * edge_length ** 2 / 4  # dE/dphi per unit w sin, half per quad
+    _alignment_forces(state.pos, rows.astype(np.int64), np.asarray(centre, dtype=np.float64),
+                      sides[0], sides[1], SIDE_REACH * edge_length, scale, state.force)

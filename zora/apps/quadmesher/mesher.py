@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 import zora
-from zora.apps.quadmesher.field import SIDE_REACH, add_alignment_forces, cross_field
+from zora.apps.quadmesher.field import add_alignment_forces
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
 from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
 from zora.physics.world import State, World
@@ -99,7 +99,7 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         self._diagonal_coupling(mesher, state, p, rows)
         if self._values["field_stiffness"] > 0 and mesher.align_edges and not mesher.frozen():
             add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
-                                 mesher.scene().centre, mesher.field_sides(), state, p, rows)
+                                 mesher.scene().centre, mesher.field_sides(), state, rows)
         anchored = mesher.anchor_rows()
         if anchored is not None:
             arows, points, normals = anchored
@@ -198,9 +198,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     chain_length_weight = zora.Property("float", 2.0, min=0.0, max=100.0,
                                         doc="how much a chain avoids edges that would be "
                                             "far from the edge length on their line")
-    split_field_weight = zora.Property("float", 0.0, min=0.0, max=10.0,
-                                       doc="how much a split prefers to cut along the "
-                                           "direction field")
     regularity_weight = zora.Property("float", 0.5, min=0.0, max=10.0,
                                       doc="how much a split prefers cuts that leave nodes "
                                           "with four faces over cuts across the pull")
@@ -568,12 +565,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         _, vecs = np.linalg.eigh(stretch)
         pull = vecs[:, -1]
         k = len(nbrs)
-        field = None
-        if self._values["align_edges"] and self._values["split_field_weight"] > 0:
-            east, north, u, strength = cross_field(self.scene().centre, *self.field_sides(),
-                                                   SIDE_REACH * self._values["edge_length"],
-                                                   p[None])
-            field = (east[0], north[0], u[0], strength[0])
         best, best_score = 0, np.inf
         for i in range(k):
             line = nb[(i + k // 2) % k] - nb[i]
@@ -581,12 +572,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             # the two neighbours on the cut gain a face: good for valence 3, bad otherwise
             gain = sum(-1 if mesh.valence(n) == 3 else 1 for n in (nbrs[i], nbrs[(i + k // 2) % k]))
             score = across + self._values["regularity_weight"] * gain
-            if field is not None:
-                # a cut along the field keeps the new quads' rows along it
-                z = complex(line @ field[0], line @ field[1])
-                z4 = (z / max(abs(z), 1e-12)) ** 4
-                misfit = (1 - (z4 * field[2].conjugate()).real) / 2
-                score += self._values["split_field_weight"] * field[3] * misfit
             if score < best_score - 1e-12:
                 best, best_score = i, score
         i = best
@@ -667,7 +652,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 continue
             best = None
             for turn in (0, 1):
-                r = self._rotation_gain(a, b, turn, pos, 1.6 * target, chain_nodes)
+                r = self._rotation_gain(a, b, turn, pos, 1.6 * target, chain_nodes, -2)
                 if r is not None and r[0] <= -2 and (best is None or r[::2] < best[::2]):
                     best = (r[0], turn, r[2])
             if best is not None and mesh.rotate(a, b, best[1]) is not None:
@@ -676,12 +661,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         return changed
 
     def _rotation_gain(self, a: int, b: int, turn: int, pos: np.ndarray, longest: float,
-                       keep: set[int]) -> tuple[int, tuple[int, int], float] | None:
+                       keep: set[int], worst: int = 4) -> tuple[int, tuple[int, int], float] | None:
         """How the number of irregular nodes (summed |valence - 4|) changes if edge a-b
-        turns (``turn`` as in ``QuadMesh.rotate``), the new edge and its length (m); None
-        if the turn is
-        refused: an edge between two chain nodes (in ``keep``) removed or made, a node
-        left with fewer than three faces, or a new edge longer than ``longest`` (m)."""
+        turns (``turn`` as in ``QuadMesh.rotate``), the new edge and its length (m). None
+        if the change is worse than ``worst`` or the turn is refused: an edge between two
+        chain nodes (in ``keep``) removed or made, a node left with fewer than three faces,
+        or a new edge longer than ``longest`` (m)."""
         mesh = self.mesh
         if a in keep and b in keep:
             return None
@@ -691,15 +676,17 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         c, e = h[1 + turn], h[4 + turn]
         if c in keep and e in keep:  # a short cut between two chain nodes
             return None
-        va, vb, vc, ve = (mesh.valence(x) for x in (a, b, c, e))
-        if va < 4 or vb < 4 or mesh.has_edge(c, e):
-            return None
-        rc, re = self.model.world.bodies.rows(np.array([c, e]))
-        length = float(np.linalg.norm(pos[rc] - pos[re]))
-        if length >= longest:
+        va, vb, vc, ve = mesh.valence(a), mesh.valence(b), mesh.valence(c), mesh.valence(e)
+        if va < 4 or vb < 4:
             return None
         gain = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
                 + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
+        if gain > worst or mesh.has_edge(c, e):
+            return None
+        bodies = self.model.world.bodies
+        length = float(np.linalg.norm(pos[bodies.row(c)] - pos[bodies.row(e)]))
+        if length >= longest:
+            return None
         return gain, (c, e), length
 
     def _move_dipoles(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
@@ -713,12 +700,14 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         changed = False
         for _ in range(8):
             irregular = {v for v in mesh.nodes() if mesh.valence(v) != 4}
+            # a turn moves irregular nodes only if a or b is one or next to one
+            close = irregular | {n for v in irregular for n in mesh.fan(v)[1]}
             best = None
             for a, b in mesh.edges().tolist():
-                if blocked & {a, b}:
+                if blocked & {a, b} or not (a in close or b in close):
                     continue
                 for turn in (0, 1):
-                    first = self._rotation_gain(a, b, turn, pos, longest, keep)
+                    first = self._rotation_gain(a, b, turn, pos, longest, keep, 0)
                     if first is None or first[0] > 0:
                         continue
                     moved = {a, b, *first[1]}
@@ -733,7 +722,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                         if blocked & {x, y}:
                             continue
                         for t2 in (0, 1):
-                            second = self._rotation_gain(x, y, t2, pos, longest, keep)
+                            bar = best[0] if best is not None else 0  # to beat
+                            second = self._rotation_gain(x, y, t2, pos, longest, keep,
+                                                         bar - first[0] - 1)
                             if second is None:
                                 continue
                             total = first[0] + second[0]
