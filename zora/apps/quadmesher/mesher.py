@@ -641,8 +641,10 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         """Turn edges whose turning leaves fewer nodes without four faces (a node of
         valence five or more next to one of three), if the new edge is not too long."""
         mesh = self.mesh
+        world = self.model.world
         changed = False
-        chain_nodes = set(self._anchor_nodes.tolist())  # the chains' edges stay
+        # the chains' edges stay
+        allowed = self._turn_allowed(set(self._anchor_nodes.tolist()), 1.6 * target, pos)
         for a, b in mesh.edges().tolist():
             va, vb = mesh.valence(a), mesh.valence(b)
             if va < 4 or vb < 4 or va + vb < 9 or blocked & {a, b}:
@@ -652,91 +654,48 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 continue
             best = None
             for turn in (0, 1):
-                r = self._rotation_gain(a, b, turn, pos, 1.6 * target, chain_nodes, -2)
-                if r is not None and r[0] <= -2 and (best is None or r[::2] < best[::2]):
-                    best = (r[0], turn, r[2])
+                r = mesh.rotation_gain(a, b, turn)
+                if r is None or r[0] > -2 or not allowed(a, b, *r[1]):
+                    continue
+                rc, re = world.bodies.rows(np.array(r[1]))
+                length = float(np.linalg.norm(pos[rc] - pos[re]))
+                if best is None or (r[0], length) < best[::2]:
+                    best = (r[0], turn, length)
             if best is not None and mesh.rotate(a, b, best[1]) is not None:
                 blocked.update(h)
                 changed = True
         return changed
 
-    def _rotation_gain(self, a: int, b: int, turn: int, pos: np.ndarray, longest: float,
-                       keep: set[int], worst: int = 4) -> tuple[int, tuple[int, int], float] | None:
-        """How the number of irregular nodes (summed |valence - 4|) changes if edge a-b
-        turns (``turn`` as in ``QuadMesh.rotate``), the new edge and its length (m). None
-        if the change is worse than ``worst`` or the turn is refused: an edge between two
-        chain nodes (in ``keep``) removed or made, a node left with fewer than three faces,
-        or a new edge longer than ``longest`` (m)."""
-        mesh = self.mesh
-        if a in keep and b in keep:
-            return None
-        h = mesh.hexagon(a, b)
-        if h is None or len(set(h)) != 6:
-            return None
-        c, e = h[1 + turn], h[4 + turn]
-        if c in keep and e in keep:  # a short cut between two chain nodes
-            return None
-        va, vb, vc, ve = mesh.valence(a), mesh.valence(b), mesh.valence(c), mesh.valence(e)
-        if va < 4 or vb < 4:
-            return None
-        gain = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
-                + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
-        if gain > worst or mesh.has_edge(c, e):
-            return None
-        bodies = self.model.world.bodies
-        length = float(np.linalg.norm(pos[bodies.row(c)] - pos[bodies.row(e)]))
-        if length >= longest:
-            return None
-        return gain, (c, e), length
+    def _turn_allowed(self, keep: set[int], longest: float, pos: np.ndarray) -> Any:
+        """Which edge turns a-b -> c-e the rules may make: none that removes or makes an
+        edge between two chain nodes (in ``keep``), none whose new edge is longer than
+        ``longest`` (m)."""
+        rows = self.model.world.bodies.row
+
+        def allowed(a: int, b: int, c: int, e: int) -> bool:
+            if (a in keep and b in keep) or (c in keep and e in keep):
+                return False
+            return float(np.linalg.norm(pos[rows(c)] - pos[rows(e)])) < longest
+
+        return allowed
 
     def _move_dipoles(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
         """Pairs of edge turns that leave fewer irregular nodes: the first moves a pair of
         valence 3 and 5 nodes without changing their number, the second then cancels it
-        against another irregular node. The best pair in the mesh goes first."""
+        against another irregular node. The best pair in the mesh goes first; a new edge
+        may be ``dipole_reach`` edge lengths long (across two squares side by side the
+        other diagonals are sqrt(5) edges long)."""
         mesh = self.mesh
-        keep = set(self._anchor_nodes.tolist())
-        # across two squares side by side the other diagonals are sqrt(5) edges long
-        longest = self._values["dipole_reach"] * target
+        allowed = self._turn_allowed(set(self._anchor_nodes.tolist()),
+                                     self._values["dipole_reach"] * target, pos)
         changed = False
         for _ in range(8):
-            irregular = {v for v in mesh.nodes() if mesh.valence(v) != 4}
-            # a turn moves irregular nodes only if a or b is one or next to one
-            close = irregular | {n for v in irregular for n in mesh.fan(v)[1]}
-            best = None
-            for a, b in mesh.edges().tolist():
-                if blocked & {a, b} or not (a in close or b in close):
-                    continue
-                for turn in (0, 1):
-                    first = self._rotation_gain(a, b, turn, pos, longest, keep, 0)
-                    if first is None or first[0] > 0:
-                        continue
-                    moved = {a, b, *first[1]}
-                    if len(moved & irregular) < 2 or blocked & moved:
-                        continue
-                    record = mesh.try_rotate(a, b, turn)
-                    if record is None:
-                        continue
-                    near = {(min(x, y), max(x, y)) for v in mesh.hexagon(*first[1])
-                            for x, y in ((v, n) for n in mesh.fan(v)[1])}
-                    for x, y in sorted(near):
-                        if blocked & {x, y}:
-                            continue
-                        for t2 in (0, 1):
-                            bar = best[0] if best is not None else 0  # to beat
-                            second = self._rotation_gain(x, y, t2, pos, longest, keep,
-                                                         bar - first[0] - 1)
-                            if second is None:
-                                continue
-                            total = first[0] + second[0]
-                            if total < 0 and (best is None or total < best[0]):
-                                best = (total, (a, b, turn), (x, y, t2))
-                    mesh.undo(record)
+            best = mesh.best_rotation_pair(allowed, blocked)
             if best is None:
                 break
             for a, b, turn in best[1:]:
-                h = mesh.hexagon(a, b)
+                blocked.update(mesh.hexagon(a, b))
                 mesh.rotate(a, b, turn)
-                blocked.update(h)
             changed = True
         return changed
 

@@ -20,7 +20,7 @@ Each keeps every face a quad and the mesh closed, manifold and oriented; each re
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 import numpy as np
 
@@ -212,6 +212,61 @@ class QuadMesh:
         self._add(tuple(h[(t + m) % 6] for m in range(4)))
         self._add(tuple(h[(t + 3 + m) % 6] for m in range(4)))
         return h[t], h[t + 3]
+
+    def rotation_gain(self, a: int, b: int, turn: int) -> tuple[int, tuple[int, int]] | None:
+        """How the irregularity (summed |valence - 4|) changes if edge a-b turns, and the
+        new edge; None if ``rotate`` would refuse."""
+        h = self.hexagon(a, b)
+        if h is None or len(set(h)) != 6:
+            return None
+        c, e = h[1 + turn % 2], h[4 + turn % 2]
+        va, vb, vc, ve = self.valence(a), self.valence(b), self.valence(c), self.valence(e)
+        if va < 4 or vb < 4 or self.has_edge(c, e):
+            return None
+        return (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
+                + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4)), (c, e)
+
+    def irregularity(self) -> int:
+        """Summed |valence - 4| over the nodes (8 at least on a closed quad mesh)."""
+        return sum(abs(len(f) - 4) for f in self._around.values())
+
+    def best_rotation_pair(self, allowed: Callable[[int, int, int, int], bool],
+                           blocked: set[int]) -> tuple | None:
+        """The pair of edge turns that lowers the irregularity most, the first not raising
+        it: a move of a valence 3-5 pair, then a turn that cancels it against another
+        irregular node. Only turns of edges a-b into c-e with ``allowed(a, b, c, e)`` and
+        no node in ``blocked``; None if no pair lowers it. Returns (change, (a, b, turn),
+        (a, b, turn)), the second as it applies after the first."""
+        irregular = {v for v, f in self._around.items() if len(f) != 4}
+        # a turn changes irregular nodes only if a or b is one or next to one
+        close = irregular | {n for v in irregular for n in self.fan(v)[1]}
+        best = None
+        for a, b in self.edges().tolist():
+            if blocked & {a, b} or not (a in close or b in close):
+                continue
+            for turn in (0, 1):
+                first = self.rotation_gain(a, b, turn)
+                if first is None or first[0] > 0:
+                    continue
+                moved = {a, b, *first[1]}
+                if len(moved & irregular) < 2 or blocked & moved or \
+                        not allowed(a, b, *first[1]):
+                    continue
+                record = self.try_rotate(a, b, turn)
+                near = {(min(x, y), max(x, y)) for v in self.hexagon(*first[1])
+                        for x, y in ((v, n) for n in self.fan(v)[1])}
+                for x, y in sorted(near):
+                    if blocked & {x, y}:
+                        continue
+                    for t2 in (0, 1):
+                        second = self.rotation_gain(x, y, t2)
+                        bar = best[0] if best is not None else 0  # to beat
+                        if second is None or first[0] + second[0] >= bar or \
+                                not allowed(x, y, *second[1]):
+                            continue
+                        best = (first[0] + second[0], (a, b, turn), (x, y, t2))
+                self.undo(record)
+        return best
 
     def try_rotate(self, a: int, b: int, turn: int) -> tuple | None:
         """``rotate``, returning what ``undo`` needs to put the mesh back exactly (face ids
