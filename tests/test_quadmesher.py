@@ -89,15 +89,14 @@ def assert_mesh_topology(metrics, edge_length):
     assert metrics["sphere_distance_max"] < 0.01
 
 
-# What the aligned meshes reach (the issue's targets: CV < 0.15, mean corner-angle
-# deviation < 8 degrees, alignment >= 90 %): alignment is met; pulling the edge chains onto
-# the planes shears the quads next to them, so CV and angle deviation are not (see below
-# for the same meshes without alignment, which meet those two).
-# what the aligned meshes reach today (the issue's targets, CV 0.15 and 8 degrees, are not
-# met with alignment; these guard against going back): (scene, edge length) -> bounds
-ALIGNED = {("", 0.0): {"cv": 0.21, "angle": 13.0, "opening_min": 0.95},
-           ("", 0.45): {"cv": 0.26, "angle": 18.5, "opening_min": 0.95},
-           ("examples/scenes/lantern.json", 0.0): {"cv": 0.16, "angle": 10.5,
+# The issue's targets: edge-length CV < 0.15, mean corner-angle deviation < 8 degrees,
+# alignment >= 90 %. The built-in pavilion at 0.4 m meets them all; the lantern meets the
+# angle and the alignment, its CV (0.159) is not under 0.15; the built-in at 0.45 m is a
+# coarser mesh than its small windows allow (sides of 1.4-1.9 edges). These bounds guard
+# what is reached: (scene, edge length) -> bounds
+ALIGNED = {("", 0.0): {"cv": 0.15, "angle": 8.0, "opening_min": 0.95},
+           ("", 0.45): {"cv": 0.19, "angle": 9.5, "opening_min": 0.95},
+           ("examples/scenes/lantern.json", 0.0): {"cv": 0.165, "angle": 8.0,
                                                    "opening_min": 0.95}}
 
 
@@ -211,6 +210,117 @@ def test_straight_chains_follow_grid_lines():
     assert finder.chain(cost, a, a, 1.0) == [a]
     # without a price for turning, the same two nodes are joined as briefly, by any route
     assert len(finder.chain(cost, a, b, turn_cost=0.0)) == len(chain)
+
+
+def test_try_rotate_and_undo_put_the_mesh_back_exactly():
+    mesh, _ = cube_sphere(3)
+    before = (dict(mesh.faces), {v: set(f) for v, f in mesh._around.items()}, mesh._next)
+    for a, b in mesh.edges().tolist()[:40]:
+        for turn in (0, 1):
+            gain = mesh.rotation_gain(a, b, turn)
+            record = mesh.try_rotate(a, b, turn)
+            assert (record is None) == (gain is None)
+            if record is None:
+                continue
+            assert record[0] == gain[1] and mesh.has_edge(*gain[1])
+            check_closed_quad_manifold(mesh)
+            mesh.undo(record)
+            assert (dict(mesh.faces), {v: set(f) for v, f in mesh._around.items()},
+                    mesh._next) == before
+
+
+def test_a_pair_of_turns_cancels_a_moved_dipole_pair():
+    """Turn a regular edge (two nodes of valence 3, two of 5 appear), then move one 3-5
+    pair off with a turn that changes nothing in number: one turn no longer undoes it,
+    the best pair of turns does."""
+    mesh, _ = cube_sphere(6)
+    base = mesh.irregularity()
+    assert base == 8  # the cube's corners
+    regular = [tuple(e) for e in mesh.edges().tolist()
+               if all(mesh.valence(n) == 4 for v in e for n in [v, *mesh.fan(v)[1]])]
+    a, b = regular[len(regular) // 2]
+    mesh.rotate(a, b, 0)
+    assert mesh.irregularity() == base + 4
+    moved = next((x, y, t) for x, y in mesh.edges().tolist() for t in (0, 1)
+                 if (g := mesh.rotation_gain(x, y, t)) is not None and g[0] == 0 and
+                 len({x, y, *g[1]} & {v for v in mesh.nodes() if mesh.valence(v) != 4}) >= 2)
+    mesh.rotate(*moved)
+    assert mesh.irregularity() == base + 4
+    gains = [mesh.rotation_gain(x, y, t) for x, y in mesh.edges().tolist() for t in (0, 1)]
+    assert min(g[0] for g in gains if g is not None) > -4
+    best = mesh.best_rotation_pair(lambda *nodes: True, set())
+    assert best is not None and best[0] == -4
+    for x, y, t in best[1:]:
+        assert mesh.rotate(x, y, t) is not None
+    assert mesh.irregularity() == base
+    check_closed_quad_manifold(mesh)
+    assert mesh.best_rotation_pair(lambda *nodes: True, set()) is None
+
+
+def test_the_direction_field_runs_along_the_floor_and_the_openings():
+    from zora.apps.quadmesher.field import SIDE_REACH, cross_field
+
+    m = quadmesher()
+    mesher = m.find("mesher")
+    scene = mesher.scene()
+    normals, arcs = mesher.field_sides()
+    reach = SIDE_REACH * scene.edge_length
+
+    def field_at(points):
+        return cross_field(scene.centre, normals, arcs, reach, np.atleast_2d(points))
+
+    # far from every opening: horizontal (angle 0); it lets go at the poles
+    _, _, u, w = field_at(scene.centre + scene.radius * np.array([0.0, 0.04, -0.999]))
+    assert w[0] < 0.01  # near the bottom pole it lets go
+    below = scene.centre + scene.radius * np.array([np.cos(-1.2), 0, np.sin(-1.2)])
+    east, north, u, w = field_at(below)
+    assert abs(u[0] - 1) < 1e-9 and w[0] > 0.1
+    assert abs(east[0] @ [0, 0, 1]) < 1e-12 and north[0][2] > 0
+    # on an opening's side, halfway along: the cross holds the side's direction
+    for k, (_, _, normal, arc) in enumerate(mesher.planes()):
+        if arc is None:
+            continue
+        mid = arc.mean(axis=0) - scene.centre
+        mid = scene.centre + scene.radius * mid / np.linalg.norm(mid)
+        east, north, u, w = field_at(mid)
+        side = np.cross(normal, (mid - scene.centre) / scene.radius)
+        z = complex(side @ east[0], side @ north[0])
+        off = abs(np.angle(u[0] / (z / abs(z)) ** 4)) / 4  # blended with its neighbours
+        assert np.degrees(off) < 2.0, k
+        assert w[0] == pytest.approx(1.0)
+
+
+def test_alignment_forces_turn_edges_towards_the_field():
+    """A square on the equator turned by 10 degrees is turned back: the forces sum to
+    zero, and their work on a small turn is the change of the alignment energy (to 2 %:
+    the forces leave out how the field itself changes from point to point, here 0.5 %)."""
+    from zora.apps.quadmesher.field import add_alignment_forces, cross_field
+
+    centre, radius, h, k = np.zeros(3), 2.0, 0.4, 80.0
+    empty = (np.zeros((0, 3)), np.zeros((0, 3, 2)))
+
+    def square(turn):
+        c, s = np.cos(turn), np.sin(turn)
+        corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * h / 2
+        ey = corners @ np.array([[c, s], [-s, c]])  # (east, up) offsets
+        return np.column_stack([np.full(4, radius), ey[:, 0], ey[:, 1]])
+
+    def energy(p):  # -k h^2 w cos(4 phi) / 32 per side of one quad, in the frame of its middle
+        d = np.roll(p, -1, axis=0) - p
+        east, north, u, w = cross_field(centre, *empty, 1.0, p + d / 2)
+        z = (d * east).sum(axis=1) + 1j * (d * north).sum(axis=1)
+        return (-k * h ** 2 / 32 * w * ((z / abs(z)) ** 4 * np.conj(u)).real).sum()
+
+    turn = np.radians(10.0)
+    p = square(turn)
+    state = SimpleNamespace(pos=p.copy(), force=np.zeros((4, 3)))
+    add_alignment_forces(k, h, centre, empty, state, np.arange(4)[None])
+    np.testing.assert_allclose(state.force.sum(axis=0), 0.0, atol=1e-12)
+    step = 1e-5
+    work = (state.force * (square(turn + step) - square(turn - step))).sum()
+    assert work < 0  # the forces turn it back towards 0
+    assert work == pytest.approx(-(energy(square(turn + step)) - energy(square(turn - step))),
+                                 rel=0.02)
 
 
 def cube_sphere(n: int) -> tuple[QuadMesh, dict[int, np.ndarray]]:
