@@ -11,7 +11,17 @@ are pulled onto it, face centres near it pushed off, so edges line up along it).
 The ``QuadMesher`` agent grows the radius to its target, then switches the planes on,
 and every ``check_every`` seconds edits the topology with the shape grammar of
 ``topology.py``: it splits nodes whose edges pull too hard, collapses quads deformed
-beyond ``join_ratio``, and removes doublets.
+beyond ``join_ratio``, removes doublets and turns edges to pair off nodes of valence 3
+and 5.
+
+Alignment comes in three parts. While the mesh grows and edits, ``QuadShape`` turns every
+edge towards a cross field (``field.py``: horizontal and vertical, along the opening sides
+near them), so the rows already run along the lines. Once the planes are on, the mesher
+anchors the cheapest edge chain near each line to its plane (``anchor_paths``). Then the
+grammar cleans up along them: a chain step the plane has flattened is turned straight
+(``_straighten_steps``) and pairs of edge turns move and cancel 3-5 pairs
+(``_move_dipoles``). After ``edit_time`` the edits, the planes and the field stop and the
+anchored chains hold the alignment while the physics comes to rest.
 """
 
 from __future__ import annotations
