@@ -323,6 +323,37 @@ def test_alignment_forces_turn_edges_towards_the_field():
                                  rel=0.02)
 
 
+def test_a_flattened_chain_step_is_turned_straight():
+    """A chain x-b-c-y that steps up one row (turning at b and back at c) and that its
+    plane has pulled flat becomes x-y; the same step left at its grid place is kept."""
+    from zora.apps.quadmesher.mesher import QuadMesher
+
+    def at(points, u, v):  # the node at (u, v) on the cube's z = +1 side
+        return next(k for k, p in points.items() if np.allclose(p, [u, v, 1.0]))
+
+    for flat in (True, False):
+        mesh, points = cube_sphere(4)
+        x, b, c, y = (at(points, *q) for q in ((-0.5, 0), (0, 0), (0, 0.5), (0.5, 0.5)))
+        pos = np.array([points[k] for k in range(len(points))])
+        if flat:  # on the line v = 0.25, the step squeezed
+            for k, u in ((x, -0.3), (b, -0.05), (c, 0.05), (y, 0.3)):
+                pos[k] = [u, 0.25, 1.0]
+        bodies = SimpleNamespace(col=lambda name, pos=pos: pos,
+                                 rows=lambda ids: np.asarray(ids))
+        fake = SimpleNamespace(mesh=mesh, model=SimpleNamespace(world=SimpleNamespace(
+            bodies=bodies)), _values={"edge_length": 0.5, "step_reach": 1.5},
+            _anchor_nodes=np.array([x, b, c, y]), _anchor_planes=np.ones(4, dtype=int),
+            planes=lambda: [None, (None, None, None, np.zeros((2, 3)))])
+        fake._corner = lambda p, q, r, fake=fake: QuadMesher._corner(fake, p, q, r)
+        assert QuadMesher._straighten_steps(fake) is flat
+        check_closed_quad_manifold(mesh)
+        if flat:
+            assert mesh.has_edge(x, y) and not mesh.has_edge(b, c)
+            assert [mesh.valence(v) for v in (x, b, c, y)] == [5, 3, 3, 5]
+        else:
+            assert mesh.has_edge(b, c) and not mesh.has_edge(x, y)
+
+
 def cube_sphere(n: int) -> tuple[QuadMesh, dict[int, np.ndarray]]:
     """A cube's surface cut into n x n quads per side (nodes at grid points, merged)."""
     index: dict[tuple, int] = {}
