@@ -90,13 +90,14 @@ def assert_mesh_topology(metrics, edge_length):
 
 
 # The targets: edge-length CV < 0.15, mean corner-angle deviation < 8 degrees,
-# alignment >= 90 %. The built-in pavilion at 0.4 m meets them all; the lantern meets the
-# angle and the alignment, its CV (0.159) is not under 0.15; the built-in at 0.45 m is a
-# coarser mesh than its small windows allow (sides of 1.4-1.9 edges). These bounds guard
-# what is reached: (scene, edge length) -> bounds
+# alignment >= 90 %. The built-in pavilion at 0.4 m and the lantern meet them all (CV
+# 0.133 and 0.147, 6.6 and 7.7 degrees on this machine; the rules are chaotic, so other
+# edge lengths land within about +-1 degree and +-0.015 of these). The built-in at 0.45 m
+# is coarser than its small windows allow (sides of 1.4-1.9 edges) and is held to what it
+# reaches: (scene, edge length) -> bounds
 ALIGNED = {("", 0.0): {"cv": 0.15, "angle": 8.0, "opening_min": 0.95},
-           ("", 0.45): {"cv": 0.19, "angle": 9.5, "opening_min": 0.95},
-           ("examples/scenes/lantern.json", 0.0): {"cv": 0.165, "angle": 8.0,
+           ("", 0.45): {"cv": 0.19, "angle": 9.0, "opening_min": 0.95},
+           ("examples/scenes/lantern.json", 0.0): {"cv": 0.15, "angle": 8.0,
                                                    "opening_min": 0.95}}
 
 

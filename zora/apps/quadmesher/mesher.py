@@ -468,10 +468,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         changed = False
         if len(self._anchor_nodes) and self._values["straighten_steps"]:
             changed |= self._straighten_steps()
-        # joins: quads deformed beyond the threshold collapse along their short diagonal
-        # while aligning, the quads on the anchored chains keep their shape: they are
-        # sheared by the planes on purpose, and editing them churns
-        blocked: set[int] = set(self._anchor_nodes.tolist())
+        # joins: quads deformed beyond the threshold collapse along their short diagonal,
+        # on the anchored chains too (the chains are chosen again after every edit)
+        blocked: set[int] = set()
         for fid, f in self._untouched_faces(blocked):
             p = pos[world.bodies.rows(np.array(f))]
             d0, d1 = np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[3] - p[1])
