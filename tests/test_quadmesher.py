@@ -190,6 +190,21 @@ def test_the_grammar_stops_and_the_planes_let_go_after_edit_time():
     assert m.metrics()["opening_alignment_min"] >= 0.9  # the anchored paths hold it
 
 
+def test_the_grammar_leaves_held_nodes_alone():
+    """A node in the user's hand (dragged in the GUI) is never split, merged or removed."""
+    m = quadmesher()
+    m.run(steps=1300)  # growing, planes on: the grammar is busy
+    mesher = m.find("mesher")
+    ids = mesher.nodes._ids.copy()
+    pos = m.world.bodies.col("pos")[m.world.bodies.rows(ids)].copy()
+    m.world.hold(ids, pos)
+    faces = mesher.mesh.face_array().copy()
+    assert not mesher._edit_topology()
+    np.testing.assert_array_equal(mesher.mesh.face_array(), faces)
+    m.world.release(ids)
+    assert mesher._edit_topology()  # and edits again once they are let go
+
+
 def test_straight_chains_follow_grid_lines():
     from zora.apps.quadmesher.paths import ChainFinder
 

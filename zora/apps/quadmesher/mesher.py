@@ -37,7 +37,7 @@ import zora
 from zora.apps.quadmesher.field import add_alignment_forces
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
 from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
-from zora.physics.world import State, World
+from zora.physics.world import HELD, State, World
 
 
 def positions_in(base: np.ndarray, ids: np.ndarray) -> np.ndarray:
@@ -467,10 +467,11 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         target = self._values["edge_length"]
         changed = False
         if len(self._anchor_nodes) and self._values["straighten_steps"]:
-            changed |= self._straighten_steps()
+            changed |= self._straighten_steps(self._held_nodes())
         # joins: quads deformed beyond the threshold collapse along their short diagonal,
         # on the anchored chains too (the chains are chosen again after every edit)
-        blocked: set[int] = set()
+        held = self._held_nodes()  # a node in the user's hand is not edited
+        blocked: set[int] = set(held)
         for fid, f in self._untouched_faces(blocked):
             p = pos[world.bodies.rows(np.array(f))]
             d0, d1 = np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[3] - p[1])
@@ -484,8 +485,8 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                     self._drop_node(c)
                     blocked.update(f)
                     changed = True
-        changed |= self._remove_doublets()
-        changed |= self._regularise(pos, target)
+        changed |= self._remove_doublets(held)
+        changed |= self._regularise(pos, target, held)
         # splits: the most stretched nodes first, not two neighbours in one check
         ids = np.array(mesh.nodes(), dtype=np.int64)
         rows = world.bodies.rows(ids)
@@ -497,7 +498,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         count = np.bincount(ei.ravel(), minlength=len(ids))
         mean = total / np.maximum(count, 1)
         candidates = np.flatnonzero(mean > self._values["split_ratio"] * target)
-        blocked = set(self._anchor_nodes.tolist())
+        blocked = set(self._anchor_nodes.tolist()) | held
         for k in candidates[np.argsort(-mean[candidates], kind="stable")].tolist():
             v = int(ids[k])
             if v in blocked or mesh.valence(v) < 4:
@@ -519,7 +520,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 return True
         return False
 
-    def _straighten_steps(self) -> bool:
+    def _straighten_steps(self, held: set[int]) -> bool:
         """Where an anchored chain x-b-c-y steps from one row of quads to the next (it
         turns at b one way and at c the other), turn the step edge b-c into x-y: the chain
         runs straight from x to y, and instead of two quads folded flat along the line the
@@ -533,7 +534,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         owner: dict[int, int] = {}
         for v, k in zip(anchored.tolist(), self._anchor_planes.tolist(), strict=True):
             owner[v] = -1 if owner.get(v, k) != k else k  # -1: on two planes' chains
-        touched: set[int] = set()
+        touched: set[int] = set(held)
         for k in np.unique(self._anchor_planes).tolist():
             chain = anchored[self._anchor_planes == k].tolist()
             if self.planes()[k][3] is None and len(chain) > 3:
@@ -611,13 +612,13 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             if f is not None and not blocked & set(f):
                 yield fid, f
 
-    def _regularise(self, pos: np.ndarray, target: float) -> bool:
+    def _regularise(self, pos: np.ndarray, target: float, held: set[int]) -> bool:
         """Collapse small quads whose collapse leaves fewer nodes without four faces
         (two opposite valence-3 nodes between two of valence five or more)."""
         mesh = self.mesh
         world = self.model.world
         changed = False
-        blocked: set[int] = set()
+        blocked: set[int] = set(held)
 
         def irregular(n: int) -> int:
             return abs(4 - n)
@@ -644,7 +645,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         changed |= self._rotate_edges(pos, target, blocked)
         if self._values["move_dipoles"] and self.planes_on():
             changed |= self._move_dipoles(pos, target, blocked)
-        return changed | self._remove_doublets()
+        return changed | self._remove_doublets(held)
 
     def _rotate_edges(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
         """Turn edges whose turning leaves fewer nodes without four faces (a node of
@@ -712,14 +713,21 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         index = int(np.flatnonzero(self.nodes._ids == node_id)[0])
         self.nodes.remove_rows([index])
 
-    def _remove_doublets(self) -> bool:
+    def _held_nodes(self) -> set[int]:
+        """Ids of the nodes being dragged (held) in the GUI."""
+        ids = self.nodes._ids
+        flags = self.model.world.bodies.col("flags")[self.model.world.bodies.rows(ids)]
+        return set(ids[(flags & HELD) != 0].tolist())
+
+    def _remove_doublets(self, held: set[int]) -> bool:
         mesh = self.mesh
         changed = False
         again = True
         while again:
             again = False
             for v in mesh.nodes():
-                if mesh.valence(v) == 2 and mesh.remove_doublet(v) is not None:
+                if v not in held and mesh.valence(v) == 2 and \
+                        mesh.remove_doublet(v) is not None:
                     self._drop_node(v)
                     changed = again = True
         return changed
