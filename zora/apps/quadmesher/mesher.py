@@ -466,11 +466,11 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         pos = world.bodies.col("pos")
         target = self._values["edge_length"]
         changed = False
+        held = self._held_nodes()  # a node in the user's hand is not edited
         if len(self._anchor_nodes) and self._values["straighten_steps"]:
-            changed |= self._straighten_steps(self._held_nodes())
+            changed |= self._straighten_steps(held)
         # joins: quads deformed beyond the threshold collapse along their short diagonal,
         # on the anchored chains too (the chains are chosen again after every edit)
-        held = self._held_nodes()  # a node in the user's hand is not edited
         blocked: set[int] = set(held)
         for fid, f in self._untouched_faces(blocked):
             p = pos[world.bodies.rows(np.array(f))]
