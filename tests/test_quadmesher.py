@@ -190,6 +190,22 @@ def test_the_grammar_stops_and_the_planes_let_go_after_edit_time():
     assert m.metrics()["opening_alignment_min"] >= 0.9  # the anchored paths hold it
 
 
+def test_small_openings_get_a_note_and_the_run_goes_on(capsys):
+    scene = pavilion()
+    small = [k for k, c in enumerate(scene.openings)
+             if min(np.linalg.norm(c - np.roll(c, -1, axis=0), axis=1)) < 2 * scene.edge_length]
+    notes = scene.notes()
+    assert small and [int(n.split("]")[0].split("[")[1]) for n in notes] == small
+    assert all("edge lengths; under 2" in n for n in notes)
+    scene.edge_length = 0.2
+    assert scene.notes() == []
+    assert main(["run", "quadmesher", "--steps", "2"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert [line for line in err if "note:" in line] == [f"zora run: note: {n}" for n in notes]
+    assert main(["run", "quadmesher", "--steps", "2", "--set", "edge_length=0.2"]) == 0
+    assert "note:" not in capsys.readouterr().err
+
+
 def test_the_grammar_leaves_held_nodes_alone():
     """A node in the user's hand (dragged in the GUI) is never split, merged or removed."""
     m = quadmesher()

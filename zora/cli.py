@@ -290,7 +290,10 @@ def _build(args: argparse.Namespace) -> tuple[str, Any]:
     for option in ("habitat", "scene"):
         if getattr(args, option):
             overrides[option] = getattr(args, option)
-    return build_model(args.model, overrides, seed=args.seed)
+    name, model = build_model(args.model, overrides, seed=args.seed)
+    for note in model.notes():
+        print(f"zora {args.command}: note: {note}", file=sys.stderr)
+    return name, model
 
 
 def build_parser() -> argparse.ArgumentParser:

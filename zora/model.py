@@ -229,6 +229,16 @@ class Model(Group, type_name="zora.Model"):
 
     # -- summaries ----------------------------------------------------------------------------
 
+    def notes(self) -> list[str]:
+        """Advice on the model as set up, one line each, from every component that has a
+        ``notes()`` method (a scene whose openings are too small for its mesh, say)."""
+        out: list[str] = []
+        for node in self.walk():
+            extra = getattr(node, "notes", None)
+            if node is not self and callable(extra):
+                out.extend(extra())
+        return out
+
     def metrics(self) -> dict[str, Any]:
         """Figures that describe the model's state (extended by applications)."""
         w = self.world

@@ -780,6 +780,14 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
     def __init__(self, spec: str = "{}", name: str | None = None, **props: Any) -> None:
         super().__init__(name or "scene", spec=spec, **props)
 
+    def notes(self) -> list[str]:
+        """Advice on the scene for the mesher's edge length (see ``scene.Scene.notes``)."""
+        scene = scene_from_dict(json.loads(self.spec))
+        mesher = self.model.find("mesher") if self.model is not None else None
+        if mesher is not None:
+            scene.edge_length = mesher.edge_length
+        return scene.notes()
+
 
 def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: float = 0.01,
                start_radius: float = 1.0) -> zora.Model:

@@ -45,6 +45,23 @@ class Scene:
                            "floor_z": self.floor_z, "edge_length": self.edge_length,
                            "openings": [o.tolist() for o in self.openings]})
 
+    def notes(self) -> list[str]:
+        """Advice on the scene, one line per opening whose shortest side (along the sphere)
+        is under two edge lengths: it gets one or two mesh edges, and its frames come out
+        irregular."""
+        out = []
+        for k, corners in enumerate(self.openings):
+            a = corners - self.centre
+            b = np.roll(corners, -1, axis=0) - self.centre
+            cos = (a * b).sum(axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+            edges = self.radius * np.arccos(np.clip(cos, -1, 1)) / self.edge_length
+            if edges.min() < 2.0:
+                shortest = math.floor(edges.min() * 10) / 10
+                out.append(f"openings[{k}]: shortest side {shortest:.1f} edge lengths; under 2, "
+                           f"its frames come out irregular (a larger opening or shorter "
+                           f"edges frame it better)")
+        return out
+
     def planes(self) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray | None]]:
         """(name, point, unit normal, arc ends or None) of every magnetic plane. A side plane
         of an opening holds the centre and two adjacent corners; its arc ends are those
