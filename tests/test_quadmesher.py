@@ -376,7 +376,6 @@ def test_a_flattened_chain_step_is_turned_straight():
             bodies=bodies)), _values={"edge_length": 0.5, "step_reach": 1.5},
             _anchor_nodes=np.array([x, b, c, y]), _anchor_planes=np.ones(4, dtype=int),
             planes=lambda: [None, (None, None, None, np.zeros((2, 3)))])
-        fake._corner = lambda p, q, r, fake=fake: QuadMesher._corner(fake, p, q, r)
         assert QuadMesher._straighten_steps(fake, set()) is flat
         check_closed_quad_manifold(mesh)
         if flat:

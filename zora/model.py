@@ -232,12 +232,12 @@ class Model(Group, type_name="zora.Model"):
     def notes(self) -> list[str]:
         """Advice on the model as set up, one line each, from every component that has a
         ``notes()`` method (a scene whose openings are too small for its mesh, say)."""
-        out: list[str] = []
-        for node in self.walk():
-            extra = getattr(node, "notes", None)
-            if node is not self and callable(extra):
-                out.extend(extra())
-        return out
+        return [line for report in self._reports("notes") for line in report()]
+
+    def _reports(self, name: str) -> list[Any]:
+        """The ``name`` methods of the components below the model that have one."""
+        return [getattr(node, name) for node in self.walk()
+                if node is not self and callable(getattr(node, name, None))]
 
     def metrics(self) -> dict[str, Any]:
         """Figures that describe the model's state (extended by applications)."""
@@ -250,8 +250,6 @@ class Model(Group, type_name="zora.Model"):
         }
         for cls, table in w.tables.items():
             out[f"{cls.__name__.lower()}s"] = table.n
-        for node in self.walk():
-            extra = getattr(node, "metrics", None)
-            if node is not self and callable(extra):
-                out.update(extra())
+        for report in self._reports("metrics"):
+            out.update(report())
         return out

@@ -44,8 +44,7 @@ def _field_at(r: np.ndarray, normals: np.ndarray, arc_tests: np.ndarray,
               reach: float) -> tuple:
     """East, north (unit tangent vectors), the cross exp(4i angle) and its strength at
     offset ``r`` from the centre."""
-    length = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    n = r / length
+    n = r / math.sqrt(_dot(r, r))
     east = np.array([-n[1], n[0], 0.0])
     s2 = east[0] * east[0] + east[1] * east[1]  # sin^2 of the polar angle
     east /= math.sqrt(max(s2, 1e-12))

@@ -510,16 +510,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             changed = True
         return changed
 
-    def _corner(self, a: int, b: int, c: int) -> bool:
-        """Whether a, b, c are consecutive corners of one face (a chain turning at b)."""
-        mesh = self.mesh
-        for fid in mesh.faces_of(b):
-            f = mesh.faces[fid]
-            k = f.index(b)
-            if {f[k - 1], f[(k + 1) % 4]} == {a, c}:
-                return True
-        return False
-
     def _straighten_steps(self, held: set[int]) -> bool:
         """Where an anchored chain x-b-c-y steps from one row of quads to the next (it
         turns at b one way and at c the other), turn the step edge b-c into x-y: the chain
@@ -545,7 +535,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                     continue
                 if not (mesh.has_edge(x, b) and mesh.has_edge(b, c) and mesh.has_edge(c, y)):
                     continue
-                if not (self._corner(x, b, c) and self._corner(b, c, y)):
+                if not (mesh.is_corner(x, b, c) and mesh.is_corner(b, c, y)):
                     continue
                 # a step the line has flattened: x and y about an edge apart (a chain
                 # that only zigzags topologically would lose an edge's length)
@@ -734,11 +724,8 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
 
     def settled(self) -> bool:
         v = self._values
-        if v["full_size_at"] < 0:
-            return False
-        on = self.model.time - v["full_size_at"] >= v["planes_after"]
-        return on and self.model.time - max(v["last_edit"], v["full_size_at"] +
-                                            v["planes_after"]) >= v["calm_time"]
+        return self.planes_on() and self.model.time - max(
+            v["last_edit"], v["full_size_at"] + v["planes_after"]) >= v["calm_time"]
 
     def mesh_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         """Node positions (V, 3) in metres and quads (F, 4) as indices into them."""
@@ -782,11 +769,10 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
 
     def notes(self) -> list[str]:
         """Advice on the scene for the mesher's edge length (see ``scene.Scene.notes``)."""
-        scene = scene_from_dict(json.loads(self.spec))
         mesher = self.model.find("mesher") if self.model is not None else None
-        if mesher is not None:
-            scene.edge_length = mesher.edge_length
-        return scene.notes()
+        if mesher is None:
+            return scene_from_dict(json.loads(self.spec)).notes()
+        return mesher.scene().notes(mesher.edge_length)
 
 
 def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: float = 0.01,

@@ -45,16 +45,17 @@ class Scene:
                            "floor_z": self.floor_z, "edge_length": self.edge_length,
                            "openings": [o.tolist() for o in self.openings]})
 
-    def notes(self) -> list[str]:
+    def notes(self, edge_length: float | None = None) -> list[str]:
         """Advice on the scene, one line per opening whose shortest side (along the sphere)
-        is under two edge lengths: it gets one or two mesh edges, and its frames come out
-        irregular."""
+        is under two edge lengths (``edge_length`` in metres, the scene's own if None): it
+        gets one or two mesh edges, and its frames come out irregular."""
+        h = self.edge_length if edge_length is None else edge_length
         out = []
         for k, corners in enumerate(self.openings):
             a = corners - self.centre
             b = np.roll(corners, -1, axis=0) - self.centre
             cos = (a * b).sum(axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
-            edges = self.radius * np.arccos(np.clip(cos, -1, 1)) / self.edge_length
+            edges = self.radius * np.arccos(np.clip(cos, -1, 1)) / h
             if edges.min() < 2.0:
                 shortest = math.floor(edges.min() * 10) / 10
                 out.append(f"openings[{k}]: shortest side {shortest:.1f} edge lengths; under 2, "

@@ -114,6 +114,15 @@ class QuadMesh:
                 return True
         return False
 
+    def is_corner(self, a: int, b: int, c: int) -> bool:
+        """Whether a, b, c are consecutive corners of one face (a chain turning at b)."""
+        for fid in self._around.get(b, ()):
+            f = self.faces[fid]
+            k = f.index(b)
+            if {f[k - 1], f[(k + 1) % 4]} == {a, c}:
+                return True
+        return False
+
     # -- the grammar ----------------------------------------------------------------------------
 
     def split(self, v: int, i: int, w: int) -> int | None:
