@@ -4,7 +4,7 @@
 # missing). Extra arguments go to pytest (e.g. ./test.sh -k spring).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-"$root/scripts/bootstrap.sh"
+"$root/scripts/bootstrap.sh" view,bim,test
 "$root/scripts/browser.sh"
 cd "$root"
 .venv/bin/ruff check zora tests benchmarks

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Create or refresh the project's virtual environment in .venv (Python 3.11+), with the
-# package installed in editable mode and its test tools. Re-runs pip only when
-# pyproject.toml changed since the last install. Prints progress to stderr only.
+# package installed in editable mode and the extras named in $1 (default: view,bim, what
+# ./zora.sh needs; ./test.sh asks for view,bim,test). Re-runs pip only when pyproject.toml
+# or the extras changed since the last install. Quiet: progress lines on stderr only.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$root/.venv"
 stamp="$venv/.zora-installed"
+extras="${1:-view,bim}"
 
 pick_python() {
   for candidate in "${PYTHON:-}" python3.11 python3.12 python3.13 python3; do
@@ -20,14 +22,28 @@ pick_python() {
 }
 
 want="$(sha256sum "$root/pyproject.toml" | cut -d' ' -f1)"
+have=""
+[ -f "$stamp" ] && have="$(cat "$stamp")"
 if [ ! -x "$venv/bin/python" ]; then
   python="$(pick_python)"
   echo "zora: creating $venv with $python" >&2
   "$python" -m venv "$venv"
 fi
-if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
-  echo "zora: installing zora and its dependencies into .venv (first run takes a minute)" >&2
-  "$venv/bin/python" -m pip install --quiet --upgrade pip >&2
-  "$venv/bin/python" -m pip install --quiet -e "$root[view,test]" >&2
-  echo "$want" > "$stamp"
+# installed already with these extras (or more) for this pyproject.toml?
+covered=1
+for extra in ${extras//,/ }; do
+  case " $have " in *" $want:"*"$extra"*) ;; *) covered=0 ;; esac
+done
+if [ "$covered" = 0 ]; then
+  echo "zora: installing zora [$extras] into .venv (the first run takes a minute or two)" >&2
+  log="$venv/.zora-install.log"
+  if ! { "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
+           --upgrade pip &&
+         "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
+           -e "$root[$extras]"; } >"$log" 2>&1; then
+    cat "$log" >&2
+    echo "zora: error: installing the packages failed (log above, also in $log)" >&2
+    exit 1
+  fi
+  echo "$want:$extras" > "$stamp"
 fi

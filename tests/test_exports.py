@@ -72,9 +72,15 @@ def test_obj_reads_back(tmp_path, capsys):
     faces = [ln for ln in text if ln.startswith("f ")]
     assert len(lines) == len(model.find("edges")) == 17
     assert len(faces) == 6 and all(len(f.split()) == 5 for f in faces)
-    assert len(vertices) == 12 + 2 * 17 + 8
-    first = np.array([float(x) for x in vertices[0].split()[1:]])
-    assert np.array_equal(first, model.find("net").positions[0])
+    assert len(vertices) == 12 + 8  # the springs index the net's own vertices
+    coords = np.array([[float(x) for x in v.split()[1:]] for v in vertices])
+    net = model.find("net").positions
+    assert np.array_equal(coords[:12], net)
+    ends = np.array([[int(i) - 1 for i in ln.split()[1:]] for ln in lines])
+    assert ends.max() < 12
+    pairs = model.find("edges").pairs
+    assert {tuple(sorted(e)) for e in ends.tolist()} == {tuple(sorted(p))
+                                                         for p in pairs.tolist()}
     mesh = trimesh.load(out, force="mesh", process=False)
     assert len(mesh.faces) == 12  # six quads, triangulated by trimesh
 

@@ -206,9 +206,15 @@ def cmd_export(args: argparse.Namespace) -> int:
     from zora.io.xslt import resolve_stylesheet, shipped_stylesheets
 
     if args.list:
+        from zora.io.exporters.registry import exporter_options
+
         print("formats (--to):")
         for name, desc in formats().items():
             print(f"  {name:<11} {desc}")
+            for option in exporter_options(name):
+                unit = f" {option.unit}" if option.unit else ""
+                print(f"  {'':<11}   --opt {option.name}=... {option.doc} "
+                      f"(default {option.default}{unit})")
         print("stylesheets (--xsl NAME or a path):")
         for name, path in shipped_stylesheets().items():
             print(f"  {name:<14} {path}")
@@ -227,10 +233,18 @@ def cmd_export(args: argparse.Namespace) -> int:
         from zora.io import load
 
         model = load(args.file)
+        options = {}
+        for item in args.opt:
+            key, sep, value = item.partition("=")
+            if not sep or not key:
+                raise UsageError(f"--opt {item}: expected NAME=VALUE")
+            options[key.strip()] = value.strip()
         try:
-            export(model, args.to, args.output)
+            summary = export(model, args.to, args.output, options)
         except KeyError as exc:
             raise UsageError(exc.args[0]) from None
+        if summary:
+            print(summary)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
@@ -365,6 +379,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--to", metavar="FORMAT", help="a format from --list")
     p.add_argument("--xsl", metavar="SHEET", help="an XSLT 1.0 stylesheet (name or path)")
     p.add_argument("-o", "--output", help="the file to write")
+    p.add_argument("--opt", action="append", default=[], metavar="NAME=VALUE",
+                   help="an option of the format (repeatable; see --list)")
     p.add_argument("--list", action="store_true", help="the formats and shipped stylesheets")
     p.set_defaults(func=cmd_export)
 

@@ -1,7 +1,8 @@
 """Atomic file writes: a temporary file in the target's folder, then a rename.
 
 A failed or interrupted write never leaves a half-written or truncated target: either
-the old file is still there, whole, or the new one is.
+the old file is still there, whole, or the new one is. The new file gets the mode a plain
+``open()`` would give it (0644 under umask 022), or the mode of the file it replaces.
 """
 
 from __future__ import annotations
@@ -9,9 +10,27 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO
+
+_UMASK_LOCK = threading.Lock()
+
+
+def _umask() -> int:
+    with _UMASK_LOCK:  # the only portable way to read the umask is to set it
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
+def _mode_for(target: Path) -> int:
+    """The permission bits the written file should have."""
+    try:
+        return target.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        return 0o666 & ~_umask()
 
 
 @contextlib.contextmanager
@@ -24,7 +43,11 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise FileNotFoundError(f"{target}: folder {folder} does not exist")
+    if target.is_dir():
+        raise IsADirectoryError(f"{target}: is a folder; give a file name to write")
+    mode = _mode_for(target)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    os.fchmod(fd, mode)
     os.close(fd)
     tmp = Path(tmp_name)
     try:

@@ -23,17 +23,25 @@ from zora.physics.springs import SpringGroup
 
 @dataclass
 class Mesh:
-    """A polygon mesh: vertices (V, 3) in metres and faces as vertex-index tuples."""
+    """A polygon mesh: vertices (V, 3) in metres and faces as vertex-index tuples.
+
+    A mesh with a ``name`` is one object a CAD user picks (a board, a column): it is
+    written as a named object, group or block, with ``attributes`` as its user text.
+    """
 
     vertices: np.ndarray
     faces: list[tuple[int, ...]]
+    name: str | None = None
+    attributes: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass
 class Layer:
-    """Geometry of one group: points (P, 3), line segments (L, 2, 3), meshes."""
+    """Geometry of one group: points (P, 3), line segments (L, 2, 3), meshes; drawn in
+    ``color`` (RGB, 0-255), or one picked from the layer's place if None."""
 
     name: str
+    color: tuple[int, int, int] | None = None
     points: list[np.ndarray] = field(default_factory=list)
     lines: list[np.ndarray] = field(default_factory=list)
     meshes: list[Mesh] = field(default_factory=list)
@@ -46,6 +54,25 @@ class Layer:
 
     def empty(self) -> bool:
         return not (self.points or self.lines or self.meshes)
+
+
+# distinct, print-safe layer colours (RGB), used in turn where a layer names none
+PALETTE = ((31, 119, 180), (214, 39, 40), (44, 160, 44), (255, 127, 14), (148, 103, 189),
+           (140, 86, 75), (227, 119, 194), (23, 190, 207), (188, 189, 34), (127, 127, 127))
+
+
+def layer_colors(layers: list[Layer]) -> list[tuple[int, int, int]]:
+    """The colour of each layer: its own, else the next unused one of ``PALETTE``."""
+    used = {lay.color for lay in layers if lay.color is not None}
+    free = [c for c in PALETTE if c not in used] or list(PALETTE)
+    out, k = [], 0
+    for lay in layers:
+        if lay.color is not None:
+            out.append(lay.color)
+        else:
+            out.append(free[k % len(free)])
+            k += 1
+    return out
 
 
 _BOX_FACES = [(0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6),

@@ -1,9 +1,13 @@
-"""The sweep's folder: results.csv in the Design Explorer convention, and index.html.
+"""The sweep's folder: data.csv for Design Explorer, results.csv, and index.html.
 
-``results.csv`` has ``in:<name>`` columns for the inputs, ``out:<name> [unit]`` columns
-for the metrics, ``img`` (the preview) and ``threeD`` (the OBJ), one row per variant in
-variant order, and nothing that depends on timing, so the same sweep gives the same file
-whichever executor ran it. ``status.csv`` beside it holds status, error and wall time.
+``data.csv`` is what Design Explorer loads from a folder served over HTTP (its own-server
+mode reads ``<folder>/data.csv``): ``in:<name>`` columns for the inputs, ``out:<name>
+[unit]`` columns for the metrics (counts without a unit, integers as integers, floats to
+ten significant digits), ``img`` (the preview PNG) and ``threeD`` (a three.js JSON scene),
+both paths relative to the folder. ``results.csv`` is the same table under the name
+earlier versions wrote. One row per variant in variant order, and nothing that depends
+on timing, so the same sweep gives the same file whichever executor ran it.
+``status.csv`` beside it holds status, error and wall time.
 ``index.html`` is one self-contained page (no network): thumbnails, a sortable table and a
 scatter plot of any two columns.
 """
@@ -32,9 +36,21 @@ def metric_header(name: str) -> str:
 
 
 def _cell(value: Any) -> str:
+    if isinstance(value, bool):
+        return str(int(value))
     if isinstance(value, float):
-        return repr(value)
+        return f"{value:.10g}"
     return "" if value is None else str(value)
+
+
+def _counts(records: dict[str, dict], metrics: list[str]) -> set[str]:
+    """The metrics that are whole numbers in every record (counts: no unit)."""
+    out = set()
+    for m in metrics:
+        values = [r["metrics"][m] for r in records.values() if m in r.get("metrics", {})]
+        if values and all(isinstance(v, int) for v in values):
+            out.add(m)
+    return out
 
 
 def write_results(out: Path, variants: list[Any], records: dict[str, dict]) -> None:
@@ -47,7 +63,9 @@ def write_results(out: Path, variants: list[Any], records: dict[str, dict]) -> N
                 metrics.append(key)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow([f"in:{n}" for n in inputs] + [metric_header(m) for m in metrics] +
+    counts = _counts(records, metrics)
+    w.writerow([f"in:{n}" for n in inputs] +
+               [f"out:{m}" if m in counts else metric_header(m) for m in metrics] +
                ["img", "threeD"])
     status = io.StringIO()
     s = csv.writer(status, lineterminator="\n")
@@ -59,9 +77,10 @@ def write_results(out: Path, variants: list[Any], records: dict[str, dict]) -> N
         ok = rec["status"] == "done"
         row = [_cell(v.params[n]) for n in inputs]
         row += [_cell(rec["metrics"].get(m)) if ok else "" for m in metrics]
-        row += [f"runs/{v.id}/preview.png" if ok else "", f"runs/{v.id}/model.obj" if ok else ""]
+        row += [f"runs/{v.id}/preview.png" if ok else "", f"runs/{v.id}/model.json" if ok else ""]
         w.writerow(row)
         s.writerow([v.id, rec["status"], rec.get("error", ""), f"{rec.get('wall_s', 0):.2f}"])
+    write_text_atomic(out / "data.csv", buf.getvalue())
     write_text_atomic(out / "results.csv", buf.getvalue())
     write_text_atomic(out / "status.csv", status.getvalue())
 

@@ -59,10 +59,13 @@ def run_variant(spec: RunSpec) -> dict[str, Any]:
         save(model, folder / "state.xml")
         render(model, folder / "preview.png")
         export(model, "obj", folder / "model.obj")
-        metrics = {"stable": float(result.stable), "steps": float(result.steps)}
+        export(model, "threejs", folder / "model.json")
+        metrics: dict[str, int | float] = {"stable": int(result.stable), "steps": result.steps}
         for key, value in model.metrics().items():
-            if isinstance(value, bool | int | float):
-                metrics[key] = float(value)
+            if isinstance(value, bool):
+                metrics[key] = int(value)
+            elif isinstance(value, int | float):
+                metrics[key] = value
         record.update(metrics=metrics, status="timeout" if timed_out else "done")
         if timed_out:
             record["error"] = f"time limit of {spec.time_limit} s reached"

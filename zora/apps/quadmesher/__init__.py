@@ -1,6 +1,6 @@
 """The QuadMesher: an adaptive quad mesh for a spherical pavilion (``zora run quadmesher``)."""
 
-from zora.apps.quadmesher import exporters, frames  # noqa: F401  (register the exporters)
+from zora.apps.quadmesher import exporters, frames, sheetfiles  # noqa: F401  (exporters)
 from zora.apps.quadmesher.mesher import QuadMesher, QuadShape, Scene, quadmesher
 
 __all__ = ["QuadMesher", "QuadShape", "Scene", "quadmesher"]

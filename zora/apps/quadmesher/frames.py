@@ -1,10 +1,10 @@
-"""From mesh to boards: the pavilion's wooden frames and their cut list.
+"""From mesh to boards: the pavilion's frames as solids, for CAD and for the cut list.
 
-Each quad of the mesh becomes a frame of four boards standing perpendicular on the
-sphere: a board runs along a mesh edge, reaches ``board_depth`` inwards along the
-sphere's radii, and is ``board_thickness`` thick towards the inside of its quad. Frames
-below the floor and inside the window openings are left out, as in the paper's pavilion.
-The ends of each board are mitred at half the corner angle of its quad.
+Each quad of the mesh that is built (not below the floor, not inside a window opening,
+as in the paper's pavilion) is a frame of four boards; ``boards.py`` holds their
+geometry. Every board has one id (``F<frame>-<side>``) that names it in every file: an
+object name and user text in 3DM, a group in OBJ, a block with an ``ID`` attribute in
+DXF, a row of the cut list and an outline on the cutting sheets.
 """
 
 from __future__ import annotations
@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from zora.apps.quadmesher.boards import END, START, Board, all_boards
 from zora.io.atomic import write_text_atomic
-from zora.io.exporters import register_exporter
+from zora.io.exporters import Option, register_exporter
 from zora.io.geometry import Layer, Mesh
 
-_BOX = [(0, 1, 2, 3), (7, 6, 5, 4), (0, 4, 5, 1), (1, 5, 6, 2), (2, 6, 7, 3), (3, 7, 4, 0)]
+FRAMES_COLOR = (176, 122, 62)  # wood
 
 
 def kept_faces(mesher: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -42,87 +43,107 @@ def kept_faces(mesher: Any) -> tuple[np.ndarray, np.ndarray]:
     return pos, faces[keep]
 
 
-def boards(mesher: Any, depth: float, thickness: float) -> list[dict[str, Any]]:
-    """Every board: its frame, corners (8, 3) in metres, length, end angles."""
+def model_boards(model: Any) -> list[Board]:
+    """Every board of a QuadMesher model, from its mesher's board depth and thickness."""
+    mesher = model.find("mesher")
     pos, faces = kept_faces(mesher)
-    centre = mesher.scene().centre
-    out = []
-    for frame, face in enumerate(faces):
-        p = pos[face]
-        mid = p.mean(axis=0)
-        for k in range(4):
-            a, b = p[k], p[(k + 1) % 4]
-            na, nb = (a - centre) / np.linalg.norm(a - centre), (b - centre) / np.linalg.norm(
-                b - centre)
-            along = (b - a) / np.linalg.norm(b - a)
-            radial = (na + nb) / np.linalg.norm(na + nb)
-            inward = np.cross(radial, along)
-            if inward @ (mid - (a + b) / 2) < 0:
-                inward = -inward
-            outer = [a, b, b - depth * nb, a - depth * na]
-            corners = np.array(outer + [c + thickness * inward for c in outer])
+    return all_boards(pos, faces, mesher.scene().centre, mesher.board_depth,
+                      mesher.board_thickness)
 
-            def corner_angle(v: np.ndarray, u: np.ndarray, w: np.ndarray) -> float:
-                x, y = u - v, w - v
-                return float(np.degrees(np.arccos(np.clip(
-                    x @ y / (np.linalg.norm(x) * np.linalg.norm(y)), -1, 1))))
 
-            angle_a = corner_angle(a, b, p[(k - 1) % 4])
-            angle_b = corner_angle(b, a, p[(k + 2) % 4])
-            out.append({"frame": frame, "board": k, "corners": corners,
-                        "length": float(np.linalg.norm(b - a)), "depth": depth,
-                        "thickness": thickness, "mitre_start_deg": angle_a / 2,
-                        "mitre_end_deg": angle_b / 2})
-    return out
+def board_attributes(board: Board) -> dict[str, str]:
+    """What a CAD user reads on a board: the cut list's row, as text."""
+    return {"id": board.id, "frame": str(board.frame + 1), "side": str(board.side),
+            "outer_length_m": f"{board.length_outer():.4f}",
+            "inner_length_m": f"{board.length_inner():.4f}",
+            "depth_m": f"{board.depth():.4f}", "thickness_m": f"{board.thickness():.4f}",
+            "start_mitre_deg": f"{board.mitre_deg(START):.2f}",
+            "end_mitre_deg": f"{board.mitre_deg(END):.2f}"}
 
 
 def frame_layers(model: Any) -> list[Layer]:
-    mesher = model.find("mesher")
-    layer = Layer("FRAMES")
-    for board in boards(mesher, mesher.board_depth, mesher.board_thickness):
-        layer.meshes.append(Mesh(board["corners"], list(_BOX)))
+    """One layer FRAMES with every board as a named closed mesh."""
+    layer = Layer("FRAMES", color=FRAMES_COLOR)
+    for board in model_boards(model):
+        layer.meshes.append(Mesh(board.vertices, list(board.faces), board.id,
+                                 board_attributes(board)))
     return [layer]
 
 
 def write_frames_obj(model: Any, path: str | os.PathLike[str]) -> None:
+    """Every board as a closed, outward-facing solid, one OBJ group per board id."""
     from zora.io.exporters.objfile import write_obj_layers
 
     write_obj_layers(frame_layers(model), path, "zora QuadMesher frames")
 
 
 def write_frames_dxf(model: Any, path: str | os.PathLike[str]) -> None:
+    """Every board as a polyface mesh in a block named by its id, layer FRAMES."""
     from zora.io.exporters.dxffile import write_dxf_layers
 
     write_dxf_layers(frame_layers(model), path)
 
 
-def write_frames_3dm(model: Any, path: str | os.PathLike[str]) -> None:
-    from zora.io.exporters.rhinofile import write_3dm_layers
+def write_frames_3dm(model: Any, path: str | os.PathLike[str], rhino: int = 8) -> None:
+    """Every board as a closed polysurface (solid) named by its id, with its cut list
+    row as user text."""
+    import rhino3dm
 
-    write_3dm_layers(frame_layers(model), path)
+    from zora.io.exporters.rhinofile import (
+        add_layer,
+        attributes,
+        new_file,
+        rhino_mesh,
+        save_file,
+    )
+
+    f = new_file()
+    index = add_layer(f, "FRAMES", FRAMES_COLOR)
+    for layer in frame_layers(model):
+        for mesh in layer.meshes:
+            brep = rhino3dm.Brep.CreateFromMesh(rhino_mesh(mesh), True)
+            attrs = attributes(index, mesh.name, mesh.attributes)
+            if brep is not None:
+                f.Objects.AddBrep(brep, attrs)
+            else:  # pragma: no cover - rhino3dm refused the solid; keep the mesh
+                f.Objects.AddMesh(rhino_mesh(mesh), attrs)
+    save_file(f, path, rhino)
+
+
+CUTLIST_COLUMNS = ("id", "frame", "side", "outer_length_m", "inner_length_m", "depth_m",
+                   "thickness_m", "start_mitre_deg", "end_mitre_deg", "start_face_deg",
+                   "end_face_deg", "volume_m3")
 
 
 def write_cutlist(model: Any, path: str | os.PathLike[str]) -> None:
-    """One row per board: frame, board, length, depth, thickness (m), mitre angles (deg)."""
-    mesher = model.find("mesher")
+    """One row per board, measured on the board's solid: id, frame, side; outer and
+    inner top length, depth along the radius, thickness (m); the mitre at each end (deg,
+    between the end cut and the outer face; 45 at a square corner); the outer face's
+    corner angle at each end (deg, under 90 as the radii converge); volume (m^3)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["frame", "board", "length_m", "depth_m", "thickness_m", "mitre_start_deg",
-                "mitre_end_deg"])
-    for b in boards(mesher, mesher.board_depth, mesher.board_thickness):
-        w.writerow([b["frame"], b["board"], f"{b['length']:.4f}", f"{b['depth']:.4f}",
-                    f"{b['thickness']:.4f}", f"{b['mitre_start_deg']:.2f}",
-                    f"{b['mitre_end_deg']:.2f}"])
+    w.writerow(CUTLIST_COLUMNS)
+    for b in model_boards(model):
+        w.writerow([b.id, b.frame + 1, b.side, f"{b.length_outer():.4f}",
+                    f"{b.length_inner():.4f}", f"{b.depth():.4f}", f"{b.thickness():.4f}",
+                    f"{b.mitre_deg(START):.2f}", f"{b.mitre_deg(END):.2f}",
+                    f"{b.face_angle_deg(START):.2f}", f"{b.face_angle_deg(END):.2f}",
+                    f"{b.volume():.7f}"])
     write_text_atomic(path, buf.getvalue())
 
 
-def _is_quadmesher(model: Any) -> bool:
+def is_quadmesher(model: Any) -> bool:
+    """Whether ``model`` is a QuadMesher (has a mesher and a scene)."""
     return model.find("mesher") is not None and model.find("scene") is not None
 
 
-for _name, _writer, _text in (
-        ("frames-obj", write_frames_obj, "QuadMesher: the wooden frames as OBJ"),
-        ("frames-dxf", write_frames_dxf, "QuadMesher: the wooden frames as DXF"),
-        ("frames-3dm", write_frames_3dm, "QuadMesher: the wooden frames as 3DM"),
-        ("cutlist", write_cutlist, "QuadMesher: one row per board for the CNC step")):
-    register_exporter(_name, _writer, _text, applies=_is_quadmesher)
+RHINO_OPTION = Option("rhino", int, 8, "the Rhino version to write", choices=(7, 8))
+
+register_exporter("frames-obj", write_frames_obj,
+                  "QuadMesher: the boards as solids, a group each", applies=is_quadmesher)
+register_exporter("frames-dxf", write_frames_dxf,
+                  "QuadMesher: the boards as solids, a block each", applies=is_quadmesher)
+register_exporter("frames-3dm", write_frames_3dm, "QuadMesher: the boards as named solids",
+                  applies=is_quadmesher, options=(RHINO_OPTION,))
+register_exporter("cutlist", write_cutlist, "QuadMesher: one row per board for the CNC step",
+                  applies=is_quadmesher, suffix=".csv")

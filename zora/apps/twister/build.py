@@ -23,7 +23,16 @@ class Habitat(zora.Component, type_name="twister.Habitat"):
 
     def __init__(self, spec: str = "{}", name: str | None = None, **props: Any) -> None:
         self._plan: tuple[str, habitats.Habitat] | None = None
+        self._notes: list[str] = []
         super().__init__(name or "habitat", spec=spec, **props)
+
+    def notes(self) -> list[str]:
+        """Advice from reading the habitat file (units assumed, ...)."""
+        return list(self._notes)
+
+    def add_notes(self, notes: list[str]) -> None:
+        """Keep advice from reading the habitat file, for ``notes()`` (not saved)."""
+        self._notes.extend(notes)
 
     def plan(self) -> habitats.Habitat:
         """The habitat, parsed from ``spec`` (once per value of ``spec``)."""
@@ -58,7 +67,7 @@ def twister(habitat: str = "", path_width: float = 3.0, seed: int = 0, dt: float
     plan = habitats.read(habitat, path_width) if habitat else habitats.stadsbalkon()
     cols = plan.columns
     model = zora.Model("twister", dt=dt, seed=seed, tolerance=1e-4)
-    model.add(Habitat(plan.to_json()))
+    model.add(Habitat(plan.to_json())).add_notes(plan.notes)
     swarm = model.add(ColumnSwarm(min_diameter=cols["min_diameter"],
                                   max_diameter=cols["max_diameter"],
                                   bearing_radius_per_diameter=cols["bearing_radius_per_diameter"],

@@ -54,6 +54,7 @@ class Habitat:
     joints: list[np.ndarray] = field(default_factory=list)
     paths: list[Path2D] = field(default_factory=list)
     columns: dict[str, float] = field(default_factory=lambda: dict(COLUMN_KEYS))
+    notes: list[str] = field(default_factory=list)  # advice from reading it (not saved)
 
     def to_json(self) -> str:
         """The habitat in the JSON file format (exact floats)."""
@@ -133,6 +134,25 @@ def _points(value: Any, where: str, path: str, minimum: int) -> np.ndarray:
     return arr
 
 
+def _simple(points: np.ndarray, where: str, path: str) -> None:
+    """Refuse a polygon whose sides cross or touch each other, naming the place."""
+    import re
+
+    from shapely.geometry import Polygon
+    from shapely.validation import explain_validity
+
+    poly = Polygon(points)
+    if poly.is_valid:
+        return
+    reason = explain_validity(poly)
+    at = re.search(r"\[([-0-9.e+]+) ([-0-9.e+]+)\]", reason)
+    place = f" at ({float(at[1]):.6g}, {float(at[2]):.6g})" if at else ""
+    if "self-intersection" in reason.lower():
+        raise HabitatError(f"{path}: {where}: the polygon crosses itself{place}")
+    raise HabitatError(f"{path}: {where}: not a simple polygon ({reason.split('[')[0]}"
+                       f"{place})")
+
+
 def _number(value: Any, where: str, path: str, low: float, high: float) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or \
             not math.isfinite(value):
@@ -164,10 +184,12 @@ def from_dict(data: Any, path: str = "<habitat>") -> Habitat:
     height = _number(slab["height"], "slab.height", path, 0.5, 100.0)
     if polygon_area(outline) <= 0:
         raise HabitatError(f"{path}: slab.outline: the polygon has no area")
+    _simple(outline, "slab.outline", path)
     openings = [_points(o, f"openings[{i}]", path, 3)
                 for i, o in enumerate(_list(top.get("openings", []), "openings", path))]
     for i, opening in enumerate(openings):
-        if not point_in_polygon(opening, outline).all():
+        _simple(opening, f"openings[{i}]", path)
+        if not point_in_polygon(opening, outline).all() or _segments_cross(opening, outline):
             raise HabitatError(f"{path}: openings[{i}]: must lie inside the slab outline")
         for j in range(i):
             if _segments_cross(opening, openings[j]) or \
@@ -204,9 +226,20 @@ def read_json(path: str | os.PathLike[str]) -> Habitat:
     return from_dict(load_json(path, HabitatError), str(path))
 
 
+# $INSUNITS codes a habitat drawing may be in, and metres per drawing unit
+DXF_UNITS = {1: ("inches", 0.0254), 2: ("feet", 0.3048), 4: ("millimetres", 0.001),
+             5: ("centimetres", 0.01), 6: ("metres", 1.0), 14: ("decimetres", 0.1)}
+
+
 def read_dxf(path: str | os.PathLike[str], path_width: float = 3.0,
              height: float = 5.0) -> Habitat:
-    """A habitat from a DXF plan: polylines on layers SLAB, OPENING, JOINT and PATH."""
+    """A habitat from a DXF plan: polylines on layers SLAB, OPENING, JOINT and PATH.
+
+    Coordinates are scaled to metres by the drawing's ``$INSUNITS`` (inches, feet, mm, cm,
+    dm, m); a drawing without units is read as metres, with a note that says so. The
+    slab's elevation, where it has one, is its height (else ``height``); a path drawn as
+    a polyline with a width has that width (else ``path_width``).
+    """
     import ezdxf
 
     p = Path(path)
@@ -216,30 +249,51 @@ def read_dxf(path: str | os.PathLike[str], path_width: float = 3.0,
         raise HabitatError(f"{p}: no such file or not readable") from None
     except ezdxf.DXFStructureError as exc:
         raise HabitatError(f"{p}: not a valid DXF file: {exc}") from None
-    layers: dict[str, list[list[list[float]]]] = {"SLAB": [], "OPENING": [], "JOINT": [],
-                                                  "PATH": []}
+    notes = []
+    code = int(doc.header.get("$INSUNITS", 0))
+    if code == 0:
+        scale = 1.0
+        notes.append(f"{p}: the drawing states no units ($INSUNITS 0); read as metres")
+    elif code in DXF_UNITS:
+        scale = DXF_UNITS[code][1]
+    else:
+        raise HabitatError(f"{p}: drawing units $INSUNITS={code} are not supported "
+                           f"(use {', '.join(n for n, _ in DXF_UNITS.values())})")
+    layers: dict[str, list[tuple[list[list[float]], float, float]]] = {
+        "SLAB": [], "OPENING": [], "JOINT": [], "PATH": []}
     for entity in doc.modelspace():
         layer = entity.dxf.layer.upper()
         if layer not in layers:
             continue
         kind = entity.dxftype()
+        width = elevation = 0.0
         if kind == "LWPOLYLINE":
             pts = [[float(x), float(y)] for x, y, *_ in entity.get_points()]
+            width = float(entity.dxf.get("const_width", 0.0))
+            elevation = float(entity.dxf.get("elevation", 0.0))
         elif kind == "POLYLINE":
             pts = [[float(v.dxf.location.x), float(v.dxf.location.y)]
                    for v in entity.vertices]
+            zs = [float(v.dxf.location.z) for v in entity.vertices]
+            elevation = zs[0] if zs and max(zs) == min(zs) else 0.0
         elif kind == "LINE":
             pts = [[entity.dxf.start.x, entity.dxf.start.y], [entity.dxf.end.x, entity.dxf.end.y]]
         else:
             continue
-        layers[layer].append(pts)
+        layers[layer].append(([[x * scale, y * scale] for x, y in pts], width * scale,
+                              elevation * scale))
     if len(layers["SLAB"]) != 1:
         raise HabitatError(f"{p}: layer SLAB: expected one closed polyline, found "
                            f"{len(layers['SLAB'])}")
-    data = {"slab": {"outline": layers["SLAB"][0], "height": height},
-            "openings": layers["OPENING"], "joints": layers["JOINT"],
-            "paths": [{"centreline": c, "width": path_width} for c in layers["PATH"]]}
-    return from_dict(data, str(p))
+    outline, _, elevation = layers["SLAB"][0]
+    data = {"slab": {"outline": outline, "height": elevation if elevation > 0 else height},
+            "openings": [pts for pts, _, _ in layers["OPENING"]],
+            "joints": [pts for pts, _, _ in layers["JOINT"]],
+            "paths": [{"centreline": pts, "width": width if width > 0 else path_width}
+                      for pts, width, _ in layers["PATH"]]}
+    habitat = from_dict(data, str(p))
+    habitat.notes.extend(notes)
+    return habitat
 
 
 def read(path: str | os.PathLike[str], path_width: float = 3.0) -> Habitat:

@@ -1,4 +1,9 @@
-"""Wavefront OBJ: vertices, line elements and faces, one group per layer."""
+"""Wavefront OBJ: vertices, line elements and faces, one group per layer.
+
+Points and the ends of line segments share their vertices (a net's springs index the
+net's particles, so importers see one connected net); a named mesh (a board, a column)
+is an object and group of its own, called by its name.
+"""
 
 from __future__ import annotations
 
@@ -15,25 +20,38 @@ def write_obj(model: Model, path: str | os.PathLike[str]) -> None:
 
 
 def write_obj_layers(layers: list[Layer], path: str | os.PathLike[str], title: str) -> None:
-    """Write layers of geometry as OBJ, one group per layer."""
+    """Write layers of geometry as OBJ, one group per layer (and per named mesh)."""
     lines = [f"# {title}, units: metres"]
-    base = 0
+    shared: dict[tuple[float, float, float], int] = {}  # point -> its 1-based vertex
+    count = 0
+
+    def new_vertex(x: float, y: float, z: float) -> int:
+        nonlocal count
+        count += 1
+        lines.append(f"v {x!r} {y!r} {z!r}")
+        return count
+
+    def vertex(x: float, y: float, z: float) -> int:
+        if (x, y, z) not in shared:
+            shared[(x, y, z)] = new_vertex(x, y, z)
+        return shared[(x, y, z)]
+
     for layer in layers:
-        lines.append(f"g {layer.name}")
-        points = layer.point_array()
-        for x, y, z in points.tolist():
-            lines.append(f"v {x!r} {y!r} {z!r}")
-        base += len(points)
-        segments = layer.line_array()
-        for (ax, ay, az), (bx, by, bz) in segments.tolist():
-            lines.append(f"v {ax!r} {ay!r} {az!r}")
-            lines.append(f"v {bx!r} {by!r} {bz!r}")
-            lines.append(f"l {base + 1} {base + 2}")
-            base += 2
+        lines.append(f"g {_name(layer.name)}")
+        for x, y, z in layer.point_array().tolist():
+            vertex(x, y, z)
+        for a, b in layer.line_array().tolist():
+            lines.append(f"l {vertex(*a)} {vertex(*b)}")
         for mesh in layer.meshes:
-            for x, y, z in mesh.vertices.tolist():
-                lines.append(f"v {x!r} {y!r} {z!r}")
+            if mesh.name:
+                lines.append(f"o {_name(mesh.name)}")
+                lines.append(f"g {_name(mesh.name)}")
+            own = [new_vertex(*p) for p in mesh.vertices.tolist()]  # a solid of its own
             for face in mesh.faces:
-                lines.append("f " + " ".join(str(base + i + 1) for i in face))
-            base += len(mesh.vertices)
+                lines.append("f " + " ".join(str(own[i]) for i in face))
     write_text_atomic(path, "\n".join(lines) + "\n")
+
+
+def _name(text: str) -> str:
+    """An OBJ group or object name: no spaces."""
+    return "_".join(text.split()) or "unnamed"

@@ -1,20 +1,58 @@
 """Exporters found by format name, so applications add formats without touching the CLI.
 
-An exporter is ``write(model, path)``. An application may also register a more specific
-exporter for a format that exists already, with ``applies(model)`` saying when it is the
-one to use (the Twister's columns table for ``csv``); the last registered that applies
-wins, the generic one is the fallback.
+An exporter is ``write(model, path, **options)``. An application may also register a
+more specific exporter for a format that exists already, with ``applies(model)`` saying
+when it is the one to use (the Twister's columns table for ``csv``); the last registered
+that applies wins, the generic one is the fallback. A format with no generic exporter
+exists only for the models it applies to (``frames-dxf`` for a QuadMesher).
+
+Options (``zora export --opt name=value``) are declared with the exporter: a name, a
+type, a default, a range and a line of help, checked before anything is written.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 from zora.model import Model
 
-Writer = Callable[[Model, "str | os.PathLike[str]"], None]
+Writer = Callable[..., "str | None"]  # may return a one-line summary of what it wrote
+
+
+@dataclass(frozen=True)
+class Option:
+    """One option of an exporter: ``name``, a type (int, float, str), its default, an
+    inclusive range for numbers or the allowed values for text, and what it does."""
+
+    name: str
+    kind: type
+    default: Any
+    doc: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[Any, ...] | None = None
+    unit: str = ""
+
+    def parse(self, text: str, fmt: str) -> Any:
+        """The value of ``text`` for this option, or ``ValueError`` saying why not."""
+        where = f"--opt {self.name}={text} ({fmt})"
+        try:
+            value = self.kind(text)
+        except ValueError:
+            raise ValueError(f"{where}: expected {self.kind.__name__}") from None
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"{where}: must be a finite number")
+        if self.choices is not None and value not in self.choices:
+            raise ValueError(f"{where}: choose one of {', '.join(map(str, self.choices))}")
+        if (self.low is not None and value < self.low) or \
+                (self.high is not None and value > self.high):
+            raise ValueError(f"{where}: must be within {self.low}..{self.high} {self.unit}"
+                             .rstrip())
+        return value
 
 
 @dataclass(frozen=True)
@@ -23,56 +61,101 @@ class Exporter:
     write: Writer
     description: str
     applies: Callable[[Model], bool] | None = None
+    options: tuple[Option, ...] = field(default_factory=tuple)
+    suffix: str = ""  # the file name ending a file of this format takes (".dxf")
+
+    def parse_options(self, given: dict[str, str]) -> dict[str, Any]:
+        """Check ``name -> text`` against the declared options; every default filled in."""
+        known = {o.name: o for o in self.options}
+        for name in given:
+            if name not in known:
+                allowed = ", ".join(known) or "none"
+                raise ValueError(f"--opt {name}: format {self.name!r} has no option "
+                                 f"{name!r} (options: {allowed})")
+        return {o.name: (o.parse(given[o.name], self.name) if o.name in given else o.default)
+                for o in self.options}
 
 
 _EXPORTERS: dict[str, list[Exporter]] = {}
 
 
 def register_exporter(name: str, write: Writer, description: str,
-                      applies: Callable[[Model], bool] | None = None) -> None:
-    """Make ``zora export --to name`` call ``write(model, path)``."""
+                      applies: Callable[[Model], bool] | None = None,
+                      options: tuple[Option, ...] = (), suffix: str = "") -> None:
+    """Make ``zora export --to name`` call ``write(model, path, **options)``."""
     entries = _EXPORTERS.setdefault(name, [])
     entries[:] = [e for e in entries if (e.write.__module__, e.write.__qualname__)
                   != (write.__module__, write.__qualname__)]
-    entries.append(Exporter(name, write, description, applies))
+    entries.append(Exporter(name, write, description, applies, tuple(options),
+                            suffix or f".{name.split('-')[-1]}"))
 
 
-def formats() -> dict[str, str]:
-    """Format name -> description of its generic exporter."""
+def _all() -> dict[str, list[Exporter]]:
     from zora.core.registry import registered
 
     _load_builtin()
     registered()  # the shipped applications register their formats on import
+    return _EXPORTERS
+
+
+def formats() -> dict[str, str]:
+    """Format name -> description of its generic exporter (or its first specific one)."""
     out = {}
-    for name, entries in sorted(_EXPORTERS.items()):
+    for name, entries in sorted(_all().items()):
         generic = [e.description for e in entries if e.applies is None]
         out[name] = generic[-1] if generic else entries[-1].description
     return out
 
 
-def exporter_for(name: str, model: Model) -> Exporter:
-    """The exporter to use for ``name`` on ``model``; ``KeyError`` if the format is unknown."""
-    _load_builtin()
-    entries = _EXPORTERS.get(name)
-    if not entries:
-        from zora.core.registry import registered
+def exporter_options(name: str) -> tuple[Option, ...]:
+    """The options any exporter of format ``name`` declares (for help texts)."""
+    seen: dict[str, Option] = {}
+    for entry in _all().get(name, []):
+        for option in entry.options:
+            seen.setdefault(option.name, option)
+    return tuple(seen.values())
 
-        registered()  # the shipped applications register their formats on import
-        entries = _EXPORTERS.get(name)
-    if not entries:
-        raise KeyError(f"unknown export format {name!r}; formats: {', '.join(formats())}")
-    for entry in reversed(entries):  # the most specific that applies, newest first
+
+def formats_for(model: Model) -> dict[str, Exporter]:
+    """The formats that apply to ``model``, each with the exporter that would write it."""
+    out = {}
+    for name, entries in sorted(_all().items()):
+        entry = _pick(entries, model)
+        if entry is not None:
+            out[name] = entry
+    return out
+
+
+def _pick(entries: list[Exporter], model: Model) -> Exporter | None:
+    """The most specific exporter that applies (newest first), else the generic one."""
+    for entry in reversed(entries):
         if entry.applies is not None and entry.applies(model):
             return entry
     generic = [e for e in entries if e.applies is None]
-    if not generic:
-        raise KeyError(f"format {name!r} does not apply to model {model.name!r}")
-    return generic[-1]
+    return generic[-1] if generic else None
 
 
-def export(model: Model, name: str, path: str | os.PathLike[str]) -> None:
-    """Write ``model`` to ``path`` in format ``name`` (atomically)."""
-    exporter_for(name, model).write(model, path)
+def exporter_for(name: str, model: Model) -> Exporter:
+    """The exporter to use for ``name`` on ``model``; ``KeyError`` if the format is unknown
+    or does not apply to this model."""
+    entries = _all().get(name)
+    if not entries:
+        raise KeyError(f"unknown export format {name!r}; formats: {', '.join(formats())}")
+    entry = _pick(entries, model)
+    if entry is None:
+        fit = ", ".join(formats_for(model))
+        raise KeyError(f"format {name!r} does not apply to model {model.name!r} "
+                       f"(formats that do: {fit})")
+    return entry
+
+
+def export(model: Model, name: str, path: str | os.PathLike[str],
+           options: dict[str, str] | None = None) -> str | None:
+    """Write ``model`` to ``path`` in format ``name`` (atomically). ``options`` are text
+    values, checked against the exporter's declared options before anything is written.
+    Returns the exporter's one-line summary, if it gives one."""
+    exporter = exporter_for(name, model)
+    return exporter.write(model, path, **exporter.parse_options(options or {}))
 
 
 def _load_builtin() -> None:
