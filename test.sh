@@ -1,11 +1,17 @@
 #!/usr/bin/env bash
 # Every test, from a fresh checkout: sets up .venv on first use, then lints (ruff) and
-# runs the whole pytest suite (installing Debian's chromium for the browser tests if
-# missing). Extra arguments go to pytest (e.g. ./test.sh -k spring).
+# runs the whole pytest suite on every core (pytest-xdist; installing Debian's chromium
+# for the browser tests if missing). `./test.sh --fast` leaves out the slow tests (long
+# model runs, the browser). Extra arguments go to pytest (e.g. ./test.sh -k spring).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 "$root/scripts/bootstrap.sh" view,bim,test
 "$root/scripts/browser.sh"
 cd "$root"
 .venv/bin/ruff check zora tests benchmarks
-exec .venv/bin/python -m pytest "$@"
+args=()
+for a in "$@"; do
+  if [ "$a" = "--fast" ]; then args+=(-m "not slow"); else args+=("$a"); fi
+done
+# a test file's tests stay on one worker, so its module fixtures are made once
+exec .venv/bin/python -m pytest -n auto --dist loadfile "${args[@]}"

@@ -21,6 +21,7 @@ def record(model, body, steps, what="position", axis=0):
     return t, x
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("integrator", ["semi-implicit-euler", "velocity-verlet", "rk4"])
 def test_undamped_period(oscillator, integrator):
     m, b = oscillator(integrator=integrator)
@@ -31,6 +32,7 @@ def test_undamped_period(oscillator, integrator):
     assert abs(measured - period) / period < 1e-3
 
 
+@pytest.mark.slow
 def test_velocity_verlet_energy_drift(oscillator):
     m, b = oscillator(integrator="velocity-verlet")
     k, mass = 50.0, 2.0

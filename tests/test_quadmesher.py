@@ -101,6 +101,7 @@ ALIGNED = {("", 0.0): {"cv": 0.15, "angle": 8.0, "opening_min": 0.95},
                                                    "opening_min": 0.95}}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("scene", "edge"), list(ALIGNED))
 def test_mesh_grows_aligns_and_settles(scene, edge):
     m = quadmesher(scene=scene, edge_length=edge)
@@ -127,6 +128,7 @@ def test_mesh_grows_aligns_and_settles(scene, edge):
     assert off.max() < 0.1 * mesher.edge_length
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scene", ["", "examples/scenes/lantern.json"])
 def test_mesh_without_alignment_meets_the_quality_targets(scene):
     m = quadmesher(scene=scene)
@@ -417,6 +419,7 @@ def cube_sphere(n: int) -> tuple[QuadMesh, dict[int, np.ndarray]]:
     return mesh, points
 
 
+@pytest.mark.slow
 def test_resume_is_exact_through_topology_edits_and_alignment(tmp_path):
     straight = quadmesher()
     straight.run(steps=1500)

@@ -37,6 +37,7 @@ def assert_targets(metrics, economy=1.5):
     assert metrics["economy"] < economy, metrics
 
 
+@pytest.mark.slow
 def test_small_concave_habitat_settles_to_targets(small):
     m = twister(habitat=str(small), seed=2)
     result = m.run(until_stable=True, max_steps=20_000)
@@ -45,6 +46,7 @@ def test_small_concave_habitat_settles_to_targets(small):
     assert_targets(m.metrics(), economy=1.8)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plan", ["builtin", "examples/habitats/courtyard.json"])
 def test_shipped_habitats_settle_to_targets(plan):
     m = twister(habitat="" if plan == "builtin" else plan)

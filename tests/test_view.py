@@ -311,8 +311,9 @@ def test_the_panels_follow_the_running_model_and_save_and_export(tmp_path):
         np.testing.assert_array_equal(load(tmp_path / "state.xml").find("net").positions,
                                       m.find("net").positions)
         assert viewer.files.export("obj", str(tmp_path / "net.obj")).startswith("exported")
-        springs = len(m.find("edges"))
-        assert (tmp_path / "net.obj").read_text().count("\nv ") == 36 + 2 * springs
+        text = (tmp_path / "net.obj").read_text()
+        assert text.count("\nv ") == 36  # the springs' lines index the particles
+        assert text.count("\nl ") == len(m.find("edges"))
         bad = viewer.files.export("obj", str(tmp_path / "missing" / "net.obj"))
         assert bad.startswith("could not export") and not (tmp_path / "missing").exists()
     finally:

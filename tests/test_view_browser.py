@@ -20,6 +20,8 @@ from zora.physics.rotation import rotate
 from zora.view.session import Session
 from zora.view.viewer import Viewer
 
+pytestmark = pytest.mark.slow  # a browser per test
+
 CHROMIUM = os.environ.get("ZORA_CHROMIUM", "/usr/bin/chromium")
 ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-sandbox",
         "--disable-background-networking", "--disable-component-update",
@@ -115,8 +117,12 @@ def project(viewer: Viewer, point: np.ndarray) -> tuple[float, float]:
 def shoot(page, name: str) -> None:
     ARTIFACTS.mkdir(exist_ok=True)
     page.add_style_tag(content=".mantine-Notifications-root { display: none !important; }")
-    time.sleep(0.5)  # (that hides viser's notice that WebGL runs in software)
-    page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
+    # (that hides viser's notice that WebGL runs in software); software WebGL on a busy
+    # machine may take long over a frame: a generous limit, not a fixed wait
+    wait_for(lambda: page.evaluate("""() => [...document.querySelectorAll(
+        '.mantine-Notifications-root')].every(e => getComputedStyle(e).display === 'none')"""),
+        "the notice to hide")
+    page.screenshot(path=str(ARTIFACTS / f"{name}.png"), timeout=180_000)
 
 
 def test_page_loads_with_webgl_and_the_model_in_the_scene(open_view):

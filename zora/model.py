@@ -26,6 +26,7 @@ from zora.core.errors import SimulationDiverged
 from zora.core.group import Group
 from zora.core.properties import Property
 from zora.physics.integrators import INTEGRATORS
+from zora.physics.threads import ThreadTuner
 from zora.physics.world import World
 
 
@@ -70,6 +71,7 @@ class Model(Group, type_name="zora.Model"):
         self._agents: list[Component] = []
         self._agents_version = -1
         self._step_observers: list[Callable[[Model], None]] = []
+        self._threads = ThreadTuner()  # speed only: results are the same bits either way
         super().__init__(name, dt=dt, integrator=integrator, substeps=substeps, seed=seed,
                          **props)
         self._model = self
@@ -125,11 +127,13 @@ class Model(Group, type_name="zora.Model"):
         integrate = INTEGRATORS[values["integrator"]]
         h = dt / substeps
         snapshot = self._snapshot() if substeps > 1 else None
+        self._threads.before()
         for _ in range(substeps):
             if integrate(world, h):
                 if snapshot is not None:
                     self._restore(snapshot)
                 self._diverged()
+        self._threads.after()
         self.set_property("time", values["time"] + dt)
         self.set_property("step_count", values["step_count"] + 1)
         agents = self.agents()
