@@ -479,3 +479,57 @@ def test_bad_scenes_are_rejected(tmp_path, capsys, change, message):
     assert main(["run", "quadmesher", "--scene", str(path), "--steps", "1"]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_a_degenerate_mesh_stops_the_run_instead_of_settling():
+    """A mesh collapsed below its 12 start faces is never reported as settled."""
+    from zora.core.errors import ModelDegenerate
+
+    m = quadmesher()
+    mesher = m.find("mesher")
+    mesh = mesher.mesh
+    for fid in sorted(mesh.faces):  # collapse a quad by hand, as the join rule does
+        kept = mesh.collapse(fid, 0)
+        if kept is not None:
+            mesher._drop_node(kept[1])
+            mesher.rebuild_springs()
+            break
+    assert len(mesh.faces) < 12
+    with pytest.raises(ModelDegenerate, match="collapsed to"):
+        m.run(until_stable=True, max_steps=100)
+
+
+def test_a_mesh_far_too_coarse_for_its_sphere_stops_the_run():
+    """Full size with the planes on but a third of the faces the sphere needs."""
+    from zora.core.errors import ModelDegenerate
+
+    m = quadmesher(start_radius=2.0, start_edges=10.0)  # full size at once: 12 faces
+    m.find("mesher").planes_after = 0.0
+    with pytest.raises(ModelDegenerate, match="where the sphere needs about 314"):
+        m.run(steps=50)
+
+
+def test_the_start_is_made_at_the_targets_scale_and_a_fine_mesh_grows():
+    """0.12 m collapsed to 2 faces from the 1 m start; the start is now at most
+    start_edges target edges in radius, and the edges' pull is capped."""
+    m = quadmesher(edge_length=0.12)
+    mesher = m.find("mesher")
+    assert mesher.radius == pytest.approx(2.5 * 0.12)
+    counts = []
+    for _ in range(7):  # the old start had collapsed to 2 faces by step 600
+        m.run(steps=100)
+        counts.append(len(mesher.mesh.faces))
+    assert counts == sorted(counts) and counts[-1] > 150, counts
+    assert not mesher.mesh.problems() and mesher.mesh.euler() == 2
+
+
+def test_cli_exit_1_and_nothing_written_for_a_degenerate_mesh(tmp_path, capsys):
+    out = tmp_path / "pavilion.xml"
+    out.write_text("the user's earlier file")
+    code = main(["run", "quadmesher", "--set", "start_radius=2", "--set", "start_edges=10", "--set",
+                 "mesher.planes_after=0", "--until-stable", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1
+    errors = [ln for ln in err.splitlines() if not ln.startswith("zora run: note:")]
+    assert len(errors) == 1 and "faces" in errors[0] and "was not written" in errors[0]
+    assert out.read_text() == "the user's earlier file"

@@ -82,7 +82,7 @@ def _progress(total: int, enabled: bool) -> tuple[Callable[[int], None] | None, 
 def cmd_run(args: argparse.Namespace) -> int:
     import signal
 
-    from zora.core.errors import SimulationDiverged
+    from zora.core.errors import ModelDegenerate, SimulationDiverged
     from zora.io import save
 
     if args.steps is None and not args.until_stable:
@@ -107,6 +107,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         result = model.run(steps=args.steps, until_stable=args.until_stable,
                            tolerance=args.tolerance, max_steps=args.max_steps,
                            progress=progress, stop=lambda: interrupted[0])
+    except ModelDegenerate as exc:
+        close()
+        kept = f"; {args.out} was not written" if args.out else ""
+        print(f"zora run: {name}: {exc}{kept}", file=sys.stderr)
+        return EXIT_FAILED
     except SimulationDiverged as exc:
         close()
         kept = ""

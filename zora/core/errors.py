@@ -18,3 +18,13 @@ class SimulationDiverged(ZoraError, FloatingPointError):
         super().__init__(message)
         self.step = step
         self.component = component
+
+
+class ModelDegenerate(ZoraError, RuntimeError):
+    """An agent found that the model can no longer become what it should (a mesh that
+    collapsed): the run stops instead of reporting the wreck as settled."""
+
+    def __init__(self, message: str, step: int, component: str) -> None:
+        super().__init__(message)
+        self.step = step
+        self.component = component

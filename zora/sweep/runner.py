@@ -36,7 +36,7 @@ def _as_text(value: Any) -> str:
 def run_variant(spec: RunSpec) -> dict[str, Any]:
     """Run one variant; returns (and writes) its result record. Never raises."""
     from zora.apps.catalog import build_model
-    from zora.core.errors import SimulationDiverged
+    from zora.core.errors import ModelDegenerate, SimulationDiverged
     from zora.io import save
     from zora.io.atomic import write_text_atomic
     from zora.io.exporters import export
@@ -71,6 +71,8 @@ def run_variant(spec: RunSpec) -> dict[str, Any]:
             record["error"] = f"time limit of {spec.time_limit} s reached"
     except SimulationDiverged as exc:
         record["error"] = f"diverged: {exc}"
+    except ModelDegenerate as exc:
+        record["error"] = f"degenerate: {exc}"
     except Exception as exc:  # a failed run is recorded, never fatal to the sweep
         last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
         where = f" ({Path(last.filename).name}:{last.lineno})" if last else ""

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from zora.core.errors import SimulationDiverged
+from zora.core.errors import ModelDegenerate, SimulationDiverged
 from zora.io import loads, to_bytes
 from zora.model import Model
 
@@ -125,7 +125,7 @@ class Session:
                 for _ in range(steps):
                     model.step()
                     self.steps_taken += 1
-            except SimulationDiverged as exc:
+            except (SimulationDiverged, ModelDegenerate) as exc:
                 self.error = str(exc)
                 self._playing.clear()
                 self._emit("error")

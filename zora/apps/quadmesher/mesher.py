@@ -147,6 +147,9 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                 np.add.at(state.force, rows[close, corner], push)
 
 
+START_EDGES = 2.5  # the start's radius, at most, in target edge lengths
+
+
 class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     """The mesh agent: its topology (saved as node-index quads) and its rules."""
 
@@ -165,6 +168,10 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     join_ratio = zora.Property("float", 0.55, min=0.0, max=1.0,
                                doc="a quad collapses when its short diagonal is this share "
                                    "of its long one")
+    max_stretch = zora.Property("float", 3.0, min=1.0, max=100.0,
+                                doc="edges pull at most as hard as an edge this many times "
+                                    "its rest length: while the mesh is much coarser than "
+                                    "the target, their rest length follows the mesh")
     check_every = zora.Property("float", 0.25, unit="s", min=0.0, max=100.0,
                                 doc="how often the topology is checked")
     last_check = zora.Property("float", -1e9, unit="s", doc="time of the last check")
@@ -391,13 +398,48 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             self._face_rows = (key, rows)
         return self._face_rows[1]
 
+    def working_edge_length(self) -> float:
+        """The rest length (m) the edges pull towards now: the target edge length, or,
+        while the mesh is still far coarser than the target, the mesh's own spacing over
+        ``max_stretch``.
+
+        Why: edges that pull towards a length many times shorter than they are put the
+        whole mesh under a tension that the sphere cannot hold. A stretched net on a
+        sphere is in an unstable balance (like a rubber band on a ball, it slides off
+        to one side): the mesh drifts into one part of the sphere, its quads shear, the
+        joins fire and it collapses (to 2 faces at 0.12 m from the 1 m start, whose edges
+        are ten targets long). Splits cannot outrun that: each check splits at most
+        every other node. So the start is made at the target's scale (``quadmesher()``
+        starts the sphere at most ``start_edges`` edge lengths in radius) and the
+        stretch is capped here, a safety net that the shipped scenes never reach (their
+        starts are 2.55 targets long or less). With the stretch capped the mesh stays
+        spread over the sphere and the splits go on, by the target, until it is fine
+        enough. Measured on the built-in pavilion at 0.12 m from the 1 m start: a cap of
+        3 alone still collapsed (121 faces after 1,200 steps, then 2), 2.5 grew (3,633).
+        """
+        v = self._values
+        faces = max(len(self.mesh.faces), 1)
+        spacing = math.sqrt(4 * math.pi * v["radius"] ** 2 / faces)
+        return max(v["edge_length"], spacing / v["max_stretch"])
+
+    def _follow_working_length(self) -> None:
+        """Set the edges' rest length to ``working_edge_length()`` when it has moved."""
+        edges = self.find("edges")
+        if not len(edges):
+            return
+        want = self.working_edge_length()
+        have = float(edges.rest_lengths[0])
+        if abs(want - have) > 1e-3 * want:
+            edges.rest_lengths = np.full(len(edges), want)
+
     def rebuild_springs(self) -> None:
         """Edges and diagonals from the current topology (after edits)."""
         edges, diagonals = self.find("edges"), self.find("diagonals")
         edges.disconnect(np.arange(len(edges)))
         diagonals.disconnect(np.arange(len(diagonals)))
         mesh = self.mesh
-        edges.connect(positions_in(self.nodes._ids, mesh.edges()), rest_length=self.edge_length)
+        edges.connect(positions_in(self.nodes._ids, mesh.edges()),
+                      rest_length=self.working_edge_length())
         faces = mesh.face_array()
         diag = np.concatenate([faces[:, [0, 2]], faces[:, [1, 3]]])
         diagonals.connect(positions_in(self.nodes._ids, diag),
@@ -407,6 +449,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     # -- rules --------------------------------------------------------------------------------
 
     def update(self, dt: float) -> None:
+        self._check_not_degenerate()
         model = self.model
         v = self._values
         if v["radius"] < v["target_radius"]:
@@ -426,6 +469,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 # the snap onto the planes stretches edges for a moment: let it pass
                 # before the grammar judges them
                 self.set_property("last_check", model.time + v["snap_time"])
+        self._follow_working_length()
         self._shape_diagonals()
         if not frozen and model.time - v["last_check"] >= v["check_every"] - 1e-9:
             self.set_property("last_check", model.time)
@@ -435,6 +479,27 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 self._shape_diagonals()
                 if planes_on and v["align_edges"]:
                     self.anchor_paths()
+
+    def _check_not_degenerate(self) -> None:
+        """Stop the run (``ModelDegenerate``) if the mesh cannot be the pavilion any more:
+        fewer faces than the 12 it starts with, or, once the planes are on, under a third
+        of the faces the sphere needs at the target edge length."""
+        from zora.core.errors import ModelDegenerate
+
+        v = self._values
+        faces = len(self.mesh.faces)
+        expected = 4 * math.pi * v["target_radius"] ** 2 / v["edge_length"] ** 2
+        reason = None
+        if faces < 12:
+            reason = f"the mesh collapsed to {faces} faces"
+        elif self.planes_on() and faces < expected / 3:
+            reason = (f"the mesh has {faces} faces where the sphere needs about "
+                      f"{expected:.0f} at {v['edge_length']:g} m edges")
+        if reason:
+            step = self.model.step_count
+            raise ModelDegenerate(f"step {step}: {self.path}: {reason}; the run stops "
+                                  "(try a longer edge, a slower growth_rate or a smaller "
+                                  "max_stretch)", step=step, component=self.path)
 
     def planes_on(self) -> bool:
         """Whether the mesh is full size and the magnetic planes have switched on."""
@@ -578,7 +643,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         j = (i + k // 2) % k
         side = np.cross(normal, nb[j] - nb[i])
         side /= max(np.linalg.norm(side), 1e-12)
-        step = 0.25 * self._values["edge_length"] * side
+        step = 0.25 * self.working_edge_length() * side
         new_index = self.nodes.append((p + step)[None],
                                       velocities=world.bodies.col("vel")[row][None])
         w = int(self.nodes._ids[new_index[0]])
@@ -776,7 +841,7 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
 
 
 def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: float = 0.01,
-               start_radius: float = 1.0) -> zora.Model:
+               start_radius: float = 1.0, start_edges: float = START_EDGES) -> zora.Model:
     """The QuadMesher pavilion: a quad mesh grows on a sphere and aligns with floor and
     windows.
 
@@ -785,7 +850,9 @@ def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: flo
         edge_length: target edge length (m); 0 keeps the scene's.
         seed: seed of the model's random generator.
         dt: time step (s).
-        start_radius: radius of the starting rhombic dodecahedron (m).
+        start_radius: radius of the starting rhombic dodecahedron (m), at most.
+        start_edges: the start's radius at most this many target edge lengths: a start
+            far coarser than the target collapses (``QuadMesher.working_edge_length``).
     """
     from zora.apps.quadmesher.scene import pavilion, read
 
@@ -796,7 +863,11 @@ def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: flo
         sc.edge_length = edge_length
     model = zora.Model("quadmesher", dt=dt, seed=seed, tolerance=1e-5)
     model.add(Scene(sc.to_json()))
-    start = min(start_radius, sc.radius)
+    # the start's edges are about its radius long: a start far coarser than the target
+    # pulls the mesh together until it collapses (see QuadMesher.working_edge_length)
+    if not 0 < start_edges <= 1000:
+        raise ValueError("start_edges must lie in 0..1000")
+    start = min(start_radius, sc.radius, start_edges * sc.edge_length)
     mesher = model.add(QuadMesher(radius=start, target_radius=sc.radius,
                                   edge_length=sc.edge_length))
     points, faces = rhombic_dodecahedron(start)
