@@ -479,3 +479,20 @@ def test_three_js_scene_for_design_explorer(pavilion_state, tmp_path, capsys):
     faces = zora.load(pavilion_state).find("mesher").mesh_geometry()[1]
     assert len(index) == 3 * 2 * len(faces)
     capsys.readouterr()
+
+
+def test_twister_obj_has_a_closed_solid_per_column(twister_state, tmp_path, capsys):
+    rows = list(csv.DictReader(export(twister_state, "csv", tmp_path / "c.csv").open()))
+    scene = trimesh.load_scene(export(twister_state, "obj", tmp_path / "c.obj"),
+                               split_objects=True, process=False)
+    columns = {name: mesh for name, mesh in scene.geometry.items() if name.startswith("C")}
+    assert set(columns) == {f"C{r['id']}" for r in rows}
+    for r in rows:
+        mesh = columns[f"C{r['id']}"]
+        assert mesh.is_watertight and mesh.volume > 0
+        height = float(r["top_z"]) - float(r["foot_z"])
+        tilt = math.radians(float(r["tilt_deg"]))
+        expected = math.pi * (float(r["diameter"]) / 2) ** 2 * height / math.cos(tilt)
+        assert mesh.volume == pytest.approx(expected, rel=0.02)  # a 32-gon of the circle
+    assert scene.geometry["slab"].is_watertight and scene.geometry["slab"].volume > 0
+    capsys.readouterr()

@@ -36,11 +36,20 @@ def read_csv(path):
 
 
 def check_folder(out, n):
-    rows = read_csv(out / "results.csv")
+    rows = read_csv(out / "data.csv")  # what Design Explorer loads from a folder
+    assert (out / "results.csv").read_text() == (out / "data.csv").read_text()
     assert len(rows) == 1 + n
     header = rows[0]
     assert header[-2:] == ["img", "threeD"]
     assert all(h.startswith(("in:", "out:")) for h in header[:-2])
+    assert "out:steps" in header and "out:steps [s]" not in header  # a count: no unit
+    steps = header.index("out:steps")
+    for row in rows[1:]:
+        if row[-1]:  # a finished run: relative paths to a PNG and a three.js scene
+            assert not row[-2].startswith("/") and (out / row[-2]).exists()
+            scene = json.loads((out / row[-1]).read_text())
+            assert scene["metadata"]["type"] == "Object" and scene["object"]["children"]
+            assert row[steps].isdigit()  # integers written as integers
     page = (out / "index.html").read_text()
     status = read_csv(out / "status.csv")[1:]
     for run_id, state, _, _ in status:

@@ -187,12 +187,20 @@ def column_layers(model: Any, slab_thickness: float = 0.3) -> list[Layer]:
     tris = list(shapely.constrained_delaunay_triangles(poly).geoms)
     z0, z1 = plan.height, plan.height + slab_thickness
     verts: list[list[float]] = []
+    index: dict[tuple[float, float, float], int] = {}  # shared corners: a closed solid
+
+    def at(x: float, y: float, z: float) -> int:
+        key = (float(x), float(y), float(z))
+        if key not in index:
+            index[key] = len(verts)
+            verts.append(list(key))
+        return index[key]
+
     faces: list[tuple[int, ...]] = []
     for tri in tris:
         ring = shapely.geometry.polygon.orient(tri, 1.0).exterior.coords[:3]
-        b = len(verts)
-        verts += [[x, y, z1] for x, y in ring] + [[x, y, z0] for x, y in ring]
-        faces += [(b, b + 1, b + 2), (b + 5, b + 4, b + 3)]
+        faces.append(tuple(at(x, y, z1) for x, y in ring))
+        faces.append(tuple(at(x, y, z0) for x, y in ring[::-1]))
     for ring in [plan.outline, *plan.openings]:
         ring = np.asarray(ring, float)
         ccw = _signed_area(ring) > 0
@@ -200,9 +208,7 @@ def column_layers(model: Any, slab_thickness: float = 0.3) -> list[Layer]:
         if ccw != outer:  # the outline counter-clockwise, holes clockwise, seen from above
             ring = ring[::-1]
         for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):
-            i = len(verts)
-            verts += [[*a, z0], [*b, z0], [*b, z1], [*a, z1]]
-            faces.append((i, i + 1, i + 2, i + 3))
+            faces.append((at(*a, z0), at(*b, z0), at(*b, z1), at(*a, z1)))
     slab.meshes.append(Mesh(np.array(verts), faces, "slab", {"thickness_m": f"{slab_thickness}"}))
     return [slab, cols]
 
@@ -389,3 +395,15 @@ def write_columns_threejs(model: Any, path: str | os.PathLike[str],
 
 register_exporter("threejs", write_columns_threejs, "Twister: slab and columns, three.js",
                   applies=is_twister, suffix=".json", options=(SLAB_THICKNESS,))
+
+
+def write_columns_obj(model: Any, path: str | os.PathLike[str],
+                      slab_thickness: float = 0.3) -> None:
+    """The slab and the columns as closed solids, one OBJ group per column (``C<id>``)."""
+    from zora.io.exporters.objfile import write_obj_layers
+
+    write_obj_layers(column_layers(model, slab_thickness), path, f"zora {model.name}")
+
+
+register_exporter("obj", write_columns_obj, "Twister: slab and columns, a group each",
+                  applies=is_twister, options=(SLAB_THICKNESS,))
