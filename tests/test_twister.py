@@ -9,19 +9,14 @@ import ezdxf
 import numpy as np
 import pytest
 import rhino3dm
+from conftest import SMALL_HABITAT
 
 import zora
 from zora.apps.twister import twister
 from zora.apps.twister.habitat import HabitatError, read, stadsbalkon
 from zora.cli import main
 
-SMALL = {
-    "slab": {"outline": [[0, 0], [30, 0], [30, 22], [12, 22], [12, 14], [0, 14]],
-             "height": 4.0},
-    "openings": [[[20, 6], [24, 6], [24, 10], [20, 10]]],
-    "joints": [[[16, 0], [16, 22]]],
-    "paths": [{"centreline": [[-2, 4], [32, 7]], "width": 2.5}],
-}
+SMALL = SMALL_HABITAT
 
 
 @pytest.fixture

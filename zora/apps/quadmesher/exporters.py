@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 
 from zora.apps.quadmesher.frames import (
-    FRAMES_COLOR,
     RHINO_OPTION,
     board_attributes,
+    frame_layers,
     is_quadmesher,
     kept_faces,
     model_boards,
@@ -41,10 +41,7 @@ def mesh_layers(model: Any, frames: bool = False) -> list[Layer]:
     edges.lines.append(np.stack([pos[pairs[:, 0]], pos[pairs[:, 1]]], axis=1))
     layers = [mesh, edges]
     if frames:
-        boards = Layer("FRAMES", color=FRAMES_COLOR)
-        for b in model_boards(model):
-            boards.meshes.append(Mesh(b.vertices, list(b.faces), b.id, board_attributes(b)))
-        layers.append(boards)
+        layers.extend(frame_layers(model))
     return layers
 
 

@@ -18,7 +18,8 @@ import numpy as np
 
 from zora.apps.quadmesher.boards import END, START, Board, all_boards
 from zora.io.atomic import write_text_atomic
-from zora.io.exporters import Option, register_exporter
+from zora.io.exporters import register_exporter
+from zora.io.exporters.rhinofile import rhino_option
 from zora.io.geometry import Layer, Mesh
 
 FRAMES_COLOR = (176, 122, 62)  # wood
@@ -137,7 +138,7 @@ def is_quadmesher(model: Any) -> bool:
     return model.find("mesher") is not None and model.find("scene") is not None
 
 
-RHINO_OPTION = Option("rhino", int, 8, "the Rhino version to write", choices=(7, 8))
+RHINO_OPTION = rhino_option()
 
 register_exporter("frames-obj", write_frames_obj,
                   "QuadMesher: the boards as solids, a group each", applies=is_quadmesher)

@@ -37,6 +37,7 @@ import zora
 from zora.apps.quadmesher.field import add_alignment_forces
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
 from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
+from zora.core.errors import ModelDegenerate
 from zora.physics.world import HELD, State, World
 
 
@@ -484,8 +485,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         """Stop the run (``ModelDegenerate``) if the mesh cannot be the pavilion any more:
         fewer faces than the 12 it starts with, or, once the planes are on, under a third
         of the faces the sphere needs at the target edge length."""
-        from zora.core.errors import ModelDegenerate
-
         v = self._values
         faces = len(self.mesh.faces)
         expected = 4 * math.pi * v["target_radius"] ** 2 / v["edge_length"] ** 2

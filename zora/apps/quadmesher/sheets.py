@@ -19,7 +19,7 @@ import shapely
 from shapely import affinity
 from shapely.geometry import MultiPoint, Polygon
 
-from zora.apps.quadmesher.boards import Board
+from zora.apps.quadmesher.boards import END, START, Board
 
 
 class SheetError(ValueError):
@@ -167,8 +167,6 @@ def sheet_offset(sheet: int, layout: Layout, gap: float = 0.2) -> float:
 
 def angle_text(board: Board) -> str:
     """The board's mitres, for the sheet's notes: ``45.0/44.2 deg``."""
-    from zora.apps.quadmesher.boards import END, START
-
     return f"{board.mitre_deg(START):.1f}/{board.mitre_deg(END):.1f} deg"
 
 

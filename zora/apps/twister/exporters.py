@@ -22,6 +22,7 @@ import numpy as np
 from zora.apps.twister.metrics import column_table
 from zora.io.atomic import write_text_atomic
 from zora.io.exporters import Option, register_exporter
+from zora.io.exporters.rhinofile import rhino_option
 from zora.io.geometry import Layer, Mesh
 
 COLORS = {"SLAB": (90, 90, 90), "OPENING": (214, 39, 40), "JOINT": (255, 127, 14),
@@ -368,7 +369,7 @@ def write_columns_vrml(model: Any, path: str | os.PathLike[str]) -> None:
     write_text_atomic(path, "\n".join(out) + "\n")
 
 
-RHINO = Option("rhino", int, 8, "the Rhino version to write", choices=(7, 8))
+RHINO = rhino_option()
 register_exporter("csv", write_columns_csv, "Twister: one row per column", applies=is_twister)
 register_exporter("dxf", write_columns_dxf, "Twister: plan, column axes and circles by layer",
                   applies=is_twister)

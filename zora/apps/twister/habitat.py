@@ -18,11 +18,14 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from shapely.geometry import Polygon
+from shapely.validation import explain_validity
 
 from zora.core.errors import ZoraError
 from zora.io.jsonread import read_json as load_json
@@ -136,11 +139,6 @@ def _points(value: Any, where: str, path: str, minimum: int) -> np.ndarray:
 
 def _simple(points: np.ndarray, where: str, path: str) -> None:
     """Refuse a polygon whose sides cross or touch each other, naming the place."""
-    import re
-
-    from shapely.geometry import Polygon
-    from shapely.validation import explain_validity
-
     poly = Polygon(points)
     if poly.is_valid:
         return

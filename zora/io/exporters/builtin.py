@@ -10,7 +10,7 @@ from zora.io.exporters import (
     threejsfile,
     vrmlfile,
 )
-from zora.io.exporters.registry import Option, register_exporter
+from zora.io.exporters.registry import register_exporter
 
 register_exporter("csv", tablefile.write_csv, "points of every layer: layer,index,x,y,z (m)")
 register_exporter("obj", objfile.write_obj,
@@ -19,8 +19,7 @@ register_exporter("dxf", dxffile.write_dxf,
                   "AutoCAD DXF (R2010): points, 3D lines and polyface meshes, a layer per group")
 register_exporter("3dm", rhinofile.write_3dm,
                   "Rhino 3DM: points, lines and meshes, a layer per group",
-                  options=(Option("rhino", int, 8, "the Rhino version to write",
-                                  choices=rhinofile.RHINO_VERSIONS),))
+                  options=(rhinofile.rhino_option(),))
 register_exporter("vrml", vrmlfile.write_vrml,
                   "VRML97: particles as small boxes, relations as lines, meshes as faces")
 register_exporter("json", jsonfile.write_json, "JSON: layers of points, lines and meshes")

@@ -14,10 +14,16 @@ from typing import Any
 import rhino3dm
 
 from zora.io.atomic import atomic_path
+from zora.io.exporters.registry import Option
 from zora.io.geometry import Layer, Mesh, extract, layer_colors
 from zora.model import Model
 
 RHINO_VERSIONS = (7, 8)
+
+
+def rhino_option() -> Option:
+    """The ``rhino`` export option (7 or 8) every 3DM writer takes."""
+    return Option("rhino", int, 8, "the Rhino version to write", choices=RHINO_VERSIONS)
 
 
 def write_3dm(model: Model, path: str | os.PathLike[str], rhino: int = 8) -> None:
