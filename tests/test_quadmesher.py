@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import zora
 from zora.apps.quadmesher import quadmesher
 from zora.apps.quadmesher.scene import SceneError, pavilion, read
+from zora.apps.quadmesher.shape import plane_forces, quad_shape_forces
 from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
 from zora.cli import main
 
@@ -165,8 +166,8 @@ def test_diagonal_forces_are_the_gradient_of_their_energy():
         f = k * (np.linalg.norm(u) - rest) * u / np.linalg.norm(u)
         force[i] += f
         force[j] -= f
-    state = SimpleNamespace(force=force)
-    type(mesher.find("shape"))._diagonal_coupling(mesher, state, p[None], np.arange(4)[None])
+    # the coupling alone (no midpoint connection), as the step adds it
+    quad_shape_forces(p, np.arange(4)[None], 0.0, k, force)
     grad = np.zeros((4, 3))
     h = 1e-6
     for n in range(4):
@@ -533,3 +534,34 @@ def test_cli_exit_1_and_nothing_written_for_a_degenerate_mesh(tmp_path, capsys):
     errors = [ln for ln in err.splitlines() if not ln.startswith("zora run: note:")]
     assert len(errors) == 1 and "faces" in errors[0] and "was not written" in errors[0]
     assert out.read_text() == "the user's earlier file"
+
+
+def test_magnetic_planes_pull_nodes_on_and_push_face_centres_off():
+    """k d (1 - (d / reach)^2)^2 along the normal: towards the plane for a node, away
+    from it for a quad's centre (shared by its corners), nothing beyond the reach or
+    outside the plane's arc."""
+    k, reach = 50.0, 0.25
+    normal = np.array([0.0, 0.0, 1.0])
+    # a quad whose centre is 0.1 m above the plane z = 0, and two lone nodes
+    pos = np.array([[0, 0, 0.1], [1, 0, 0.1], [1, 1, 0.1], [0, 1, 0.1],
+                    [3, 0, -0.2], [3, 0, 0.3], [-3, 0, 0.05]], dtype=float)
+    rows = np.array([[0, 1, 2, 3]])
+    nodes = np.array([4, 5, 6])
+    centre = np.array([0.0, 0.0, 0.0])
+    # one plane without an arc, and the same plane acting only where x > 0
+    arcs = np.zeros((2, 3, 2))
+    arcs[1, :, 0] = [1, 0, 0]
+    arcs[1, :, 1] = [1, 0, 0]
+    for has_arc in ([False], [True]):
+        force = np.zeros((7, 3))
+        plane = 1 if has_arc[0] else 0
+        plane_forces(pos, rows, nodes, centre, np.zeros((1, 3)), normal[None],
+                     arcs[plane:plane + 1], np.array(has_arc), k, reach, force)
+
+        def law(d):
+            return k * d * (1 - (d / reach) ** 2) ** 2
+
+        np.testing.assert_allclose(force[4], [0, 0, law(0.2)])  # pulled up onto it
+        np.testing.assert_allclose(force[5], 0.0)  # beyond the reach
+        np.testing.assert_allclose(force[6], [0, 0, 0 if has_arc[0] else -law(0.05)])
+        np.testing.assert_allclose(force[:4], [[0, 0, law(0.1)]] * 4)  # the centre pushed

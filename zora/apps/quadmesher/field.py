@@ -28,41 +28,38 @@ from zora.physics.world import State
 SIDE_REACH = 2.0
 
 
-@njit(cache=True, inline="always")
-def _dot(a: np.ndarray, b: np.ndarray) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@njit(cache=True, inline="always")
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
 @njit(cache=True)
-def _field_at(r: np.ndarray, normals: np.ndarray, arc_tests: np.ndarray,
+def _field_at(rx: float, ry: float, rz: float, normals: np.ndarray, arc_tests: np.ndarray,
               reach: float) -> tuple:
-    """East, north (unit tangent vectors), the cross exp(4i angle) and its strength at
-    offset ``r`` from the centre."""
-    n = r / math.sqrt(_dot(r, r))
-    east = np.array([-n[1], n[0], 0.0])
-    s2 = east[0] * east[0] + east[1] * east[1]  # sin^2 of the polar angle
-    east /= math.sqrt(max(s2, 1e-12))
-    north = _cross(n, east)
+    """East and north (unit tangent vectors, as x, y, z each), the cross exp(4i angle)
+    and its strength at offset (rx, ry, rz) from the centre; scalars only, so the
+    per-edge loop allocates nothing."""
+    s = math.sqrt(rx * rx + ry * ry + rz * rz)
+    nx, ny, nz = rx / s, ry / s, rz / s
+    s2 = -ny * -ny + nx * nx  # sin^2 of the polar angle
+    q = math.sqrt(max(s2, 1e-12))
+    ex, ey, ez = -ny / q, nx / q, 0.0 / q
+    # north = n x east
+    ox, oy, oz = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex
     u = complex(s2, 0.0)  # the horizontal, fading out at the poles
     strength = s2
-    for s in range(normals.shape[0]):
-        d = _dot(r, normals[s])
-        if abs(d) >= reach or _dot(r, arc_tests[s, :, 0]) <= 0 or \
-                _dot(r, arc_tests[s, :, 1]) <= 0:
+    for k in range(normals.shape[0]):
+        mx, my, mz = normals[k, 0], normals[k, 1], normals[k, 2]
+        d = rx * mx + ry * my + rz * mz
+        if abs(d) >= reach or \
+                rx * arc_tests[k, 0, 0] + ry * arc_tests[k, 1, 0] + rz * arc_tests[k, 2, 0] <= 0 \
+                or rx * arc_tests[k, 0, 1] + ry * arc_tests[k, 1, 1] \
+                + rz * arc_tests[k, 2, 1] <= 0:
             continue
         w = (1 - (d / reach) ** 2) ** 2
-        t = _cross(normals[s], n)  # the side's direction at the point
-        angle = math.atan2(_dot(t, north), _dot(t, east))
+        # the side's direction at the point: its plane's normal x n
+        tx, ty, tz = my * nz - mz * ny, mz * nx - mx * nz, mx * ny - my * nx
+        angle = math.atan2(tx * ox + ty * oy + tz * oz, tx * ex + ty * ey + tz * ez)
         u += 4.0 * w * complex(math.cos(4 * angle), math.sin(4 * angle))
         strength = max(strength, w)
     size = abs(u)
-    return east, north, (u / size if size > 1e-12 else complex(1.0, 0.0)), strength
+    return ex, ey, ez, ox, oy, oz, (u / size if size > 1e-12 else complex(1.0, 0.0)), \
+        strength
 
 
 @njit(cache=True)
@@ -72,8 +69,11 @@ def _field_points(points: np.ndarray, centre: np.ndarray, normals: np.ndarray,
     east, north = np.empty((m, 3)), np.empty((m, 3))
     u, strength = np.empty(m, dtype=np.complex128), np.empty(m)
     for i in range(m):
-        east[i], north[i], u[i], strength[i] = _field_at(points[i] - centre, normals,
-                                                         arc_tests, reach)
+        ex, ey, ez, ox, oy, oz, u[i], strength[i] = _field_at(
+            points[i, 0] - centre[0], points[i, 1] - centre[1], points[i, 2] - centre[2],
+            normals, arc_tests, reach)
+        east[i, 0], east[i, 1], east[i, 2] = ex, ey, ez
+        north[i, 0], north[i, 1], north[i, 2] = ox, oy, oz
     return east, north, u, strength
 
 
@@ -84,16 +84,26 @@ def _alignment_forces(pos: np.ndarray, rows: np.ndarray, centre: np.ndarray,
     for f in range(rows.shape[0]):
         for k in range(4):
             ia, ib = rows[f, k], rows[f, (k + 1) % 4]
-            east, north, u, w = _field_at((pos[ia] + pos[ib]) / 2 - centre, normals,
-                                          arc_tests, reach)
-            d = pos[ib] - pos[ia]
-            dx, dy = _dot(d, east), _dot(d, north)
+            ex, ey, ez, ox, oy, oz, u, w = _field_at(
+                (pos[ia, 0] + pos[ib, 0]) / 2 - centre[0],
+                (pos[ia, 1] + pos[ib, 1]) / 2 - centre[1],
+                (pos[ia, 2] + pos[ib, 2]) / 2 - centre[2], normals, arc_tests, reach)
+            d0, d1, d2 = pos[ib, 0] - pos[ia, 0], pos[ib, 1] - pos[ia, 1], \
+                pos[ib, 2] - pos[ia, 2]
+            dx = d0 * ex + d1 * ey + d2 * ez
+            dy = d0 * ox + d1 * oy + d2 * oz
             r2 = max(dx * dx + dy * dy, 1e-12)
             z4 = complex(dx, dy) ** 4 / (r2 * r2)
             sin4 = (z4 * u.conjugate()).imag  # sin(4 (phi - theta))
-            g = (scale * w * sin4 / r2) * (dx * north - dy * east)
-            force[ib] -= g
-            force[ia] += g
+            c = scale * w * sin4 / r2
+            gx, gy, gz = c * (dx * ox - dy * ex), c * (dx * oy - dy * ey), \
+                c * (dx * oz - dy * ez)
+            force[ib, 0] -= gx
+            force[ib, 1] -= gy
+            force[ib, 2] -= gz
+            force[ia, 0] += gx
+            force[ia, 1] += gy
+            force[ia, 2] += gz
 
 
 def cross_field(centre: np.ndarray, normals: np.ndarray, arc_tests: np.ndarray,

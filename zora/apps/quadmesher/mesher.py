@@ -36,6 +36,7 @@ import numpy as np
 import zora
 from zora.apps.quadmesher.field import add_alignment_forces
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
+from zora.apps.quadmesher.shape import diagonal_rest_lengths, plane_forces, quad_shape_forces
 from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
 from zora.core.errors import ModelDegenerate
 from zora.physics.world import HELD, State, World
@@ -72,42 +73,14 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
 
-    @staticmethod
-    def _diagonal_coupling(mesher: Any, state: State, p: np.ndarray, rows: np.ndarray) -> None:
-        """The diagonals' rest length R = sqrt(a^2 + b^2) follows the quad's mean opposite
-        edges a and b; the diagonal springs pull along the diagonals only, and this adds
-        the rest of the gradient of their energy k/2 (|d| - R)^2, through the edges. Without
-        it the moving rest lengths feed energy in and the mesh never comes to rest."""
-        diagonals = mesher.find("diagonals")
-        k = diagonals.stiffness
-        edge = np.roll(p, -1, axis=1) - p  # edges 01 12 23 30
-        length = np.linalg.norm(edge, axis=2)
-        unit = edge / np.maximum(length, 1e-12)[..., None]
-        a = (length[:, 0] + length[:, 2]) / 2
-        b = (length[:, 1] + length[:, 3]) / 2
-        rest = np.sqrt(a * a + b * b)
-        d1 = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
-        d2 = np.linalg.norm(p[:, 3] - p[:, 1], axis=1)
-        tension = k * ((d1 - rest) + (d2 - rest)) / np.maximum(rest, 1e-12)
-        for e, share in ((0, a), (1, b), (2, a), (3, b)):
-            # d(length_e)/d(p_e+1) = unit_e, d/d(p_e) = -unit_e; dR/d(length_e) = share/(2R)
-            g = (tension * share / 2)[:, None] * unit[:, e]
-            np.add.at(state.force, rows[:, (e + 1) % 4], g)
-            np.add.at(state.force, rows[:, e], -g)
-
     def add_forces(self, world: World, state: State) -> None:
         mesher = self._parent
         rows = mesher.face_rows()
         if rows is None or len(rows) == 0:
             return
         pos = state.pos
-        p = pos[rows]  # (F, 4, 3)
-        f = self._values["connection_stiffness"] * ((p[:, 1] + p[:, 3]) - (p[:, 0] + p[:, 2])) / 2
-        np.add.at(state.force, rows[:, 0], f / 2)
-        np.add.at(state.force, rows[:, 2], f / 2)
-        np.add.at(state.force, rows[:, 1], -f / 2)
-        np.add.at(state.force, rows[:, 3], -f / 2)
-        self._diagonal_coupling(mesher, state, p, rows)
+        quad_shape_forces(pos, rows, self._values["connection_stiffness"],
+                          mesher.find("diagonals").stiffness, state.force)
         if self._values["field_stiffness"] > 0 and mesher.align_edges and not mesher.frozen():
             add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
                                  mesher.scene().centre, mesher.field_sides(), state, rows)
@@ -125,27 +98,9 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         k = self._values["plane_stiffness"]
         if k <= 0:
             return
-        reach = self._values["plane_reach"]
-        node_rows = np.unique(rows)
-        if anchored is not None:
-            # an anchored node answers to its own plane only: another plane's pull would
-            # slide it along its line (towards an opening's corner, say)
-            node_rows = node_rows[~np.isin(node_rows, anchored[0])]
-        nodes = pos[node_rows]
-        centres = p.mean(axis=1)
-        # both forces fade smoothly to zero at the reach (and the push through zero on
-        # the plane): a force that jumps as a node crosses a threshold keeps it chattering
-        for plane, (_, point, normal, _) in enumerate(mesher.planes()):
-            d = (nodes - point) @ normal
-            near = (np.abs(d) < reach) & mesher.within_arc(nodes, plane)
-            fade = (1 - (d[near] / reach) ** 2) ** 2
-            np.add.at(state.force, node_rows[near], -(k * d[near] * fade)[:, None] * normal)
-            dc = (centres - point) @ normal
-            close = (np.abs(dc) < reach) & mesher.within_arc(centres, plane)
-            fade = (1 - (dc[close] / reach) ** 2) ** 2
-            push = (k * dc[close] * fade)[:, None] * normal
-            for corner in range(4):
-                np.add.at(state.force, rows[close, corner], push)
+        points, normals, arcs, has_arc = mesher.plane_arrays()
+        plane_forces(pos, rows, mesher.plane_node_rows(), mesher.scene().centre, points,
+                     normals, arcs, has_arc, k, self._values["plane_reach"], state.force)
 
 
 START_EDGES = 2.5  # the start's radius, at most, in target edge lengths
@@ -371,9 +326,35 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             arcs = [k for k, side in enumerate(sides) if side is not None]
             field_sides = (np.array([planes[k][2] for k in arcs]).reshape(-1, 3),
                            np.array([sides[k] for k in arcs]).reshape(-1, 3, 2))
-            cached = (self.scene(), planes, sides, field_sides)
+            arrays = (np.array([p[1] for p in planes], dtype=np.float64).reshape(-1, 3),
+                      np.array([p[2] for p in planes], dtype=np.float64).reshape(-1, 3),
+                      np.array([np.zeros((3, 2)) if side is None else side for side in sides],
+                               dtype=np.float64).reshape(-1, 3, 2),
+                      np.array([side is not None for side in sides], dtype=np.bool_))
+            cached = (self.scene(), planes, sides, field_sides, arrays)
             self._planes = cached
         return cached
+
+    def plane_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The magnetic planes for ``shape.plane_forces``: points (P, 3), unit normals
+        (P, 3), arc tests (P, 3, 2) and whether each plane has an arc (P,)."""
+        return self._plane_cache()[4]
+
+    def plane_node_rows(self) -> np.ndarray:
+        """Body rows of the nodes the planes act on: every node of a face but the anchored
+        ones (an anchored node answers to its own plane only: another plane's pull would
+        slide it along its line, towards an opening's corner, say)."""
+        rows = self.face_rows()
+        anchored = self.anchor_rows()
+        held = None if anchored is None else anchored[0]
+        cached = self.__dict__.get("_plane_nodes")  # (face rows, anchored rows, result)
+        if cached is None or cached[0] is not rows or cached[1] is not held:
+            node_rows = np.unique(rows)
+            if held is not None:
+                node_rows = node_rows[~np.isin(node_rows, held)]
+            cached = (rows, held, node_rows.astype(np.int64))
+            self._plane_nodes = cached
+        return cached[2]
 
     def field_sides(self) -> tuple[np.ndarray, np.ndarray]:
         """The openings' sides for the direction field: their planes' normals (S, 3) and
@@ -516,13 +497,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     def _shape_diagonals(self) -> None:
         """Diagonal rest lengths from the mean opposite edges: each quad tends to a rectangle."""
         rows = self.face_rows()
-        pos = self.model.world.bodies.col("pos")
-        p = pos[rows]
-        e = np.linalg.norm(np.roll(p, -1, axis=1) - p, axis=2)  # edges 01 12 23 30
-        a = (e[:, 0] + e[:, 2]) / 2
-        b = (e[:, 1] + e[:, 3]) / 2
-        rest = np.sqrt(a * a + b * b)
-        self.find("diagonals").rest_lengths = np.concatenate([rest, rest])
+        rest = np.empty(2 * len(rows))
+        diagonal_rest_lengths(self.model.world.bodies.col("pos"), rows, rest)
+        self.find("diagonals").rest_lengths = rest
 
     def _edit_topology(self) -> bool:
         mesh = self.mesh

@@ -1,0 +1,47 @@
+"""Golden states: the shipped models, run a fixed number of steps, give the same bits as
+when the digests below were recorded. A change to the engine's internals (storage, step
+pipeline, kernels) must keep them; a change that means to alter results updates them, and
+says so in its commit. The digest covers the whole saved state (every property, every
+array, the clock and the random generator), not the ids' numbering or the version.
+
+Floating-point results may differ between builds of numpy and numba, so the digests are
+checked with the versions they were recorded with and skipped, saying why, with others.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numba
+import numpy as np
+import pytest
+from lxml import etree
+
+from zora.apps.catalog import build_model
+from zora.io.writer import to_xml
+
+RECORDED_WITH = {"numpy": "2.4.6", "numba": "0.68.1"}
+GOLDEN = {
+    # model: (steps, digest of the state after them)
+    "hanging-net": (400, "5636da483831f223"),
+    "quadmesher": (700, "5a6212be51bfaf7c"),
+    "twister": (400, "59d193408711f382"),
+}
+
+
+def state_digest(model) -> str:
+    """sha256 (16 hex digits) of the model's saved state, without the generator's version."""
+    root = to_xml(model).getroot()
+    root.attrib.pop("generator", None)
+    return hashlib.sha256(etree.tostring(root)).hexdigest()[:16]
+
+
+@pytest.mark.parametrize("name", list(GOLDEN))
+def test_shipped_models_give_the_recorded_bits(name):
+    have = {"numpy": np.__version__, "numba": numba.__version__}
+    if have != RECORDED_WITH:
+        pytest.skip(f"digests recorded with {RECORDED_WITH}, this is {have}")
+    steps, digest = GOLDEN[name]
+    _, model = build_model(name)
+    model.run(steps)
+    assert state_digest(model) == digest
