@@ -96,9 +96,9 @@ def assert_mesh_topology(metrics, edge_length):
 # edge lengths land within about +-1 degree and +-0.015 of these). The built-in at 0.45 m
 # is coarser than its small windows allow (sides of 1.4-1.9 edges) and is held to what it
 # reaches: (scene, edge length) -> bounds
-ALIGNED = {("", 0.0): {"cv": 0.15, "angle": 8.0, "opening_min": 0.95},
+ALIGNED = {("", None): {"cv": 0.15, "angle": 8.0, "opening_min": 0.95},
            ("", 0.45): {"cv": 0.19, "angle": 9.0, "opening_min": 0.95},
-           ("examples/scenes/lantern.json", 0.0): {"cv": 0.15, "angle": 8.0,
+           ("examples/scenes/lantern.json", None): {"cv": 0.15, "angle": 8.0,
                                                    "opening_min": 0.95}}
 
 

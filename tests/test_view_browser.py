@@ -71,7 +71,8 @@ def open_view(browser):
 
     def open_(model, paused: bool = True, steps_per_frame: int = 1):
         session = Session(model, paused=paused, steps_per_frame=steps_per_frame)
-        viewer = Viewer(session, port=0)
+        # plain lighting: the environment map costs software WebGL most of each frame
+        viewer = Viewer(session, port=0, lighting="plain")
         session.start()
         opened.append((session, viewer))
         page = browser.new_page(viewport={"width": W, "height": H})
@@ -98,6 +99,12 @@ def wait_for(condition: Callable[[], object], what: str, timeout: float = 60.0) 
             return value
         time.sleep(0.1)
     raise AssertionError(f"timed out waiting for {what}")
+
+
+def wait_frames(viewer: Viewer, count: int = 5) -> None:
+    """Wait until the viewer has sent ``count`` more frames (its bindings follow them)."""
+    start = viewer.frames
+    wait_for(lambda: viewer.frames >= start + count, f"{count} frames")
 
 
 def scene_objects(page) -> list[tuple]:
@@ -164,7 +171,7 @@ def test_dragging_a_particle_moves_it_in_the_model(open_view):
     initial = np.asarray(viewer.server.initial_camera.position)
     wait_for(lambda: np.allclose(next(iter(viewer.server.get_clients().values())).camera.position,
                                  initial, atol=1e-3), "the client to report its camera")
-    time.sleep(1.0)  # the drag bindings follow the objects
+    wait_frames(viewer)  # the drag bindings follow the objects
     i = 10 * 20 + 10
     start = net.positions[i].copy()
     u, v = project(viewer, start)
@@ -181,24 +188,24 @@ def test_dragging_a_particle_moves_it_in_the_model(open_view):
     u2, v2 = project(viewer, held_at)
     assert abs(u2 - (u + 100)) < 15 and abs(v2 - v) < 15
     neighbour = net.positions[i + 1].copy()
-    time.sleep(0.3)
+    steps = session.steps_taken
+    wait_for(lambda: session.steps_taken > steps + 20, "more steps while held")
     np.testing.assert_array_equal(net.positions[i], held_at)  # held while running
     page.mouse.up()
     wait_for(lambda: session.held == [], "the release")
     assert viewer.selected is not None and viewer.selected.path == net[i].path
-    time.sleep(0.3)
-    assert not np.array_equal(net.positions[i], held_at)  # free again, it moves
+    wait_for(lambda: not np.array_equal(net.positions[i], held_at), "free again, it moves")
     assert not np.array_equal(net.positions[i + 1], neighbour)
 
 
 @pytest.mark.parametrize("name, steps, objects", [
-    ("twister", 1500, "instances"),
-    ("quadmesher", 1500, "triangles"),
+    ("twister", 800, "instances"),
+    ("quadmesher", 800, "triangles"),
 ])
 def test_applications_in_the_gui(open_view, name, steps, objects):
     _, model = build_model(name)
-    model.run(steps)
-    session, _viewer, page = open_view(model, paused=True, steps_per_frame=5)
+    model.run(steps)  # far enough for a picture of the process
+    session, viewer, page = open_view(model, paused=True, steps_per_frame=5)
     if name == "twister":
         count = len(model.find("swarm").column_list()[0])
         wait_for(lambda: ("instances", count) in scene_objects(page), "one cylinder per column")
@@ -211,7 +218,7 @@ def test_applications_in_the_gui(open_view, name, steps, objects):
         assert ("instances", nodes) in scene_objects(page)
     session.play()
     wait_for(lambda: session.steps_taken > 50, "the simulation to run")
-    time.sleep(2)
+    wait_frames(viewer)
     shoot(page, f"view-{name}")
     assert (ARTIFACTS / f"view-{name}.png").stat().st_size > 10_000
 
@@ -226,7 +233,7 @@ def test_a_column_is_picked_and_dragged_along_the_ground(open_view):
     initial = np.asarray(viewer.server.initial_camera.position)
     wait_for(lambda: np.allclose(next(iter(viewer.server.get_clients().values())).camera.position,
                                  initial, atol=1e-3), "the client to report its camera")
-    time.sleep(1.0)
+    wait_frames(viewer)
     # the column nearest the middle of the view, grabbed at mid-height
     mids = [(np.asarray(c.foot.position) + np.asarray(c.top.position)) / 2 for c in cols]
     screen = [project(viewer, p) for p in mids]
@@ -243,9 +250,9 @@ def test_a_column_is_picked_and_dragged_along_the_ground(open_view):
         time.sleep(0.05)
     wait_for(lambda: sorted(session.held) == sorted([column.foot.id, column.top.id]),
              "the column to be held")
-    time.sleep(0.5)
+    wait_for(lambda: np.linalg.norm(np.asarray(column.foot.position)[:2] - foot[:2]) > 0.3,
+             "the column to slide across the ground")
     moved = np.asarray(column.foot.position)
-    assert np.linalg.norm(moved[:2] - foot[:2]) > 0.3  # it slid across the ground
     assert moved[2] == pytest.approx(foot[2], abs=1e-9)  # and stayed on it
     page.mouse.up()
     wait_for(lambda: session.held == [], "the release")
@@ -260,7 +267,7 @@ def test_a_mesh_node_is_dragged_and_the_mesh_follows(open_view):
     initial = np.asarray(viewer.server.initial_camera.position)
     wait_for(lambda: np.allclose(next(iter(viewer.server.get_clients().values())).camera.position,
                                  initial, atol=1e-3), "the client to report its camera")
-    time.sleep(1.0)
+    wait_frames(viewer)
     # the node facing the camera most directly (nothing in front of it)
     centre = model.find("mesher").scene().centre
     towards = (initial - centre) / np.linalg.norm(initial - centre)

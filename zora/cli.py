@@ -1,14 +1,17 @@
 """The ``zora`` command: list, run, info, validate and export models.
 
-Exit status: 0 success, 1 the simulation failed (diverged), 2 bad input (unknown model,
-bad parameter, unreadable file). Errors are one line on stderr, never a traceback.
-Results go to stdout (``--json``: one JSON object); progress and diagnostics to stderr.
-Set ``ZORA_DEBUG=1`` to see the traceback behind an error message.
+Exit status: 0 done; 1 the simulation failed (diverged, degenerate, not settled, every
+run of a sweep failed); 2 bad input (unknown model, bad parameter, unreadable file, an
+address the GUI cannot serve on); 3 an error in Python code that ran (a model file's, or
+a bug in zora); 130 interrupted. Errors are one line on stderr, never a traceback;
+``--traceback`` (or ``ZORA_DEBUG=1``) shows the traceback behind one. Results go to
+stdout (``--json``: one JSON object); progress and diagnostics to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -18,6 +21,7 @@ from typing import Any
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
+EXIT_CODE = 3
 
 
 class UsageError(Exception):
@@ -87,8 +91,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     if args.steps is None and not args.until_stable:
         args.steps = 1000
-    if args.checkpoint_every is not None and (args.checkpoint_every < 1 or not args.out):
-        raise UsageError("--checkpoint-every needs a positive number of steps and --out")
+    if args.checkpoint_every is not None and not args.out:
+        raise UsageError("--checkpoint-every needs --out")
     name, model = _build(args)
     if args.checkpoint_every:
         every = args.checkpoint_every
@@ -168,8 +172,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for option in ("habitat", "scene"):
         if getattr(args, option):
             fixed[option] = getattr(args, option)
-    sweep = Sweep(args.model, [parse_vary(v) for v in args.vary], Path(out), args.samples,
-                  args.seed, fixed, args.steps, args.max_steps, args.time_limit)
+    if args.resume and not args.vary:  # continue the sweep as sweep.json planned it
+        sweep = Sweep.from_folder(Path(out))
+        if sweep.model != args.model:
+            raise UsageError(f"--resume {out}: that sweep is of {sweep.model}, not "
+                             f"{args.model}")
+    else:
+        sweep = Sweep(args.model, [parse_vary(v) for v in args.vary], Path(out),
+                      args.samples, args.seed, fixed, args.steps, args.max_steps,
+                      args.time_limit)
+    sweep.check()  # every name and value, before anything is written or run
+    planned = len(sweep.variants())
+    if args.samples and planned < args.samples:
+        print(f"zora sweep: note: {args.samples} samples give {planned} different variants; "
+              f"each runs once", file=sys.stderr)
     records = run_sweep(sweep, workers=args.workers, scheduler=args.scheduler,
                         resume=bool(args.resume), show_progress=not args.quiet and None)
     failed = [r for r in records.values() if r["status"] != "done"]
@@ -177,7 +193,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"{Path(out) / 'index.html'}")
     for rec in failed:
         print(f"  {rec['id']}: {rec['status']}: {rec['error']}", file=sys.stderr)
-    return 0
+    return EXIT_FAILED if records and len(failed) == len(records) else 0
 
 
 def cmd_view(args: argparse.Namespace) -> int:
@@ -185,13 +201,17 @@ def cmd_view(args: argparse.Namespace) -> int:
 
     if importlib.util.find_spec("viser") is None:
         raise UsageError("the GUI needs the view extra: pip install 'zora-toolbox[view]'")
-    if not 0 <= args.port <= 65535:
-        raise UsageError(f"--port {args.port}: a TCP port is 0..65535")
+    from zora.view.address import AddressError, check_address
+
+    try:  # before the model is built: a wrong address is found at once
+        check_address(args.host, args.port, next_free=args.next_free_port)
+    except AddressError as exc:
+        raise UsageError(str(exc)) from None
     from zora.view import serve
 
     name, model = _build(args)
     return serve(model, host=args.host, port=args.port, paused=args.paused,
-                 steps_per_frame=args.steps_per_frame, title=name)
+                 steps_per_frame=args.steps_per_frame, title=name, lighting=args.lighting)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -204,6 +224,16 @@ def cmd_validate(args: argparse.Namespace) -> int:
     for problem in problems:
         print(problem, file=sys.stderr)
     return EXIT_USAGE
+
+
+def _same_file(a: str, b: str) -> bool:
+    from pathlib import Path
+
+    try:
+        return Path(a).resolve() == Path(b).resolve() or \
+            (Path(b).exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -226,6 +256,9 @@ def cmd_export(args: argparse.Namespace) -> int:
         return 0
     if not args.file or not args.output or bool(args.to) == bool(args.xsl):
         raise UsageError("export needs FILE, -o OUTPUT and one of --to FORMAT or --xsl SHEET")
+    if _same_file(args.file, args.output):
+        raise UsageError(f"-o {args.output}: is the input file; the export would replace the "
+                         f"saved model (give another name)")
     if args.xsl:
         from zora.io import load
         from zora.io.atomic import write_atomic
@@ -258,16 +291,21 @@ def cmd_info(args: argparse.Namespace) -> int:
     import zora
     from zora.apps.catalog import CATALOG
 
-    if args.file:
-        from zora.io import load
+    if args.model:
+        from zora.core.describe import describe_component, format_component
 
-        model = load(args.file)
+        name, model = _build(args)
         metrics = model.metrics()
+        tree = describe_component(model)
         if args.json:
-            print(json.dumps({"file": args.file, "model": model.name,
-                              **{k: _json_safe(v) for k, v in metrics.items()}}))
+            key = "file" if args.model.endswith(".xml") else "spec"
+            print(json.dumps({key: args.model, "model": model.name,
+                              **{k: _json_safe(v) for k, v in metrics.items()},
+                              "components": tree}))
         else:
-            _print_summary(f"{args.file}: {model.name}", metrics)
+            _print_summary(f"{name}: {model.name}", metrics)
+            print("components (name = value  (kind, unit, range)  doc):")
+            print("\n".join(format_component(tree, 1)))
         return 0
 
     info = {
@@ -290,6 +328,31 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 # -- parser -------------------------------------------------------------------------------
+
+
+def _at_least(low: int) -> Callable[[str], int]:
+    """An argparse type: an integer of at least ``low``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"{value} is below {low}")
+        return value
+    return parse
+
+
+def _positive(text: str) -> float:
+    """An argparse type: a finite number above zero."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number above 0")
+    return value
+
 
 
 def _model_options(p: argparse.ArgumentParser) -> None:
@@ -316,70 +379,92 @@ def _build(args: argparse.Namespace) -> tuple[str, Any]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="zora", description="Self-organising, agent-based simulations for design.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    from zora._version import __version__
 
-    p = sub.add_parser("list", help="the models that ship")
+    parser = argparse.ArgumentParser(
+        prog="zora", description="Self-organising, agent-based simulations for design.",
+        epilog="exit status: 0 done; 1 the simulation failed (diverged, degenerate, not "
+               "settled, every sweep run failed); 2 bad input; 3 an error in Python code "
+               "(a model file's, or a bug); 130 interrupted")
+    parser.add_argument("--version", action="version", version=f"zora {__version__}")
+    parser.add_argument("--traceback", action="store_true",
+                        help="show the Python traceback behind an error (or ZORA_DEBUG=1)")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS,
+                        help="show the Python traceback behind an error (or ZORA_DEBUG=1)")
+
+    def subcommand(name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        return sub.add_parser(name, parents=[common], **kwargs)  # --traceback everywhere
+
+    p = subcommand("list", help="the models that ship")
     p.set_defaults(func=cmd_list)
 
-    p = sub.add_parser("run", help="run a model headless and print a summary")
+    p = subcommand("run", help="run a model headless and print a summary")
     p.add_argument("model", help="a shipped model's name, path/to/file.py:function, or a "
                                  "saved state.xml to continue")
     mode = p.add_mutually_exclusive_group()
-    mode.add_argument("--steps", type=int, help="number of steps (default 1000)")
+    mode.add_argument("--steps", type=_at_least(0), help="number of steps (default 1000)")
     mode.add_argument("--until-stable", action="store_true",
                       help="run until the kinetic energy per body stays below --tolerance")
-    p.add_argument("--tolerance", type=float, default=None,
+    p.add_argument("--tolerance", type=_positive, default=None,
                    help="kinetic energy per body (J) counted as settled (default: the "
                         "model's own, 1e-6 J unless it says otherwise)")
-    p.add_argument("--max-steps", type=int, default=200_000,
+    p.add_argument("--max-steps", type=_at_least(1), default=200_000,
                    help="give up settling after this many steps (default 200000)")
     _model_options(p)
     p.add_argument("--out", metavar="STATE.xml", help="save the model here at the end")
-    p.add_argument("--checkpoint-every", type=int, metavar="K",
+    p.add_argument("--checkpoint-every", type=_at_least(1), metavar="K",
                    help="also save to --out every K steps")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("sweep", help="run a model over a grid or sample of its parameters")
+    p = subcommand("sweep", help="run a model over a grid or sample of its parameters")
     p.add_argument("model", help="anything zora run accepts")
     p.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2|START:STOP:N",
                    help="a parameter and its values (repeatable)")
-    p.add_argument("--samples", type=int, help="Latin-hypercube samples instead of the grid")
+    p.add_argument("--samples", type=_at_least(1),
+                   help="Latin-hypercube samples instead of the grid")
     p.add_argument("--seed", type=int, default=0, help="seed of the sampling and the models")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a fixed override for every run (repeatable)")
     p.add_argument("--habitat", metavar="PLAN", help="twister: a habitat file")
     p.add_argument("--scene", metavar="SCENE", help="quadmesher: a scene file")
-    p.add_argument("--steps", type=int, help="steps per run (default: until stable)")
-    p.add_argument("--max-steps", type=int, default=100_000, help="give up settling after")
-    p.add_argument("--time-limit", type=float, default=600.0, metavar="S",
+    p.add_argument("--steps", type=_at_least(0), help="steps per run (default: until stable)")
+    p.add_argument("--max-steps", type=_at_least(1), default=100_000,
+                   help="give up settling after")
+    p.add_argument("--time-limit", type=_positive, default=600.0, metavar="S",
                    help="seconds per run before it is recorded as timed out")
-    p.add_argument("--workers", type=int, help="local worker processes (default: cores)")
+    p.add_argument("--workers", type=_at_least(1), help="local worker processes (default: cores)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a dask.distributed cluster")
     p.add_argument("--out", metavar="DIR", help="the folder to write")
     p.add_argument("--resume", metavar="DIR", help="continue the sweep in DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("view", help="open a model in the browser GUI (live, editable)")
+    p = subcommand("view", help="open a model in the browser GUI (live, editable)")
     p.add_argument("model", help="anything zora run accepts (name, file.py:function, .xml)")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to bind (default 127.0.0.1: this machine only)")
-    p.add_argument("--port", type=int, default=8080, help="TCP port (default 8080)")
+    p.add_argument("--port", type=int, default=8080,
+                   help="TCP port (default 8080; 0: any free port)")
+    p.add_argument("--next-free-port", action="store_true",
+                   help="if --port is busy, take the next free one (else: an error)")
+    p.add_argument("--lighting", choices=("studio", "plain"), default="studio",
+                   help="studio: environment map and shadows (for a graphics card); plain: "
+                        "lights only, fast where the browser renders in software")
     p.add_argument("--paused", action="store_true", help="open paused")
-    p.add_argument("--steps-per-frame", type=int, default=1, metavar="N",
+    p.add_argument("--steps-per-frame", type=_at_least(1), default=1, metavar="N",
                    help="simulation steps between two chances for the GUI to act")
     _model_options(p)
     p.set_defaults(func=cmd_view)
 
-    p = sub.add_parser("validate", help="check a saved model file; prints ok or the errors")
+    p = subcommand("validate", help="check a saved model file; prints ok or the errors")
     p.add_argument("file")
     p.set_defaults(func=cmd_validate)
 
-    p = sub.add_parser("export", help="convert a saved model for CAD (formats or XSLT)")
+    p = subcommand("export", help="convert a saved model for CAD (formats or XSLT)")
     p.add_argument("file", nargs="?", help="a saved model (state.xml)")
     p.add_argument("--to", metavar="FORMAT", help="a format from --list")
     p.add_argument("--xsl", metavar="SHEET", help="an XSLT 1.0 stylesheet (name or path)")
@@ -389,27 +474,54 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--list", action="store_true", help="the formats and shipped stylesheets")
     p.set_defaults(func=cmd_export)
 
-    p = sub.add_parser("info", help="version, models and docs; or a saved model's metrics")
-    p.add_argument("file", nargs="?", help="a saved model (state.xml) to summarise")
+    p = subcommand("info", help="version, models and docs; or a model's components, "
+                                    "properties (units, ranges, docs) and metrics")
+    p.add_argument("model", nargs="?", help="a shipped model's name, path/to/file.py:function "
+                                            "or a saved state.xml")
+    _model_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_info)
     return parser
 
 
+def _where(exc: BaseException) -> str:
+    """``file:line`` of the innermost frame of ``exc``'s traceback outside zora (the user's
+    code), or of the innermost one if all of it is zora's."""
+    import traceback
+    from pathlib import Path
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return "?"
+    package = str(Path(__file__).resolve().parent)
+    outside = [f for f in frames if not str(Path(f.filename).resolve()).startswith(package)
+               and "site-packages" not in f.filename and "<frozen" not in f.filename]
+    frame = (outside or frames)[-1]
+    name = frame.filename
+    with contextlib.suppress(ValueError):
+        name = str(Path(name).resolve().relative_to(Path.cwd()))
+    return f"{name}:{frame.lineno}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``zora`` console script."""
-    from zora.core.errors import ZoraError
+    """Entry point of the ``zora`` console script; returns the exit status (see the module
+    docstring)."""
+    from zora.core.errors import UserCodeError, ZoraError
 
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "steps", None) is not None and args.steps < 0:
-        parser.error("--steps must not be negative")
+    debug = getattr(args, "traceback", False) or bool(os.environ.get("ZORA_DEBUG"))
+    prefix = _color("zora: error:", "31", sys.stderr)
     try:
         return args.func(args)
-    except (UsageError, ZoraError, ValueError, OSError, RuntimeError) as exc:
-        if os.environ.get("ZORA_DEBUG"):
+    except UserCodeError as exc:
+        if debug:
             raise
-        prefix = _color("zora: error:", "31", sys.stderr)
+        print(f"{prefix} {exc} (--traceback for the whole trace)", file=sys.stderr)
+        return EXIT_CODE
+    except (UsageError, ZoraError, ValueError, OSError) as exc:
+        if debug:
+            raise
         print(f"{prefix} {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
@@ -418,6 +530,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # the reader of our output went away (| head): not an error
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115
         return 0
+    except Exception as exc:  # a bug: zora's or in code it runs
+        if debug:
+            raise
+        print(f"{prefix} {_where(exc)}: {type(exc).__name__}: {exc} (an error in Python code "
+              f"that ran: --traceback shows the whole trace; if it is zora's, please "
+              f"report it)", file=sys.stderr)
+        return EXIT_CODE
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from zora.core.errors import ZoraError
+from zora.core.errors import UserCodeError, ZoraError
 from zora.model import Model
 
 
@@ -78,15 +78,50 @@ def load_factory(spec: str) -> tuple[str, Callable[..., Model]]:
         try:
             module_spec.loader.exec_module(module)
         except Exception as exc:  # the user's file failed to import: say where and why
-            raise ModelSpecError(f"{path}: cannot be loaded: {type(exc).__name__}: {exc}") \
-                from None
+            raise UserCodeError(f"{user_frame(exc, path)}: cannot be loaded: "
+                                f"{type(exc).__name__}: {exc}") from exc
         factory = getattr(module, func, None)
         if not callable(factory):
             raise ModelSpecError(f"{path}: has no function {func!r}")
         return f"{path.name}:{func}", factory
+    if spec.endswith(".py"):
+        raise ModelSpecError(f"{spec}: say which function builds the model, as "
+                             f"{spec}:function{_functions_hint(Path(spec))}")
     known = ", ".join(CATALOG)
     raise ModelSpecError(f"unknown model {spec!r}; shipped models: {known}; "
                          f"or give path/to/file.py:function")
+
+
+def _functions_hint(path: Path) -> str:
+    """`` (functions in it: a, b)`` from the file's top-level definitions, unexecuted."""
+    import ast
+
+    try:
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+    except (OSError, SyntaxError, ValueError):
+        return "" if path.is_file() else f" (and {path}: no such file)"
+    names = [n.name for n in tree.body if isinstance(n, ast.FunctionDef)
+             and not n.name.startswith("_")]
+    return f" (functions in it: {', '.join(names)})" if names else ""
+
+
+def user_frame(exc: BaseException, path: str | Path | None = None) -> str:
+    """``file:line`` where ``exc`` was raised in the user's code: the innermost frame in
+    ``path`` if given and present, else the innermost frame outside zora."""
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    if path is not None:
+        target = Path(path).resolve()
+        mine = [f for f in frames if Path(f.filename).resolve() == target]
+        if mine:
+            return f"{path}:{mine[-1].lineno}"
+        if isinstance(exc, SyntaxError) and exc.lineno:
+            return f"{path}:{exc.lineno}"
+    package = Path(__file__).resolve().parent.parent
+    outside = [f for f in frames if not Path(f.filename).resolve().is_relative_to(package)]
+    frame = (outside or frames or [None])[-1]
+    return f"{frame.filename}:{frame.lineno}" if frame else str(path or "?")
 
 
 def parse_overrides(items: list[str]) -> dict[str, str]:
@@ -114,6 +149,18 @@ def _convert(text: str, like: Any, what: str) -> Any:
     except ValueError:
         raise ModelSpecError(f"--set {what}={text}: expected a {type(like).__name__}") from None
     return text
+
+
+def _like(param: inspect.Parameter) -> Any:
+    """A value of the type a factory's parameter takes: its default, or for a default of
+    None (``edge_length: float | None = None``), the annotation's number type."""
+    if param.default is not inspect.Parameter.empty and param.default is not None:
+        return param.default
+    annotation = str(param.annotation)
+    for name, like in (("bool", False), ("float", 0.0), ("int", 0)):
+        if name in annotation:
+            return like
+    return ""
 
 
 def _convert_property(component: Any, prop_name: str, text: str, what: str) -> Any:
@@ -169,15 +216,19 @@ def build_model(spec: str, overrides: dict[str, str] | None = None,
             raise ModelSpecError(f"--{key}: {name} does not take a {key} file")
     for key in list(overrides):
         if key in params:
-            default = params[key].default
-            like = default if default is not inspect.Parameter.empty else ""
-            kwargs[key] = _convert(overrides.pop(key), like, key)
+            kwargs[key] = _convert(overrides.pop(key), _like(params[key]), key)
     if seed is not None and "seed" in params:
         kwargs["seed"] = seed
     try:
         model = factory(**kwargs)
-    except (ValueError, TypeError) as exc:
+    except ZoraError:
+        raise
+    except (ValueError, TypeError) as exc:  # the factory's refusal of a parameter
         raise ModelSpecError(f"{name}: {exc}") from None
+    except Exception as exc:  # a bug in the model's code: where and what, in one line
+        source = inspect.getsourcefile(factory)
+        raise UserCodeError(f"{user_frame(exc, source)}: {type(exc).__name__}: {exc} "
+                            f"(building {name})") from exc
     if not isinstance(model, Model):
         raise ModelSpecError(f"{name}: returned {type(model).__name__}, not a zora.Model")
     if seed is not None and "seed" not in params:

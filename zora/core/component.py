@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import difflib
+import inspect
 from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from zora.core import registry
+from zora.core.describe import properties_section
 from zora.core.events import Callback, Change, Observers, Subscription
 from zora.core.properties import Property, properties_of
 
@@ -50,6 +52,10 @@ class Component:
     def __init_subclass__(cls, type_name: str | None = None, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls._props = properties_of(cls)
+        # help(zora.Spring) lists the properties with their units, ranges and docs
+        own = vars(cls).get("__doc__") or ""
+        cls.__doc__ = inspect.cleandoc(own) + properties_section(cls) if own or cls._props \
+            else own
         # public plain attributes are declared by annotation on the class (``world: World``)
         cls._declared = frozenset(
             name for klass in cls.__mro__ for name in vars(klass).get("__annotations__", {})

@@ -28,3 +28,8 @@ class ModelDegenerate(ZoraError, RuntimeError):
         super().__init__(message)
         self.step = step
         self.component = component
+
+
+class UserCodeError(ZoraError):
+    """Python code the user gave (a model file, a component) raised: the message names the
+    file, line and exception; exit status 3."""

@@ -44,6 +44,8 @@ def parse_bytes(data: bytes, path: str | os.PathLike[str]) -> etree._ElementTree
 def parse_file(path: str | os.PathLike[str]) -> etree._ElementTree:
     """Read and safely parse the XML file at ``path``."""
     p = Path(path)
+    if p.is_dir():
+        raise FileFormatError(path, "is a folder, not a model file (give the state.xml in it)")
     if not p.is_file():
         raise FileFormatError(path, "no such file")
     if p.stat().st_size > MAX_BYTES:

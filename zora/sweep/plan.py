@@ -3,7 +3,8 @@
 ``--vary name=v1,v2,v3`` gives values; ``--vary name=start:stop:count`` an even range.
 Without ``--samples`` the sweep is the full grid (every combination); with
 ``--samples K`` it is K Latin-hypercube samples of the ranges (list values are sampled
-by index), reproducible from ``--seed``.
+by index), reproducible from ``--seed``. A variant that comes out twice (a list axis with
+fewer values than samples) is run once.
 """
 
 from __future__ import annotations
@@ -101,6 +102,8 @@ def plan(axes: list[Axis], samples: int | None = None, seed: int = 0) -> list[Va
                     combo.append(axis.values[min(int(u * len(axis.values)),
                                                  len(axis.values) - 1)])
             combos.append(tuple(combo))
+    # a list axis sampled by index gives the same value more than once: run each once
+    combos = list(dict.fromkeys(combos))
     width = max(3, len(str(len(combos) - 1)))
     return [Variant(f"run-{k:0{width}d}", dict(zip(names, combo, strict=True)))
             for k, combo in enumerate(combos)]

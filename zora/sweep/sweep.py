@@ -14,7 +14,7 @@ from zora.io.atomic import write_text_atomic
 from zora.sweep.executors import Executor, executor_for
 from zora.sweep.outputs import write_gallery, write_results
 from zora.sweep.plan import Axis, SweepError, Variant, plan
-from zora.sweep.runner import RunSpec, read_result, run_variant
+from zora.sweep.runner import RunSpec, _as_text, read_result, run_variant
 
 
 @dataclass
@@ -37,7 +37,50 @@ class Sweep:
     def _describe(self) -> dict[str, Any]:
         return {"model": self.model, "fixed": self.fixed, "steps": self.steps,
                 "samples": self.samples, "seed": self.seed,
+                "max_steps": self.max_steps, "time_limit": self.time_limit,
+                "axes": [{"name": a.name, "values": list(a.values), "low": a.low,
+                          "high": a.high} for a in self.axes],
                 "variants": [{"id": v.id, "params": v.params} for v in self.variants()]}
+
+    @classmethod
+    def from_folder(cls, out: Path) -> Sweep:
+        """The sweep whose plan ``out/sweep.json`` holds (to resume it as it was planned)."""
+        meta = Path(out) / "sweep.json"
+        if not meta.is_file():
+            raise SweepError(f"{out}: holds no sweep (no sweep.json) to resume")
+        try:
+            plan_ = json.loads(meta.read_text())
+            axes = [Axis(a["name"], tuple(a["values"]), a["low"], a["high"])
+                    for a in plan_["axes"]]
+            return cls(plan_["model"], axes, Path(out), plan_["samples"], plan_["seed"],
+                       dict(plan_["fixed"]), plan_["steps"], plan_["max_steps"],
+                       plan_["time_limit"])
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise SweepError(f"{meta}: not a sweep plan this version can resume "
+                             f"({type(exc).__name__}: {exc}); give the --vary options "
+                             f"again") from None
+
+    def check(self, limit: int = 100) -> None:
+        """Build (without running) every variant, or with more than ``limit`` of them each
+        value of each axis once, so a bad name or value fails before the first run, with
+        nothing written (``SweepError`` naming the parameter and value)."""
+        from zora.apps.catalog import build_model
+
+        variants = self.variants()
+        if not variants:
+            raise SweepError("nothing to vary: give at least one --vary")
+        first = variants[0].params
+        if len(variants) <= limit:
+            trials = [v.params for v in variants]
+        else:
+            trials = [{**first, a.name: value} for a in self.axes for value in a.values]
+        for params in trials:
+            overrides = {**self.fixed, **{k: _as_text(v) for k, v in params.items()}}
+            try:
+                build_model(self.model, overrides, seed=self.seed)
+            except Exception as exc:
+                values = ", ".join(f"{k}={v}" for k, v in params.items())
+                raise SweepError(f"the variant {values} cannot be built: {exc}") from None
 
     def run(self, executor: Executor, resume: bool = False,
             progress: Callable[[dict[str, int]], None] | None = None) -> dict[str, dict]:
@@ -49,7 +92,10 @@ class Sweep:
             if not resume:
                 raise SweepError(f"{self.out}: holds a sweep already; give --resume "
                                  f"{self.out} to continue it, or another --out")
-            if json.loads(meta.read_text()) != json.loads(json.dumps(described)):
+            before = json.loads(meta.read_text())
+            now = json.loads(json.dumps(described))
+            if {k: v for k, v in before.items() if k in now} != \
+                    {k: v for k, v in now.items() if k in before}:
                 raise SweepError(f"{self.out}: --resume needs the same model, parameters and "
                                  f"variants as the sweep that made it")
         write_text_atomic(meta, json.dumps(described, indent=1))

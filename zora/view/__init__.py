@@ -15,13 +15,13 @@ from zora.view.session import Session
 
 
 def serve(model: Model, *, host: str = "127.0.0.1", port: int = 8080, paused: bool = False,
-          steps_per_frame: int = 1, title: str = "") -> int:
+          steps_per_frame: int = 1, title: str = "", lighting: str = "studio") -> int:
     """Serve ``model`` in the browser until Ctrl-C; returns the exit status."""
     from zora.view.viewer import Viewer
 
     session = Session(model, paused=paused, steps_per_frame=steps_per_frame)
     try:
-        viewer = Viewer(session, host=host, port=port)
+        viewer = Viewer(session, host=host, port=port, lighting=lighting)
     except OSError as exc:
         raise OSError(f"cannot serve on {host}:{port}: {exc.strerror or exc}") from None
     session.start()

@@ -19,6 +19,8 @@ from zora.view import renderers as rnd
 from zora.view.panels import FilePanel, PlotPanel, PropertyPanel, RunPanel, TreePanel
 from zora.view.session import Session
 
+LIGHTING = ("studio", "plain")
+
 
 class Viewer:
     """Serve ``session``'s model at http://host:port.
@@ -28,11 +30,17 @@ class Viewer:
         host: address to bind (127.0.0.1: this machine only).
         port: TCP port (0: any free port).
         fps: frames per second sent to the browsers.
+        lighting: ``"studio"`` (an environment map and shadows: for a graphics card) or
+            ``"plain"`` (directional lights only: fast where the browser renders in
+            software, as on a machine without a GPU).
     """
 
     def __init__(self, session: Session, *, host: str = "127.0.0.1", port: int = 8080,
-                 fps: float = 30.0) -> None:
+                 fps: float = 30.0, lighting: str = "studio") -> None:
         import viser
+
+        if lighting not in LIGHTING:
+            raise ValueError(f"lighting {lighting!r}: choose one of {', '.join(LIGHTING)}")
 
         self.session = session
         self.fps = fps
@@ -40,6 +48,14 @@ class Viewer:
         self.server.gui.configure_theme(control_width="large", dark_mode=False,
                                         show_logo=False)
         self.server.scene.set_up_direction("+z")
+        if lighting == "plain":
+            # image-based lighting costs a software renderer most of each frame
+            self.server.scene.configure_environment_map(hdri=None)
+            self.server.scene.configure_default_lights(True, cast_shadow=False)
+            # the environment's fill light, from the sky and (dimmer) the ground
+            self.server.scene.add_light_hemisphere("/zora-fill", sky_color=(255, 255, 255),
+                                                   ground_color=(150, 150, 150),
+                                                   intensity=1.5)
         self.selected: Component | None = None
         self.renderers: list[rnd.Renderer] = []
         self._scene_lock = threading.RLock()  # a frame never draws a scene being rebuilt

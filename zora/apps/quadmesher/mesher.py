@@ -816,14 +816,15 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
         return mesher.scene().notes(mesher.edge_length)
 
 
-def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: float = 0.01,
+def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
+               dt: float = 0.01,
                start_radius: float = 1.0, start_edges: float = START_EDGES) -> zora.Model:
     """The QuadMesher pavilion: a quad mesh grows on a sphere and aligns with floor and
     windows.
 
     Args:
         scene: a scene file (JSON); empty for the built-in pavilion.
-        edge_length: target edge length (m); 0 keeps the scene's.
+        edge_length: target edge length (m), radius/50 .. radius; None keeps the scene's.
         seed: seed of the model's random generator.
         dt: time step (s).
         start_radius: radius of the starting rhombic dodecahedron (m), at most.
@@ -833,7 +834,7 @@ def quadmesher(scene: str = "", edge_length: float = 0.0, seed: int = 0, dt: flo
     from zora.apps.quadmesher.scene import pavilion, read
 
     sc = read(scene) if scene else pavilion()
-    if edge_length:
+    if edge_length is not None:
         if not sc.radius / 50 <= edge_length <= sc.radius:
             raise ValueError(f"edge_length must lie in {sc.radius / 50}..{sc.radius} m")
         sc.edge_length = edge_length

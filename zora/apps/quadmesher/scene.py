@@ -77,6 +77,10 @@ class Scene:
         return out
 
 
+#: how far (degrees, seen from the centre) an opening's corners may lie from its middle
+MAX_OPENING_DEG = 60.0
+
+
 def _vec(value: Any, n: int, where: str, path: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)
@@ -139,7 +143,13 @@ def from_dict(data: Any, path: str = "<scene>") -> Scene:
         on_sphere = centre + rays / lengths[:, None] * radius
         if (on_sphere[:, 2] <= floor_z).any():
             raise SceneError(f"{path}: openings[{k}]: corners must lie above the floor")
-        _, ang = _angles(on_sphere, centre)
+        mid, ang = _angles(on_sphere, centre)
+        spread = max(math.degrees(math.acos(np.clip(((q - centre) / radius) @ mid, -1, 1)))
+                     for q in on_sphere)
+        if spread >= MAX_OPENING_DEG:
+            raise SceneError(f"{path}: openings[{k}]: reaches {spread:.0f} degrees from its "
+                             f"middle, seen from the centre; an opening must stay within "
+                             f"{MAX_OPENING_DEG:.0f} (well inside half the sphere)")
         turns = np.diff(np.unwrap(np.append(ang, ang[0])))
         if not (np.all(turns > 0) or np.all(turns < 0)):
             raise SceneError(f"{path}: openings[{k}]: corners must be given in order around "

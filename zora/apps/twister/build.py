@@ -60,10 +60,15 @@ def twister(habitat: str = "", path_width: float = 3.0, seed: int = 0, dt: float
         path_width: width (m) of paths read from a DXF.
         seed: seed of the random generator (start positions, splits).
         dt: time step (s).
-        start_fraction: columns at the start, as a share of the covering bound.
+        start_fraction: columns at the start, as a share of the covering bound (0..2).
         push: stiffness (N/m) of every repeller.
         drag: viscous drag (N s/m) on tops and feet.
     """
+    if not 0 < start_fraction <= 2:
+        raise ValueError(f"start_fraction {start_fraction:g}: must lie in 0..2 (a share of "
+                         f"the covering bound, above 0)")
+    if not 0 < path_width <= 100:
+        raise ValueError(f"path_width {path_width:g} m: must lie in 0..100 m, above 0")
     plan = habitats.read(habitat, path_width) if habitat else habitats.stadsbalkon()
     cols = plan.columns
     model = zora.Model("twister", dt=dt, seed=seed, tolerance=1e-4)

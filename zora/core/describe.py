@@ -1,0 +1,125 @@
+"""What a component class and a model say about themselves: properties with kind, unit,
+range, default or current value, and docs; for class docstrings, ``help()`` and
+``zora info MODEL``."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from zora.core.component import Component
+    from zora.core.properties import Property
+
+
+def _range(prop: Property) -> str:
+    if prop.kind == "choice":
+        return "one of " + ", ".join(prop.choices)
+    if prop.min is None and prop.max is None:
+        return ""
+    lo = "" if prop.min is None else f"{prop.min:g}"
+    hi = "" if prop.max is None else f"{prop.max:g}"
+    return f"{lo}..{hi}"
+
+
+def property_line(prop: Property) -> str:
+    """One line: ``name (kind, unit, range, default ...): doc``."""
+    facts = [prop.kind]
+    if prop.unit:
+        facts.append(prop.unit)
+    if _range(prop):
+        facts.append(_range(prop))
+    if prop.default is not None and prop.field is None:
+        facts.append(f"default {prop.default!r}")
+    if prop.readonly:
+        facts.append("read-only")
+    doc = f": {prop.doc}" if prop.doc else ""
+    return f"{prop.name} ({', '.join(facts)}){doc}"
+
+
+def properties_section(cls: type) -> str:
+    """The "Properties:" section a component class's docstring ends with."""
+    props = [p for name, p in cls._props.items() if name != "name"]
+    if not props:
+        return ""
+    lines = "\n".join(f"    {property_line(p)}" for p in props)
+    return f"\n\nProperties:\n{lines}\n"
+
+
+def _value(value: Any) -> Any:
+    from zora.core.component import Component
+
+    if isinstance(value, Component):
+        return value.path
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, list | tuple) and len(value) > 12:
+        return f"<{len(value)} values>"
+    return value
+
+
+def describe_component(component: Component) -> dict[str, Any]:
+    """Path, type, first docstring line and every property (kind, unit, min, max, value,
+    doc, read-only) of ``component``; ``members`` for groups, and a group of many
+    members of one type lists the first and counts the rest."""
+    from zora.core.group import Group
+
+    doc = (type(component).__doc__ or "").strip().splitlines()
+    out: dict[str, Any] = {"path": component.path, "type": type(component).__name__,
+                           "doc": doc[0] if doc else "", "properties": []}
+    for name, prop in component._props.items():
+        if name == "name":
+            continue
+        try:
+            value = _value(component._prop_get(prop))
+        except Exception:  # a value the component cannot give now (not attached)
+            value = None
+        out["properties"].append({"name": name, "kind": prop.kind, "unit": prop.unit,
+                                  "min": prop.min, "max": prop.max,
+                                  "choices": list(prop.choices) or None, "value": value,
+                                  "doc": prop.doc, "readonly": prop.readonly})
+    if isinstance(component, Group):
+        members = list(component.members)
+        kinds = {type(m) for m in members}
+        if len(members) > 3 and len(kinds) == 1:
+            out["members"] = [describe_component(members[0])]
+            out["more_members"] = len(members) - 1
+        else:
+            out["members"] = [describe_component(m) for m in members]
+    count = getattr(component, "__len__", None)
+    if count is not None and not isinstance(component, Group):
+        out["count"] = len(component)
+    return out
+
+
+def format_component(info: dict[str, Any], indent: int = 0) -> list[str]:
+    """``describe_component``'s answer as indented text lines."""
+    pad = "  " * indent
+    count = f" ({info['count']})" if "count" in info else ""
+    lines = [f"{pad}{info['path']} · {info['type']}{count}"
+             + (f" — {info['doc']}" if info["doc"] else "")]
+    for p in info["properties"]:
+        facts = [p["kind"]]
+        if p["unit"]:
+            facts.append(p["unit"])
+        if p["choices"]:
+            facts.append("one of " + ", ".join(p["choices"]))
+        elif p["min"] is not None or p["max"] is not None:
+            lo = "" if p["min"] is None else f"{p['min']:g}"
+            hi = "" if p["max"] is None else f"{p['max']:g}"
+            facts.append(f"{lo}..{hi}")
+        if p["readonly"]:
+            facts.append("read-only")
+        doc = f"  {p['doc']}" if p["doc"] else ""
+        value = p["value"]
+        shown = f"{value:.6g}" if isinstance(value, float) else repr(value)
+        if len(shown) > 60:
+            shown = shown[:56] + " ..."
+        lines.append(f"{pad}    {p['name']} = {shown}  ({', '.join(facts)}){doc}")
+    for member in info.get("members", []):
+        lines.extend(format_component(member, indent + 1))
+    if info.get("more_members"):
+        lines.append(f"{pad}  ... and {info['more_members']} more of the same type")
+    return lines
