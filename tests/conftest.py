@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import fcntl
+import json
+
 import numpy as np
 import pytest
 
@@ -39,29 +42,54 @@ SMALL_HABITAT = {
 
 
 @pytest.fixture(scope="session")
-def pavilion_state(tmp_path_factory):
-    """The built-in pavilion run until stable, saved once per test session."""
+def settled(tmp_path_factory, request):
+    """``settled(key, build, **run)`` -> (state file, {"stable", "steps"}): the model
+    ``build()`` returns, run with ``run`` once per test session and saved; with xdist the
+    workers share it (the first to ask computes it, the others wait for it), so slow
+    settling runs are paid once however the test files are spread."""
+    root = tmp_path_factory.getbasetemp()
+    if hasattr(request.config, "workerinput"):  # an xdist worker: the run's common folder
+        root = root.parent
+
+    def get(key: str, build, **run):
+        path = root / f"settled-{key}.xml"
+        meta = root / f"settled-{key}.json"
+        with open(root / f"settled-{key}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+            if not meta.exists():
+                model = build()
+                result = model.run(**run)
+                zora.save(model, path)
+                meta.write_text(json.dumps({"stable": result.stable, "steps": result.steps}))
+        return path, json.loads(meta.read_text())
+
+    return get
+
+
+def settled_pavilion(settled):
+    """The built-in pavilion run until stable (the shared state file and its run)."""
     from zora.apps.quadmesher import quadmesher
 
-    m = quadmesher()
-    m.run(until_stable=True, max_steps=8000)
-    path = tmp_path_factory.mktemp("pavilion") / "pavilion.xml"
-    zora.save(m, path)
-    return path
+    return settled("pavilion", quadmesher, until_stable=True, max_steps=8000)
+
+
+def settled_small_twister(settled, folder):
+    """The small Twister habitat run until stable (the shared state file and its run)."""
+    from zora.apps.twister import twister
+
+    habitat = folder / "small.json"
+    habitat.write_text(json.dumps(SMALL_HABITAT))
+    return settled("small-twister", lambda: twister(habitat=str(habitat), seed=2),
+                   until_stable=True, max_steps=20_000)
 
 
 @pytest.fixture(scope="session")
-def twister_state(tmp_path_factory):
-    """A small Twister habitat run until stable, saved once per test session."""
-    import json
+def pavilion_state(settled):
+    """The built-in pavilion run until stable, saved once per test run."""
+    return settled_pavilion(settled)[0]
 
-    from zora.apps.twister import twister
 
-    folder = tmp_path_factory.mktemp("twister")
-    habitat = folder / "small.json"
-    habitat.write_text(json.dumps(SMALL_HABITAT))
-    m = twister(habitat=str(habitat), seed=1)
-    m.run(until_stable=True, max_steps=6000)
-    path = folder / "columns.xml"
-    zora.save(m, path)
-    return path
+@pytest.fixture(scope="session")
+def twister_state(settled, tmp_path_factory):
+    """A small Twister habitat run until stable, saved once per test run."""
+    return settled_small_twister(settled, tmp_path_factory.mktemp("twister"))[0]

@@ -34,7 +34,9 @@ def test_undamped_period(oscillator, integrator):
 
 @pytest.mark.slow
 def test_velocity_verlet_energy_drift(oscillator):
-    m, b = oscillator(integrator="velocity-verlet")
+    """Verlet's energy error oscillates with amplitude ~ (w dt)^2 / 8 (1.25e-5 here) and
+    does not grow: the last ten of a hundred periods are no worse than the first ten."""
+    m, b = oscillator(integrator="velocity-verlet", dt=2e-3)
     k, mass = 50.0, 2.0
 
     def energy():
@@ -43,17 +45,19 @@ def test_velocity_verlet_energy_drift(oscillator):
 
     e0 = energy()
     period = 2 * math.pi * math.sqrt(mass / k)
-    worst = 0.0
-    for _ in range(100):
-        m.run(steps=round(period / m.dt))
-        worst = max(worst, abs(energy() - e0) / e0)
-    assert worst < 1e-5
+    eighth = round(period / m.dt / 8)
+    errors = []
+    for _ in range(800):  # 100 periods, eight samples each
+        m.run(steps=eighth)
+        errors.append(abs(energy() - e0) / e0)
+    assert max(errors) < 3e-5
+    assert max(errors[-80:]) < 1.05 * max(errors[:80])
 
 
 def test_damped_amplitude_decay(oscillator):
     mass, c = 2.0, 0.4
-    m, b = oscillator(integrator="rk4", damping=c, mass=mass)
-    t, x = record(m, b, 15000)
+    m, b = oscillator(integrator="rk4", damping=c, mass=mass, dt=4e-3)
+    t, x = record(m, b, 3750)  # 15 s, 12 periods
     d = x - 1.0
     peaks = np.flatnonzero((d[1:-1] > d[:-2]) & (d[1:-1] >= d[2:])) + 1
     slope = np.polyfit(t[peaks], np.log(d[peaks]), 1)[0]

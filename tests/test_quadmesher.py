@@ -8,6 +8,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import trimesh
+from conftest import settled_pavilion
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -104,10 +105,14 @@ ALIGNED = {("", None): {"cv": 0.15, "angle": 8.0, "opening_min": 0.95},
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("scene", "edge"), list(ALIGNED))
-def test_mesh_grows_aligns_and_settles(scene, edge):
-    m = quadmesher(scene=scene, edge_length=edge)
-    result = m.run(until_stable=True, max_steps=8000)
-    assert result.stable
+def test_mesh_grows_aligns_and_settles(scene, edge, settled):
+    if (scene, edge) == ("", None):  # the built-in pavilion: settled once for every test
+        path, run = settled_pavilion(settled)
+        m, stable = zora.load(path), run["stable"]
+    else:
+        m = quadmesher(scene=scene, edge_length=edge)
+        stable = m.run(until_stable=True, max_steps=8000).stable
+    assert stable
     mesher = m.find("mesher")
     assert mesher.radius == mesher.target_radius
     metrics = m.metrics()

@@ -9,7 +9,7 @@ import ezdxf
 import numpy as np
 import pytest
 import rhino3dm
-from conftest import SMALL_HABITAT
+from conftest import SMALL_HABITAT, settled_small_twister
 
 import zora
 from zora.apps.twister import twister
@@ -33,10 +33,10 @@ def assert_targets(metrics, economy=1.5):
 
 
 @pytest.mark.slow
-def test_small_concave_habitat_settles_to_targets(small):
-    m = twister(habitat=str(small), seed=2)
-    result = m.run(until_stable=True, max_steps=20_000)
-    assert result.stable
+def test_small_concave_habitat_settles_to_targets(settled, tmp_path):
+    path, run = settled_small_twister(settled, tmp_path)  # settled once for every test
+    m = zora.load(path)
+    assert run["stable"]
     # a slab this small is mostly edge, where circles must overlap the outline
     assert_targets(m.metrics(), economy=1.8)
 

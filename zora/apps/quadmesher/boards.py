@@ -87,7 +87,7 @@ class Board:
         for f in self.faces:
             p = self.vertices[list(f)]
             for k in (1, 2):
-                total += float(np.dot(p[0], np.cross(p[k], p[k + 1])))
+                total += float(np.dot(p[0], _cross(p[k], p[k + 1])))
         return total / 6.0
 
     def flat(self) -> np.ndarray:
@@ -97,7 +97,7 @@ class Board:
         v = self.vertices
         ex = (v[1] - v[0]) / np.linalg.norm(v[1] - v[0])
         n = self.face_normal(OUTER)
-        ey = np.cross(n, ex)
+        ey = _cross(n, ex)
         if ey @ (v[3] - v[0]) < 0:
             ey = -ey
         d = v - v[0]
@@ -105,7 +105,13 @@ class Board:
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
+    return v / math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (``np.cross`` costs ten times more on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _meet(normals: list[np.ndarray], points: list[np.ndarray]) -> np.ndarray:
@@ -124,7 +130,7 @@ def frame_boards(corners: np.ndarray, centre: np.ndarray, depth: float, thicknes
     normals = []  # per side: unit normal of the outer plane, into the quad
     for k in range(4):
         a, b = p[k], p[(k + 1) % 4]
-        n = np.cross(a - centre, b - centre)
+        n = _cross(a - centre, b - centre)
         n = _unit(n)
         if n @ (mid - (a + b) / 2) < 0:
             n = -n
@@ -145,8 +151,8 @@ def frame_boards(corners: np.ndarray, centre: np.ndarray, depth: float, thicknes
         a, b = p[i], p[j]
         n = normals[k]
         a_d, b_d = a - depth * radial[i], b - depth * radial[j]
-        top_n = _unit(np.cross(b - a, n))
-        bottom_n = _unit(np.cross(b_d - a_d, n))
+        top_n = _unit(_cross(b - a, n))
+        bottom_n = _unit(_cross(b_d - a_d, n))
         m_a, m_b = mitre(k, i, j), mitre(k, j, i)
         inner = a + thickness * n
         v = np.array([
@@ -164,7 +170,7 @@ def frame_boards(corners: np.ndarray, centre: np.ndarray, depth: float, thicknes
 def _outward(v: np.ndarray, face: tuple[int, ...]) -> tuple[int, ...]:
     """The face's corners ordered counter-clockwise as seen from outside the solid."""
     q = v[list(face)]
-    n = np.cross(q[1] - q[0], q[2] - q[0]) + np.cross(q[2] - q[0], q[3] - q[0])
+    n = _cross(q[1] - q[0], q[2] - q[0]) + _cross(q[2] - q[0], q[3] - q[0])
     return face if n @ (q.mean(axis=0) - v.mean(axis=0)) > 0 else tuple(reversed(face))
 
 

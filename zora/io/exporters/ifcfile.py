@@ -70,6 +70,7 @@ class IfcModel:
             relating_object=self.building)
         for product in (site, self.building, self.storey):
             run("geometry.edit_object_placement", self.file, product=product)
+        self._contained: list[Any] = []
 
     def _element(self, ifc_class: str, name: str, tag: str | None,
                  predefined: str | None) -> Any:
@@ -80,8 +81,7 @@ class IfcModel:
         element.GlobalId = _guid(self.project.Name, ifc_class, name)
         if tag is not None:
             element.Tag = tag
-        run("spatial.assign_container", self.file, products=[element],
-            relating_structure=self.storey)
+        self._contained.append(element)  # put in the storey at once when written
         return element
 
     def extruded(self, ifc_class: str, name: str, profile: Any, depth: float,
@@ -141,6 +141,10 @@ class IfcModel:
 
     def write(self, path: str | os.PathLike[str]) -> None:
         """Write the file atomically (IFC-SPF text)."""
+        if self._contained:  # one containment relation for every element
+            self._api.run("spatial.assign_container", self.file, products=self._contained,
+                          relating_structure=self.storey)
+            self._contained = []
         with atomic_path(path) as tmp:
             self.file.write(str(tmp))
 
