@@ -13,5 +13,6 @@ args=()
 for a in "$@"; do
   if [ "$a" = "--fast" ]; then args+=(-m "not slow"); else args+=("$a"); fi
 done
-# a test file's tests stay on one worker, so its module fixtures are made once
-exec .venv/bin/python -m pytest -n auto --dist loadfile "${args[@]}"
+# tests spread one by one over the workers; those sharing a module fixture are grouped
+# (xdist_group marks) so it is made once; settled models are shared through conftest
+exec .venv/bin/python -m pytest -n auto --dist loadgroup "${args[@]}"

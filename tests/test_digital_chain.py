@@ -25,6 +25,9 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection
 import zora
 from zora.cli import main
 
+# the module's exported frames are made once: its tests stay on one xdist worker
+pytestmark = pytest.mark.xdist_group("frames")
+
 
 def export(state, fmt, out, *opts):
     args = ["export", str(state), "--to", fmt, "-o", str(out)]

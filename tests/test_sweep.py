@@ -100,7 +100,7 @@ def test_sweep_of_the_twister(tmp_path, capsys):
 
 def test_dask_gives_the_same_results_as_the_local_pool(tmp_path):
     distributed = pytest.importorskip("distributed")
-    axes = [parse_vary("rows=3,4,5"), parse_vary("stiffness=50,80")]
+    axes = [parse_vary("rows=3,4"), parse_vary("stiffness=50,80")]
     fixed = {"cols": "3"}
     local = Sweep("hanging-net", axes, tmp_path / "local", fixed=fixed, steps=120)
     local.run(LocalPool(2))

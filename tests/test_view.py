@@ -90,7 +90,9 @@ def test_viewing_does_not_change_what_the_simulation_computes():
     try:
         session.start()
         session.play()
+        end = time.monotonic() + 120  # a generous limit for a busy machine
         while session.steps_taken < 300:
+            assert time.monotonic() < end, "the session did not step"
             time.sleep(0.01)
         session.pause()
         session.step(50)  # single steps after a paused batch, as the Step button does

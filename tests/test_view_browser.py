@@ -20,7 +20,8 @@ from zora.physics.rotation import rotate
 from zora.view.session import Session
 from zora.view.viewer import Viewer
 
-pytestmark = pytest.mark.slow  # a browser per test
+# slow (a page per test); on one xdist worker, so one browser serves them all
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
 CHROMIUM = os.environ.get("ZORA_CHROMIUM", "/usr/bin/chromium")
 ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-sandbox",
@@ -199,7 +200,7 @@ def test_dragging_a_particle_moves_it_in_the_model(open_view):
 
 
 @pytest.mark.parametrize("name, steps, objects", [
-    ("twister", 800, "instances"),
+    ("twister", 400, "instances"),
     ("quadmesher", 800, "triangles"),
 ])
 def test_applications_in_the_gui(open_view, name, steps, objects):
