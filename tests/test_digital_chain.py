@@ -234,7 +234,7 @@ def test_cutting_sheets_lay_every_board_once_without_overlap(frames, pavilion_st
                 assert o.distance(outlines[j]) >= 11.9, (i, j)
     # each id sits inside its outline
     for text, at in texts:
-        assert sum(o.contains(shapely.Point(at[0], at[1])) for o in outlines) == 1, text
+        assert len(tree.query(shapely.Point(at[0], at[1]), predicate="within")) == 1, text
     # the outline is as long as the board's outer edge (mm), the mitred end its end line
     rows = {r["id"]: r for r in frames["rows"]}
     for text, at in texts[::23]:
