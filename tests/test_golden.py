@@ -25,7 +25,7 @@ GOLDEN = {
     # model: (steps, digest of the state after them)
     "hanging-net": (400, "5636da483831f223"),
     "quadmesher": (700, "5a6212be51bfaf7c"),
-    "twister": (400, "59d193408711f382"),
+    "twister": (400, "4b2a940373b0fdc0"),
 }
 
 

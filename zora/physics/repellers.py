@@ -9,9 +9,11 @@ push is also added to the body's ``pressure``, so agents can sense how crowded t
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from zora.core.component import Component
@@ -64,27 +66,48 @@ def pushes_from_lines(p: np.ndarray, a: np.ndarray, b: np.ndarray, before: np.nd
     both walls at once (a smooth field, no flip-flopping between the nearer wall), and a
     vertex in a straight run is not counted twice.
     """
-    ab = b - a
-    denom = np.maximum((ab * ab).sum(axis=1), 1e-300)
-    t = ((p[:, None, :] - a[None]) * ab[None]).sum(axis=2) / denom  # (B, S), unclamped
-    out = np.zeros_like(p)
-
-    def push(away: np.ndarray, mask: np.ndarray) -> None:
-        d = np.linalg.norm(away, axis=-1)
-        mag = np.where(mask, np.maximum(reach[:, None] - d, 0.0), 0.0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            unit = np.where(d[..., None] > 1e-12, away / d[..., None], 0.0)
-        out[:] += (mag[..., None] * unit).sum(axis=1)
-
-    inner = (t > 0.0) & (t < 1.0)
-    push(p[:, None, :] - (a[None] + t[..., None] * ab[None]), inner)
-    # the vertex at the start of each segment, shared with the segment before it
-    t_before = np.where(before >= 0, t[:, np.maximum(before, 0)], np.inf)
-    push(p[:, None, :] - a[None], (t <= 0.0) & (t_before >= 1.0))
-    # the free end of an open polyline
-    last = np.setdiff1d(np.arange(len(a)), before[before >= 0])
-    push(p[:, None, :] - b[last][None], t[:, last] >= 1.0)
+    free_end = np.ones(len(a), dtype=np.bool_)  # the end of an open polyline
+    free_end[before[before >= 0]] = False
+    out = np.zeros((len(p), 2))
+    _line_pushes(np.ascontiguousarray(p, dtype=np.float64), np.ascontiguousarray(a),
+                 np.ascontiguousarray(b), np.asarray(before, dtype=np.int64), free_end,
+                 np.ascontiguousarray(reach, dtype=np.float64), out)
     return out
+
+
+@njit(cache=True)
+def _push(out: np.ndarray, i: int, ax: float, ay: float, reach: float) -> None:
+    d = math.sqrt(ax * ax + ay * ay)
+    mag = max(reach - d, 0.0)
+    if d > 1e-12 and mag > 0.0:
+        out[i, 0] += mag * ax / d
+        out[i, 1] += mag * ay / d
+
+
+@njit(cache=True)
+def _line_pushes(p: np.ndarray, a: np.ndarray, b: np.ndarray, before: np.ndarray,
+                 free_end: np.ndarray, reach: np.ndarray, out: np.ndarray) -> None:
+    """``pushes_from_lines`` for points p (B, 2) and segments a-b (S, 2), into ``out``."""
+    ns = a.shape[0]
+    t = np.empty(ns)
+    for i in range(p.shape[0]):
+        px, py = p[i, 0], p[i, 1]
+        for s in range(ns):
+            abx, aby = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
+            denom = max(abx * abx + aby * aby, 1e-300)
+            t[s] = ((px - a[s, 0]) * abx + (py - a[s, 1]) * aby) / denom  # unclamped
+        for s in range(ns):
+            ts = t[s]
+            if 0.0 < ts < 1.0:  # the foot of the perpendicular lies on the segment
+                abx, aby = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
+                _push(out, i, px - (a[s, 0] + ts * abx), py - (a[s, 1] + ts * aby),
+                      reach[i])
+            elif ts <= 0.0:  # the vertex at its start, shared with the segment before
+                t_before = t[before[s]] if before[s] >= 0 else np.inf
+                if t_before >= 1.0:
+                    _push(out, i, px - a[s, 0], py - a[s, 1], reach[i])
+            if ts >= 1.0 and free_end[s]:
+                _push(out, i, px - b[s, 0], py - b[s, 1], reach[i])
 
 
 def nearest_on_segments(p: np.ndarray, a: np.ndarray,
