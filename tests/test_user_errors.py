@@ -213,3 +213,16 @@ def test_help_on_a_component_class_lists_its_properties():
     assert "Properties:" in doc
     assert "stiffness (float, N/m, 0..): force per metre of extension" in doc
     assert "mass (float, kg, 1e-09..): mass" in zora.Particle.__doc__
+
+
+def test_state_the_model_keeps_is_read_only_to_users(capsys):
+    code, _, err = run(capsys, "run", "quadmesher", "--set", "mesher.last_check=5",
+                       "--steps", 1)
+    assert code == EXIT_USAGE and one_line(err) and "read-only" in err
+    code, out, _ = run(capsys, "info", "twister")
+    assert "last_event = 0  (float, s, 0.., read-only)" in out
+    from zora.apps.catalog import build_model
+
+    swarm = build_model("twister")[1].find("swarm")
+    with pytest.raises(AttributeError, match="read-only"):
+        swarm.last_event = 3.0

@@ -188,6 +188,9 @@ def _set_properties(model: Model, name: str, overrides: dict[str, str],
             hint = f"parameters: {choices}; or component.property" if choices else \
                 "give component.property"
             raise ModelSpecError(f"--set {key}: {name} has no parameter {key!r} ({hint})")
+        if target.property_meta(prop_name).readonly:
+            raise ModelSpecError(f"--set {key}: read-only (state the model keeps, not a "
+                                 f"parameter)")
         value = _convert_property(target, prop_name, text, key)
         try:
             target.set_property(prop_name, value)

@@ -130,11 +130,13 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                                     "the target, their rest length follows the mesh")
     check_every = zora.Property("float", 0.25, unit="s", min=0.0, max=100.0,
                                 doc="how often the topology is checked")
-    last_check = zora.Property("float", -1e9, unit="s", doc="time of the last check")
-    last_edit = zora.Property("float", 0.0, unit="s", doc="time of the last topology edit")
+    last_check = zora.Property("float", -1e9, unit="s", readonly=True,
+                                doc="time of the last check")
+    last_edit = zora.Property("float", 0.0, unit="s", readonly=True,
+                               doc="time of the last topology edit")
     planes_after = zora.Property("float", 2.0, unit="s", min=0.0, max=1000.0,
                                  doc="the planes switch on this long after full size")
-    full_size_at = zora.Property("float", -1.0, unit="s",
+    full_size_at = zora.Property("float", -1.0, unit="s", readonly=True,
                                  doc="when the sphere reached its target radius (-1: not yet)")
     plane_stiffness = zora.Property("float", 40.0, unit="N/m", min=0.0,
                                     doc="pull of the magnetic planes once on")

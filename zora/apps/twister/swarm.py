@@ -105,7 +105,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    doc="settled while at most this share of the columns "
                                        "still change size (one dithering at a threshold "
                                        "changes nothing)")
-    last_event = zora.Property("float", 0.0, unit="s", min=0.0,
+    last_event = zora.Property("float", 0.0, unit="s", min=0.0, readonly=True,
                                doc="simulated time of the last split or death")
     height = zora.Property("float", 5.0, unit="m", min=0.1, max=100.0,
                            doc="underside of the slab above the ground")
@@ -116,7 +116,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                   "load counts as none")
     sample_spacing = zora.Property("float", 0.5, unit="m", min=0.05, max=10.0,
                                    doc="grid spacing of the load measurement")
-    last_sense = zora.Property("float", -1e9, unit="s",
+    last_sense = zora.Property("float", -1e9, unit="s", readonly=True,
                                doc="simulated time of the last load measurement")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
