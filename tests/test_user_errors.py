@@ -226,3 +226,15 @@ def test_state_the_model_keeps_is_read_only_to_users(capsys):
     swarm = build_model("twister")[1].find("swarm")
     with pytest.raises(AttributeError, match="read-only"):
         swarm.last_event = 3.0
+
+
+def test_an_unreachable_cluster_is_bad_input_and_nothing_written(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    with socket.socket() as probe:  # a port nothing listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    out = tmp_path / "s"
+    code, _, err = run(capsys, "sweep", "hanging-net", "--vary", "rows=3,4", "--steps", 5,
+                       "--scheduler", f"tcp://127.0.0.1:{port}", "--out", out)
+    assert code == EXIT_USAGE and "cannot reach the dask scheduler" in err
+    assert not out.exists()

@@ -92,14 +92,19 @@ def open_view(browser):
         viewer.close()
 
 
-def wait_for(condition: Callable[[], object], what: str, timeout: float = 60.0) -> object:
+def wait_for(condition: Callable[[], object], what: str, timeout: float = 60.0,
+             fail: bool = True) -> object:
+    """Poll ``condition`` until it holds (its value) or ``timeout`` seconds pass (an
+    assertion error, or None with ``fail=False``)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         value = condition()
         if value:
             return value
         time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
+    if fail:
+        raise AssertionError(f"timed out waiting for {what}")
+    return None
 
 
 def wait_frames(viewer: Viewer, count: int = 5) -> None:
@@ -148,14 +153,21 @@ def test_page_loads_with_webgl_and_the_model_in_the_scene(open_view):
 
 def test_a_property_changed_in_the_page_reaches_the_model(open_view):
     _, model = build_model("hanging-net")
-    _session, _viewer, page = open_view(model)
+    _session, viewer, page = open_view(model)
     drag = model.find("drag")
     page.get_by_role("button", name="drag · ViscousDrag").click()
     field = page.get_by_label("coefficient [N s/m]")
     wait_for(lambda: field.count() == 1, "the property editor")
-    field.fill("2.5")
-    field.press("Enter")
-    wait_for(lambda: drag.coefficient == 2.5, "the edit to reach the model")
+    # the panel is built widget by widget; a busy browser may still be mounting it
+    wait_frames(viewer)
+    wait_for(lambda: field.count() == 1 and field.input_value() == f"{drag.coefficient:g}",
+             "the field to show the model's value")
+    for _attempt in range(3):  # typing into an input being re-mounted is lost: type again
+        field.fill("2.5")
+        field.press("Enter")
+        if wait_for(lambda: drag.coefficient == 2.5, "the edit", timeout=20.0, fail=False):
+            break
+    assert drag.coefficient == 2.5, "the edit did not reach the model"
     field.fill("-4")  # below the minimum: refused with the reason, nothing changes
     field.press("Enter")
     wait_for(lambda: page.get_by_text("Not changed").count() == 1, "the refusal")

@@ -33,3 +33,8 @@ class ModelDegenerate(ZoraError, RuntimeError):
 class UserCodeError(ZoraError):
     """Python code the user gave (a model file, a component) raised: the message names the
     file, line and exception; exit status 3."""
+
+
+class SetupError(ZoraError, RuntimeError):
+    """A package or service the request needs is missing or unreachable (an extra not
+    installed, a cluster not running): bad input, exit status 2."""

@@ -13,6 +13,8 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
+from zora.core.errors import SetupError
+
 
 class Executor(Protocol):
     workers: int
@@ -64,12 +66,12 @@ class DaskExecutor:
         try:
             from distributed import Client
         except ImportError:
-            raise RuntimeError("--scheduler needs dask: pip install 'zora-toolbox[cluster]'") \
+            raise SetupError("--scheduler needs dask: pip install 'zora-toolbox[cluster]'") \
                 from None
         try:
             self._client = Client(address, timeout="10s")
         except OSError as exc:
-            raise RuntimeError(f"cannot reach the dask scheduler at {address}: {exc}") from None
+            raise SetupError(f"cannot reach the dask scheduler at {address}: {exc}") from None
         self.workers = max(1, sum(self._client.nthreads().values()))
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:

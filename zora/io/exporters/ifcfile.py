@@ -22,7 +22,9 @@ def _ifcopenshell() -> Any:
         import ifcopenshell
         import ifcopenshell.api
     except ImportError:
-        raise RuntimeError("IFC export needs ifcopenshell: pip install 'zora-toolbox[bim]' "
+        from zora.core.errors import SetupError
+
+        raise SetupError("IFC export needs ifcopenshell: pip install 'zora-toolbox[bim]' "
                            "(./zora.sh installs it)") from None
     return ifcopenshell
 
