@@ -167,7 +167,7 @@ def test_a_property_changed_in_the_page_reaches_the_model(open_view):
         field.press("Enter")
         if wait_for(lambda: drag.coefficient == 2.5, "the edit", timeout=20.0, fail=False):
             break
-    assert drag.coefficient == 2.5, "the edit did not reach the model"
+    wait_for(lambda: drag.coefficient == 2.5, "the edit to reach the model")  # full limit
     field.fill("-4")  # below the minimum: refused with the reason, nothing changes
     field.press("Enter")
     wait_for(lambda: page.get_by_text("Not changed").count() == 1, "the refusal")

@@ -11,7 +11,6 @@ stdout (``--json``: one JSON object); progress and diagnostics to stderr.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import os
@@ -22,6 +21,7 @@ from typing import Any
 EXIT_FAILED = 1
 EXIT_USAGE = 2
 EXIT_CODE = 3
+TRACEBACK_HELP = "show the Python traceback behind an error (or ZORA_DEBUG=1)"
 
 
 class UsageError(Exception):
@@ -268,15 +268,11 @@ def cmd_export(args: argparse.Namespace) -> int:
         data = transform(args.file, resolve_stylesheet(args.xsl))
         write_atomic(args.output, lambda stream: stream.write(data))
     else:
+        from zora.apps.catalog import parse_overrides
         from zora.io import load
 
         model = load(args.file)
-        options = {}
-        for item in args.opt:
-            key, sep, value = item.partition("=")
-            if not sep or not key:
-                raise UsageError(f"--opt {item}: expected NAME=VALUE")
-            options[key.strip()] = value.strip()
+        options = parse_overrides(args.opt, "--opt")
         try:
             summary = export(model, args.to, args.output, options)
         except KeyError as exc:
@@ -354,7 +350,6 @@ def _positive(text: str) -> float:
     return value
 
 
-
 def _model_options(p: argparse.ArgumentParser) -> None:
     """The options that shape the model ``run`` and ``view`` build (see ``_build``)."""
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -387,12 +382,11 @@ def build_parser() -> argparse.ArgumentParser:
                "settled, every sweep run failed); 2 bad input; 3 an error in Python code "
                "(a model file's, or a bug); 130 interrupted")
     parser.add_argument("--version", action="version", version=f"zora {__version__}")
-    parser.add_argument("--traceback", action="store_true",
-                        help="show the Python traceback behind an error (or ZORA_DEBUG=1)")
+    parser.add_argument("--traceback", action="store_true", help=TRACEBACK_HELP)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS,
-                        help="show the Python traceback behind an error (or ZORA_DEBUG=1)")
+                        help=TRACEBACK_HELP)
 
     def subcommand(name: str, **kwargs: Any) -> argparse.ArgumentParser:
         return sub.add_parser(name, parents=[common], **kwargs)  # --traceback everywhere
@@ -484,29 +478,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _where(exc: BaseException) -> str:
-    """``file:line`` of the innermost frame of ``exc``'s traceback outside zora (the user's
-    code), or of the innermost one if all of it is zora's."""
-    import traceback
-    from pathlib import Path
-
-    frames = traceback.extract_tb(exc.__traceback__)
-    if not frames:
-        return "?"
-    package = str(Path(__file__).resolve().parent)
-    outside = [f for f in frames if not str(Path(f.filename).resolve()).startswith(package)
-               and "site-packages" not in f.filename and "<frozen" not in f.filename]
-    frame = (outside or frames)[-1]
-    name = frame.filename
-    with contextlib.suppress(ValueError):
-        name = str(Path(name).resolve().relative_to(Path.cwd()))
-    return f"{name}:{frame.lineno}"
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``zora`` console script; returns the exit status (see the module
     docstring)."""
-    from zora.core.errors import UserCodeError, ZoraError
+    from zora.core.errors import UserCodeError, ZoraError, raised_at
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -533,7 +508,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Exception as exc:  # a bug: zora's or in code it runs
         if debug:
             raise
-        print(f"{prefix} {_where(exc)}: {type(exc).__name__}: {exc} (an error in Python code "
+        print(f"{prefix} {raised_at(exc)}: {type(exc).__name__}: {exc} (an error in Python code "
               f"that ran: --traceback shows the whole trace; if it is zora's, please "
               f"report it)", file=sys.stderr)
         return EXIT_CODE

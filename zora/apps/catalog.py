@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from zora.core.errors import UserCodeError, ZoraError
+from zora.core.errors import UserCodeError, ZoraError, raised_at
 from zora.model import Model
 
 
@@ -78,7 +78,7 @@ def load_factory(spec: str) -> tuple[str, Callable[..., Model]]:
         try:
             module_spec.loader.exec_module(module)
         except Exception as exc:  # the user's file failed to import: say where and why
-            raise UserCodeError(f"{user_frame(exc, path)}: cannot be loaded: "
+            raise UserCodeError(f"{raised_at(exc, path)}: cannot be loaded: "
                                 f"{type(exc).__name__}: {exc}") from exc
         factory = getattr(module, func, None)
         if not callable(factory):
@@ -105,32 +105,14 @@ def _functions_hint(path: Path) -> str:
     return f" (functions in it: {', '.join(names)})" if names else ""
 
 
-def user_frame(exc: BaseException, path: str | Path | None = None) -> str:
-    """``file:line`` where ``exc`` was raised in the user's code: the innermost frame in
-    ``path`` if given and present, else the innermost frame outside zora."""
-    import traceback
-
-    frames = traceback.extract_tb(exc.__traceback__)
-    if path is not None:
-        target = Path(path).resolve()
-        mine = [f for f in frames if Path(f.filename).resolve() == target]
-        if mine:
-            return f"{path}:{mine[-1].lineno}"
-        if isinstance(exc, SyntaxError) and exc.lineno:
-            return f"{path}:{exc.lineno}"
-    package = Path(__file__).resolve().parent.parent
-    outside = [f for f in frames if not Path(f.filename).resolve().is_relative_to(package)]
-    frame = (outside or frames or [None])[-1]
-    return f"{frame.filename}:{frame.lineno}" if frame else str(path or "?")
-
-
-def parse_overrides(items: list[str]) -> dict[str, str]:
-    """``["a=1", "b.c=x"]`` -> ``{"a": "1", "b.c": "x"}``."""
+def parse_overrides(items: list[str], option: str = "--set") -> dict[str, str]:
+    """``["a=1", "b.c=x"]`` -> ``{"a": "1", "b.c": "x"}`` (``option`` names the flag
+    they came with, for the error)."""
     out = {}
     for item in items:
         name, sep, value = item.partition("=")
         if not sep or not name:
-            raise ModelSpecError(f"--set {item!r}: expected name=value")
+            raise ModelSpecError(f"{option} {item!r}: expected name=value")
         out[name.strip()] = value.strip()
     return out
 
@@ -230,7 +212,7 @@ def build_model(spec: str, overrides: dict[str, str] | None = None,
         raise ModelSpecError(f"{name}: {exc}") from None
     except Exception as exc:  # a bug in the model's code: where and what, in one line
         source = inspect.getsourcefile(factory)
-        raise UserCodeError(f"{user_frame(exc, source)}: {type(exc).__name__}: {exc} "
+        raise UserCodeError(f"{raised_at(exc, source)}: {type(exc).__name__}: {exc} "
                             f"(building {name})") from exc
     if not isinstance(model, Model):
         raise ModelSpecError(f"{name}: returned {type(model).__name__}, not a zora.Model")

@@ -54,8 +54,7 @@ class Component:
         cls._props = properties_of(cls)
         # help(zora.Spring) lists the properties with their units, ranges and docs
         own = vars(cls).get("__doc__") or ""
-        cls.__doc__ = inspect.cleandoc(own) + properties_section(cls) if own or cls._props \
-            else own
+        cls.__doc__ = inspect.cleandoc(own) + properties_section(cls)
         # public plain attributes are declared by annotation on the class (``world: World``)
         cls._declared = frozenset(
             name for klass in cls.__mro__ for name in vars(klass).get("__annotations__", {})

@@ -12,29 +12,32 @@ if TYPE_CHECKING:
     from zora.core.properties import Property
 
 
-def _range(prop: Property) -> str:
-    if prop.kind == "choice":
-        return "one of " + ", ".join(prop.choices)
-    if prop.min is None and prop.max is None:
-        return ""
-    lo = "" if prop.min is None else f"{prop.min:g}"
-    hi = "" if prop.max is None else f"{prop.max:g}"
-    return f"{lo}..{hi}"
+def _facts(kind: str, unit: str, low: float | None, high: float | None,
+           choices: Any, readonly: bool, default: str | None = None) -> str:
+    """``kind, unit, range[, default ...][, read-only]`` (the parts that apply)."""
+    facts = [kind]
+    if unit:
+        facts.append(unit)
+    if choices:
+        facts.append("one of " + ", ".join(choices))
+    elif low is not None or high is not None:
+        facts.append(f"{'' if low is None else f'{low:g}'}.."
+                     f"{'' if high is None else f'{high:g}'}")
+    if default is not None:
+        facts.append(default)
+    if readonly:
+        facts.append("read-only")
+    return ", ".join(facts)
 
 
 def property_line(prop: Property) -> str:
     """One line: ``name (kind, unit, range, default ...): doc``."""
-    facts = [prop.kind]
-    if prop.unit:
-        facts.append(prop.unit)
-    if _range(prop):
-        facts.append(_range(prop))
-    if prop.default is not None and prop.field is None:
-        facts.append(f"default {prop.default!r}")
-    if prop.readonly:
-        facts.append("read-only")
+    default = f"default {prop.default!r}" if prop.default is not None and \
+        prop.field is None else None
     doc = f": {prop.doc}" if prop.doc else ""
-    return f"{prop.name} ({', '.join(facts)}){doc}"
+    facts = _facts(prop.kind, prop.unit, prop.min, prop.max, prop.choices, prop.readonly,
+                   default)
+    return f"{prop.name} ({facts}){doc}"
 
 
 def properties_section(cls: type) -> str:
@@ -101,23 +104,13 @@ def format_component(info: dict[str, Any], indent: int = 0) -> list[str]:
     lines = [f"{pad}{info['path']} · {info['type']}{count}"
              + (f" — {info['doc']}" if info["doc"] else "")]
     for p in info["properties"]:
-        facts = [p["kind"]]
-        if p["unit"]:
-            facts.append(p["unit"])
-        if p["choices"]:
-            facts.append("one of " + ", ".join(p["choices"]))
-        elif p["min"] is not None or p["max"] is not None:
-            lo = "" if p["min"] is None else f"{p['min']:g}"
-            hi = "" if p["max"] is None else f"{p['max']:g}"
-            facts.append(f"{lo}..{hi}")
-        if p["readonly"]:
-            facts.append("read-only")
+        facts = _facts(p["kind"], p["unit"], p["min"], p["max"], p["choices"], p["readonly"])
         doc = f"  {p['doc']}" if p["doc"] else ""
         value = p["value"]
         shown = f"{value:.6g}" if isinstance(value, float) else repr(value)
         if len(shown) > 60:
             shown = shown[:56] + " ..."
-        lines.append(f"{pad}    {p['name']} = {shown}  ({', '.join(facts)}){doc}")
+        lines.append(f"{pad}    {p['name']} = {shown}  ({facts}){doc}")
     for member in info.get("members", []):
         lines.extend(format_component(member, indent + 1))
     if info.get("more_members"):

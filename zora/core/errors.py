@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import traceback
+from pathlib import Path
+
 
 class ZoraError(Exception):
     """Base class of ZORA's user-facing errors (reported in one line by the CLI)."""
@@ -38,3 +43,27 @@ class UserCodeError(ZoraError):
 class SetupError(ZoraError, RuntimeError):
     """A package or service the request needs is missing or unreachable (an extra not
     installed, a cluster not running): bad input, exit status 2."""
+
+
+def raised_at(exc: BaseException, path: str | os.PathLike[str] | None = None) -> str:
+    """``file:line`` where ``exc`` was raised in the user's code: the innermost frame in
+    the file ``path`` if given (or the line of a syntax error in it), else the innermost
+    frame outside zora and installed packages, else the innermost frame."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    if path is not None:
+        target = Path(path).resolve()
+        mine = [f for f in frames if Path(f.filename).resolve() == target]
+        if mine:
+            return f"{path}:{mine[-1].lineno}"
+        if isinstance(exc, SyntaxError) and exc.lineno:
+            return f"{path}:{exc.lineno}"
+    package = Path(__file__).resolve().parent.parent
+    outside = [f for f in frames if not Path(f.filename).resolve().is_relative_to(package)
+               and "site-packages" not in f.filename and "<frozen" not in f.filename]
+    if not (outside or frames):
+        return str(path or "?")
+    frame = (outside or frames)[-1]
+    name = frame.filename
+    with contextlib.suppress(ValueError):
+        name = str(Path(name).resolve().relative_to(Path.cwd()))
+    return f"{name}:{frame.lineno}"

@@ -29,8 +29,11 @@ class RunSpec:
     seed: int | None = None
 
 
-def _as_text(value: Any) -> str:
-    return repr(value) if isinstance(value, float) else str(value)
+def overrides_for(fixed: dict[str, str], params: dict[str, Any]) -> dict[str, str]:
+    """The ``--set`` overrides that build a variant: the fixed ones and its parameters
+    as text (floats exactly)."""
+    return {**fixed, **{k: repr(v) if isinstance(v, float) else str(v)
+                        for k, v in params.items()}}
 
 
 def run_variant(spec: RunSpec) -> dict[str, Any]:
@@ -48,8 +51,8 @@ def run_variant(spec: RunSpec) -> dict[str, Any]:
                               "error": "", "metrics": {}, "wall_s": 0.0}
     start = time.perf_counter()
     try:
-        overrides = {**spec.fixed, **{k: _as_text(v) for k, v in spec.params.items()}}
-        _, model = build_model(spec.model, overrides, seed=spec.seed)
+        _, model = build_model(spec.model, overrides_for(spec.fixed, spec.params),
+                               seed=spec.seed)
         deadline = start + spec.time_limit
         result = model.run(steps=spec.steps, until_stable=spec.steps is None,
                            max_steps=spec.max_steps, stop=lambda: time.perf_counter() > deadline)
@@ -91,4 +94,4 @@ def read_result(out: str | Path, variant: str) -> dict[str, Any] | None:
         return None
 
 
-__all__ = ["RunSpec", "asdict", "read_result", "run_variant"]
+__all__ = ["RunSpec", "asdict", "overrides_for", "read_result", "run_variant"]

@@ -14,7 +14,7 @@ from zora.io.atomic import write_text_atomic
 from zora.sweep.executors import Executor, executor_for
 from zora.sweep.outputs import write_gallery, write_results
 from zora.sweep.plan import Axis, SweepError, Variant, plan
-from zora.sweep.runner import RunSpec, _as_text, read_result, run_variant
+from zora.sweep.runner import RunSpec, overrides_for, read_result, run_variant
 
 
 @dataclass
@@ -32,7 +32,10 @@ class Sweep:
     time_limit: float = 600.0
 
     def variants(self) -> list[Variant]:
-        return plan(self.axes, self.samples, self.seed)
+        """The planned variants (planned once: the sweep's fields do not change)."""
+        if self.__dict__.get("_variants") is None:
+            self._variants = plan(self.axes, self.samples, self.seed)
+        return self._variants
 
     def _describe(self) -> dict[str, Any]:
         return {"model": self.model, "fixed": self.fixed, "steps": self.steps,
@@ -66,18 +69,15 @@ class Sweep:
         nothing written (``SweepError`` naming the parameter and value)."""
         from zora.apps.catalog import build_model
 
-        variants = self.variants()
-        if not variants:
-            raise SweepError("nothing to vary: give at least one --vary")
+        variants = self.variants()  # plan() refuses a sweep with nothing to vary
         first = variants[0].params
         if len(variants) <= limit:
             trials = [v.params for v in variants]
         else:
             trials = [{**first, a.name: value} for a in self.axes for value in a.values]
         for params in trials:
-            overrides = {**self.fixed, **{k: _as_text(v) for k, v in params.items()}}
             try:
-                build_model(self.model, overrides, seed=self.seed)
+                build_model(self.model, overrides_for(self.fixed, params), seed=self.seed)
             except Exception as exc:
                 values = ", ".join(f"{k}={v}" for k, v in params.items())
                 raise SweepError(f"the variant {values} cannot be built: {exc}") from None

@@ -15,15 +15,15 @@ from typing import Any
 import numpy as np
 
 from zora.apps.quadmesher.frames import (
-    RHINO_OPTION,
     board_attributes,
     frame_layers,
+    frame_mask,
     is_quadmesher,
-    kept_faces,
     model_boards,
 )
 from zora.io.atomic import write_text_atomic
 from zora.io.exporters import register_exporter
+from zora.io.exporters.rhinofile import RHINO_OPTION
 from zora.io.geometry import Layer, Mesh
 
 MESH_COLOR = (31, 119, 180)
@@ -81,15 +81,14 @@ def write_mesh_glb(model: Any, path: str | os.PathLike[str]) -> None:
 def compas_mesh(model: Any) -> dict[str, Any]:
     """The quad mesh as COMPAS 2 data (``compas.datastructures.Mesh``): vertices with
     x, y, z (m); faces with ``built`` (a frame is made of it) and its frame number."""
-    pos, faces = model.find("mesher").mesh_geometry()
-    _, kept = kept_faces(model.find("mesher"))
-    built = {tuple(f) for f in kept.tolist()}
-    frame_of = {tuple(f): k + 1 for k, f in enumerate(kept.tolist())}
+    mesher = model.find("mesher")
+    pos, faces = mesher.mesh_geometry()
+    built = frame_mask(mesher, pos, faces)
+    frame = np.cumsum(built)  # frames are numbered in face order
     vertex = {str(i): {"x": x, "y": y, "z": z} for i, (x, y, z) in enumerate(pos.tolist())}
     face = {str(k): f for k, f in enumerate(faces.tolist())}
-    facedata = {str(k): ({"built": True, "frame": frame_of[tuple(f)]}
-                         if tuple(f) in built else {"built": False})
-                for k, f in enumerate(faces.tolist())}
+    facedata = {str(k): ({"built": True, "frame": int(frame[k])} if built[k] else
+                         {"built": False}) for k in range(len(faces))}
     name = model.name
     return {
         "dtype": "compas.datastructures/Mesh",

@@ -19,7 +19,7 @@ import numpy as np
 from zora.apps.quadmesher.boards import END, START, Board, all_boards
 from zora.io.atomic import write_text_atomic
 from zora.io.exporters import register_exporter
-from zora.io.exporters.rhinofile import rhino_option
+from zora.io.exporters.rhinofile import RHINO_OPTION
 from zora.io.geometry import Layer, Mesh
 
 FRAMES_COLOR = (176, 122, 62)  # wood
@@ -29,6 +29,12 @@ def kept_faces(mesher: Any) -> tuple[np.ndarray, np.ndarray]:
     """Node positions and the faces that become frames (not below the floor, not in an
     opening)."""
     pos, faces = mesher.mesh_geometry()
+    return pos, faces[frame_mask(mesher, pos, faces)]
+
+
+def frame_mask(mesher: Any, pos: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Which of ``faces`` (F, 4) over ``pos`` become frames: not below the floor, not in
+    an opening."""
     scene = mesher.scene()
     centroid = pos[faces].mean(axis=1)
     keep = centroid[:, 2] > scene.floor_z
@@ -41,7 +47,7 @@ def kept_faces(mesher: Any) -> tuple[np.ndarray, np.ndarray]:
             n *= np.sign(n @ mid)
             inside &= (centroid - scene.centre) @ n > 0
         keep &= ~inside
-    return pos, faces[keep]
+    return keep
 
 
 def model_boards(model: Any) -> list[Board]:
@@ -125,11 +131,10 @@ def write_cutlist(model: Any, path: str | os.PathLike[str]) -> None:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CUTLIST_COLUMNS)
     for b in model_boards(model):
-        w.writerow([b.id, b.frame + 1, b.side, f"{b.length_outer():.4f}",
-                    f"{b.length_inner():.4f}", f"{b.depth():.4f}", f"{b.thickness():.4f}",
-                    f"{b.mitre_deg(START):.2f}", f"{b.mitre_deg(END):.2f}",
-                    f"{b.face_angle_deg(START):.2f}", f"{b.face_angle_deg(END):.2f}",
-                    f"{b.volume():.7f}"])
+        row = {**board_attributes(b), "start_face_deg": f"{b.face_angle_deg(START):.2f}",
+               "end_face_deg": f"{b.face_angle_deg(END):.2f}",
+               "volume_m3": f"{b.volume():.7f}"}
+        w.writerow([row[c] for c in CUTLIST_COLUMNS])
     write_text_atomic(path, buf.getvalue())
 
 
@@ -138,7 +143,6 @@ def is_quadmesher(model: Any) -> bool:
     return model.find("mesher") is not None and model.find("scene") is not None
 
 
-RHINO_OPTION = rhino_option()
 
 register_exporter("frames-obj", write_frames_obj,
                   "QuadMesher: the boards as solids, a group each", applies=is_quadmesher)

@@ -325,14 +325,13 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 a, b = arc[0] - c, arc[1] - c
                 n = np.cross(a, b)
                 sides.append(np.stack([np.cross(n, a), np.cross(b, n)], axis=1))
-            arcs = [k for k, side in enumerate(sides) if side is not None]
-            field_sides = (np.array([planes[k][2] for k in arcs]).reshape(-1, 3),
-                           np.array([sides[k] for k in arcs]).reshape(-1, 3, 2))
             arrays = (np.array([p[1] for p in planes], dtype=np.float64).reshape(-1, 3),
                       np.array([p[2] for p in planes], dtype=np.float64).reshape(-1, 3),
                       np.array([np.zeros((3, 2)) if side is None else side for side in sides],
                                dtype=np.float64).reshape(-1, 3, 2),
                       np.array([side is not None for side in sides], dtype=np.bool_))
+            _, normals, arc_tests, has_arc = arrays
+            field_sides = (normals[has_arc], arc_tests[has_arc])  # the openings' sides
             cached = (self.scene(), planes, sides, field_sides, arrays)
             self._planes = cached
         return cached

@@ -22,7 +22,7 @@ import numpy as np
 from zora.apps.twister.metrics import column_table
 from zora.io.atomic import write_text_atomic
 from zora.io.exporters import Option, register_exporter
-from zora.io.exporters.rhinofile import rhino_option
+from zora.io.exporters.rhinofile import RHINO_OPTION
 from zora.io.geometry import Layer, Mesh
 
 COLORS = {"SLAB": (90, 90, 90), "OPENING": (214, 39, 40), "JOINT": (255, 127, 14),
@@ -202,12 +202,8 @@ def column_layers(model: Any, slab_thickness: float = 0.3) -> list[Layer]:
         ring = shapely.geometry.polygon.orient(tri, 1.0).exterior.coords[:3]
         faces.append(tuple(at(x, y, z1) for x, y in ring))
         faces.append(tuple(at(x, y, z0) for x, y in ring[::-1]))
-    for ring in [plan.outline, *plan.openings]:
-        ring = np.asarray(ring, float)
-        ccw = _signed_area(ring) > 0
-        outer = ring is plan.outline
-        if ccw != outer:  # the outline counter-clockwise, holes clockwise, seen from above
-            ring = ring[::-1]
+    outline, holes = _slab_rings(plan)
+    for ring in [outline, *holes]:
         for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):
             faces.append((at(*a, z0), at(*b, z0), at(*b, z1), at(*a, z1)))
     slab.meshes.append(Mesh(np.array(verts), faces, "slab", {"thickness_m": f"{slab_thickness}"}))
@@ -217,6 +213,16 @@ def column_layers(model: Any, slab_thickness: float = 0.3) -> list[Layer]:
 def _signed_area(ring: np.ndarray) -> float:
     x, y = ring[:, 0], ring[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def _slab_rings(plan: Any) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The slab's outline counter-clockwise and its openings clockwise, seen from above
+    (the orientation solids and IFC profiles want)."""
+    outline = np.asarray(plan.outline, float)
+    if _signed_area(outline) < 0:
+        outline = outline[::-1]
+    holes = [np.asarray(o, float) for o in plan.openings]
+    return outline, [h if _signed_area(h) < 0 else h[::-1] for h in holes]
 
 
 def write_columns_glb(model: Any, path: str | os.PathLike[str],
@@ -237,8 +243,7 @@ def write_columns_ifc(model: Any, path: str | os.PathLike[str],
     t = column_table(model)
     plan = _plan(model)
     ifc = IfcModel(model.name, "Groningen Twister")
-    outline = plan.outline if _signed_area(plan.outline) > 0 else plan.outline[::-1]
-    holes = [o if _signed_area(o) < 0 else o[::-1] for o in plan.openings]
+    outline, holes = _slab_rings(plan)
     slab = ifc.extruded("IfcSlab", "slab", ifc.polygon(outline, holes), slab_thickness,
                         placement((0.0, 0.0, plan.height)), predefined="FLOOR")
     ifc.properties(slab, "Pset_SlabCommon", {"LoadBearing": True})
@@ -369,12 +374,11 @@ def write_columns_vrml(model: Any, path: str | os.PathLike[str]) -> None:
     write_text_atomic(path, "\n".join(out) + "\n")
 
 
-RHINO = rhino_option()
 register_exporter("csv", write_columns_csv, "Twister: one row per column", applies=is_twister)
 register_exporter("dxf", write_columns_dxf, "Twister: plan, column axes and circles by layer",
                   applies=is_twister)
 register_exporter("3dm", write_columns_3dm, "Twister: plan, columns as named solids",
-                  applies=is_twister, options=(RHINO,))
+                  applies=is_twister, options=(RHINO_OPTION,))
 register_exporter("vrml", write_columns_vrml, "Twister: columns as cylinders",
                   applies=is_twister)
 register_exporter("glb", write_columns_glb, "Twister: the slab and columns, for the web",

@@ -19,7 +19,7 @@ register_exporter("dxf", dxffile.write_dxf,
                   "AutoCAD DXF (R2010): points, 3D lines and polyface meshes, a layer per group")
 register_exporter("3dm", rhinofile.write_3dm,
                   "Rhino 3DM: points, lines and meshes, a layer per group",
-                  options=(rhinofile.rhino_option(),))
+                  options=(rhinofile.RHINO_OPTION,))
 register_exporter("vrml", vrmlfile.write_vrml,
                   "VRML97: particles as small boxes, relations as lines, meshes as faces")
 register_exporter("json", jsonfile.write_json, "JSON: layers of points, lines and meshes")

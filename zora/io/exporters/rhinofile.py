@@ -21,9 +21,8 @@ from zora.model import Model
 RHINO_VERSIONS = (7, 8)
 
 
-def rhino_option() -> Option:
-    """The ``rhino`` export option (7 or 8) every 3DM writer takes."""
-    return Option("rhino", int, 8, "the Rhino version to write", choices=RHINO_VERSIONS)
+#: the ``rhino`` export option (7 or 8) every 3DM writer takes
+RHINO_OPTION = Option("rhino", int, 8, "the Rhino version to write", choices=RHINO_VERSIONS)
 
 
 def write_3dm(model: Model, path: str | os.PathLike[str], rhino: int = 8) -> None:
