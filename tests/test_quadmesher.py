@@ -378,10 +378,10 @@ def test_a_flattened_chain_step_is_turned_straight():
         if flat:  # on the line v = 0.25, the step squeezed
             for k, u in ((x, -0.3), (b, -0.05), (c, 0.05), (y, 0.3)):
                 pos[k] = [u, 0.25, 1.0]
-        bodies = SimpleNamespace(col=lambda name, pos=pos: pos,
-                                 rows=lambda ids: np.asarray(ids))
+        bodies = SimpleNamespace(col=lambda name, pos=pos: pos)
         fake = SimpleNamespace(mesh=mesh, model=SimpleNamespace(world=SimpleNamespace(
-            bodies=bodies)), _values={"edge_length": 0.5, "step_reach": 1.5},
+            bodies=bodies)), nodes=SimpleNamespace(rows_of=np.asarray),
+            _values={"edge_length": 0.5, "step_reach": 1.5},
             _anchor_nodes=np.array([x, b, c, y]), _anchor_planes=np.ones(4, dtype=int),
             planes=lambda: [None, (None, None, None, np.zeros((2, 3)))])
         assert QuadMesher._straighten_steps(fake, set()) is flat
@@ -441,6 +441,10 @@ def test_resume_is_exact_through_topology_edits_and_alignment(tmp_path):
     assert np.array_equal(straight.world.bodies.col("pos"), resumed.world.bodies.col("pos"))
     assert np.array_equal(straight.find("mesher").mesh.face_array().shape,
                           resumed.find("mesher").mesh.face_array().shape)
+    # the edits reuse the rows they free: the id maps stay the size of the live mesh
+    # (ids were never reused once: 48,299 spring ids for 1,587 springs after 1,500 steps)
+    for table in (straight.world.bodies, straight.world.tables[zora.Spring]):
+        assert table.slots < 1.2 * table.n
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):

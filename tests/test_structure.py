@@ -21,9 +21,35 @@ def test_table_swap_remove_keeps_rows_dense_and_ids_valid():
     assert np.array_equal(t.col("x")[t.rows(live)], [0, 2, 3, 5, 6, 7, 8])
     with pytest.raises(KeyError, match="removed"):
         t.rows(ids[[4]])
-    new = t.add(2, x=[100.0, 101.0])
-    assert not np.isin(new, ids).any()  # ids are never reused
+    new = t.add(4, x=[100.0, 101.0, 102.0, 103.0])
     t.validate()
+    # the three freed slots are taken again, under new ids: the old ids stay dead
+    assert t.slots == 11 and not np.isin(new, ids).any()
+    assert not t.alive(ids[[1, 4, 9]]).any() and t.alive(new).all()
+    assert np.array_equal(t.col("x")[t.rows(new)], [100.0, 101.0, 102.0, 103.0])
+    with pytest.raises(KeyError):
+        t.row(int(ids[4]))
+
+
+def test_memory_follows_what_is_alive_over_many_edits():
+    """Add/remove cycles on a net (benchmarks/memory.py runs 10,000): the id maps stay the
+    size of the live model."""
+    m = hanging_net(rows=10, cols=10)
+    net, edges = m.find("net"), m.find("edges")
+    bodies, springs = m.world.bodies, m.world.tables[zora.Spring]
+    before = bodies.slots, springs.slots
+    for cycle in range(2_000):
+        new = net.append(np.array([[0.5, 0.5, -1.0]]))
+        k = edges.connect([[int(new[0]), cycle % 100]])
+        assert len(k) == 1
+        if cycle % 100 == 0:
+            m.step()
+        net.remove_rows(new)
+    m.step()
+    m.world.validate()
+    assert len(net) == 100 and len(edges) == 180
+    assert (bodies.slots, springs.slots) == (before[0] + 1, before[1] + 1)
+    assert len(bodies._row_of) <= 2 * bodies.slots and len(springs._row_of) <= 2 * springs.slots
 
 
 def test_add_and_remove_during_a_run():
@@ -163,3 +189,22 @@ def test_run_until_stable_settles_the_net():
 def test_run_needs_a_stopping_rule():
     with pytest.raises(ValueError, match="steps"):
         zora.Model().run()
+
+
+def test_a_group_relation_keeps_its_rows_when_members_come_and_go():
+    """Appending to (or removing from) a group endpoint touches only the changed members'
+    rows: the others keep the rest length taken when they were joined."""
+    m = zora.Model()
+    anchor = m.add(zora.Particle(position=(0, 0, 0), fixed=True))
+    group = m.add(zora.ParticleGroup("g", positions=[[1, 0, 0], [0, 1, 0], [0, 0, 1]]))
+    spring = m.add(zora.Spring(group, anchor, stiffness=2.0))
+    m.step()
+    group.positions = group.positions * 4.0  # pulled out: the springs now pull back
+    group.append([[0, 0, 3.0]])
+    m.step()
+    assert np.allclose(spring.array_data()["pair_rest_length"], [1.0, 1.0, 1.0, 3.0])
+    group.remove_rows([1])
+    m.step()
+    m.world.validate()
+    assert np.allclose(spring.array_data()["pair_rest_length"], [1.0, 1.0, 3.0])
+    assert len(spring) == 3 and m.world.tables[zora.Spring].slots == 4

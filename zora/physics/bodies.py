@@ -239,6 +239,12 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     ``group[i]`` gives a ``Particle`` handle to row ``i`` (created on first access);
     ``group.positions`` is an (N, 3) array (m). Relations whose target is the group apply
     to every particle in it.
+
+    Every member also has a ``key``: an integer that grows with each particle appended and
+    never changes while the particle lives, so keys are always in member order. Use keys,
+    not indices (which shift when members are removed), to name members in your own data
+    structures. Keys are not saved: a loaded group numbers its members 0..N-1, which keeps
+    their order, and so every decision that sorts by key.
     """
 
     def __init__(self, name: str | None = None, positions: Any = None, velocities: Any = None,
@@ -246,6 +252,8 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         super().__init__(name, **props)
         self._world: World | None = None
         self._ids = np.zeros(0, dtype=np.int64)
+        self._keys = np.zeros(0, dtype=np.int64)  # ascending, parallel to _ids
+        self._next_key = 0
         self._handles: dict[int, Particle] = {}
         pos = _rows3(positions if positions is not None else np.zeros((0, 3)), "positions")
         n = len(pos)
@@ -277,6 +285,9 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         b.col("inv_mass")[rows] = 1.0 / arrays["mass"]
         b.col("flags")[rows] = np.where(arrays["fixed"], FIXED, 0).astype(np.uint8)
         self._ids = np.concatenate([self._ids, ids])
+        self._keys = np.concatenate([self._keys, np.arange(self._next_key,
+                                                           self._next_key + len(ids))])
+        self._next_key += len(ids)
         return ids
 
     def _detach(self) -> None:
@@ -286,6 +297,7 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
             world.remove_bodies(live)
             world.owners.pop(self._uid, None)
         self._ids = np.zeros(0, dtype=np.int64)
+        self._keys = np.zeros(0, dtype=np.int64)
         super()._detach()
 
     def _rows(self) -> np.ndarray:
@@ -336,12 +348,41 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         if keep.all():
             return
         self._ids = self._ids[keep]
+        self._keys = self._keys[keep]
         for id_ in ids.tolist():
             self._handles.pop(id_, None)
         self._changed()
 
     def _owned_ids(self) -> np.ndarray:
         return self._ids
+
+    @property
+    def keys(self) -> np.ndarray:
+        """(N,) the members' keys, ascending (a copy)."""
+        if self._pending_arrays is not None:
+            return np.arange(len(self), dtype=np.int64)
+        return self._keys.copy()
+
+    def indices_of(self, keys: Any) -> np.ndarray:
+        """The current index of each member named by key (``KeyError`` if one is gone)."""
+        keys = np.asarray(keys, dtype=np.int64)
+        if self._pending_arrays is not None:
+            raise ValueError(f"{self.label} is not in a model yet")
+        index = np.searchsorted(self._keys, keys)
+        if keys.size and (index.max() >= len(self._keys)
+                          or not np.array_equal(self._keys[index], keys)):
+            raise KeyError(f"{self.label}: no member with one of the keys")
+        return index
+
+    def rows_of(self, keys: Any) -> np.ndarray:
+        """The body-table rows of the members named by key (for kernels over world arrays)."""
+        return self._world.bodies.rows(self._ids[self.indices_of(keys)])
+
+    def keys_of_rows(self, rows: np.ndarray) -> np.ndarray:
+        """The keys of members given by body-table row (every row must be a member's)."""
+        member_rows = self._rows()
+        order = np.argsort(member_rows)
+        return self._keys[order[np.searchsorted(member_rows, rows, sorter=order)]]
 
     def body_ids(self) -> np.ndarray:
         """The ids of the group's particles, in group order."""

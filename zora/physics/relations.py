@@ -182,15 +182,40 @@ class LocalRelation(Relation):
         self._stale = True
 
     def _refresh(self) -> None:
-        if self._stale:
-            self._stale = False
-            if self._row_ids.size:
-                self._table.remove(self._row_ids[self._table.alive(self._row_ids)])
-            self._row_ids = np.zeros(0, dtype=np.int64)
-            self._create_rows()
+        """Follow a group endpoint's members: rows of pairs that stay keep their values
+        (a rest length taken from the distance at the time, say); rows of members that
+        left go, members that came get new rows; the rows follow the group's order."""
+        if not self._stale:
+            return
+        self._stale = False
+        table = self._table
+        a_ids, b_ids = self._pairs()
+        old = self._row_ids[table.alive(self._row_ids)]
+        rows = table.rows(old)
+        old_pairs = np.stack([table.col("a")[rows], table.col("b")[rows]], axis=1)
+        new_pairs = np.stack([a_ids, b_ids], axis=1)
+        _, codes = np.unique(np.concatenate([old_pairs, new_pairs]).reshape(-1, 2), axis=0,
+                             return_inverse=True)
+        codes = codes.ravel()
+        old_codes, new_codes = codes[: len(old)], codes[len(old):]
+        stays = np.isin(old_codes, new_codes)
+        if not stays.all():
+            table.remove(old[~stays])
+        fresh = ~np.isin(new_codes, old_codes)
+        ids = np.zeros(len(new_codes), dtype=np.int64)
+        order = np.argsort(old_codes[stays])
+        kept = ~fresh
+        ids[kept] = old[stays][order[np.searchsorted(old_codes[stays], new_codes[kept],
+                                                     sorter=order)]]
+        if fresh.any():
+            ids[fresh] = self._add_rows(a_ids[fresh], b_ids[fresh])
+        self._row_ids = ids
 
     def _create_rows(self) -> None:
-        a_ids, b_ids = self._pairs()
+        self._row_ids = self._add_rows(*self._pairs())
+
+    def _add_rows(self, a_ids: np.ndarray, b_ids: np.ndarray) -> np.ndarray:
+        """New rows for the pairs (a_ids[k], b_ids[k]) with the relation's values."""
         values = {p.field: v for p, v in ((self._props[k], v) for k, v in self._pending.items())
                   if v is not None}
         for key, endpoint in (("anchor_a", self._values["a"]), ("anchor_b", self._values["b"])):
@@ -198,8 +223,9 @@ class LocalRelation(Relation):
             if anchor is not None and np.any(anchor) and not isinstance(endpoint, RigidBody):
                 raise ValueError(f"{self.label}: {key} needs a rigid body endpoint; "
                                  f"{endpoint.label} has no frame")
-        self._row_ids = self._table.add(len(a_ids), a=a_ids, b=b_ids, owner=self._uid, **values)
-        self._fill_defaults(self._table.rows(self._row_ids))
+        ids = self._table.add(len(a_ids), a=a_ids, b=b_ids, owner=self._uid, **values)
+        self._fill_defaults(self._table.rows(ids))
+        return ids
 
     def _fill_defaults(self, rows: np.ndarray) -> None:
         """Fill parameters left unset (e.g. rest length from the current distance)."""

@@ -367,6 +367,37 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
             self._create(pairs_arr, arrays)
         return np.arange(start, start + m)
 
+    def set_pairs(self, pairs: Any, stiffness: float | None = None,
+                  damping: float | None = None, rest_length: float | None = None) -> None:
+        """Make the group's springs exactly ``pairs`` (node indices, (M, 2)), in that order.
+
+        A spring whose (a, b) pair is already in the group keeps its row and parameters;
+        the others are removed, and new pairs are added with the given parameters (the
+        group's own where not given), so a topology edit touches only what it changed.
+        """
+        pairs_arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        if self._table is None:
+            self.disconnect(np.arange(len(self)))
+            self.connect(pairs_arr, stiffness, damping, rest_length)
+            return
+        n = max(len(body_ids(self._values["nodes"])), 1)
+        want = pairs_arr[:, 0] * n + pairs_arr[:, 1]
+        have = self.pairs
+        have_codes = have[:, 0] * n + have[:, 1]
+        gone = np.flatnonzero(~np.isin(have_codes, want))
+        if gone.size:
+            self.disconnect(gone)
+            have_codes = np.delete(have_codes, gone)
+        new = ~np.isin(want, have_codes)
+        if new.any():
+            self.connect(pairs_arr[new], stiffness, damping, rest_length)
+            have_codes = np.concatenate([have_codes, want[new]])
+        if len(np.unique(want)) != len(want):
+            raise ValueError(f"{self.label}: a pair is listed twice")
+        order = np.argsort(have_codes)
+        self._ids = self._ids[order[np.searchsorted(have_codes, want, sorter=order)]]
+        self._world.touch()
+
     def disconnect(self, indices: Any) -> None:
         """Remove springs by index."""
         idx = np.unique(np.asarray(indices, dtype=np.int64))

@@ -1,10 +1,11 @@
 """Structure-of-arrays tables with stable ids.
 
 Rows are dense: removing rows moves rows from the end into the holes (swap-remove) and
-patches the id -> row map, so ``col[:n]`` is always the live data and kernels never skip
-gaps. Ids are never reused (a 64-bit counter), which is the strongest form of a
-generation check: a stale id can never address another component's row, it simply maps to
-no row and ``rows()`` raises.
+patches the slot -> row map, so ``col[:n]`` is always the live data and kernels never skip
+gaps. An id is a handle ``generation << 32 | slot`` (Box2D's scheme): a removed row's
+slot is reused by a later add with the next generation, so memory is bounded by how many
+rows are alive at once, and a stale id (an old generation) maps to no row: ``rows()``
+raises, it never aliases the row that took its slot.
 """
 
 from __future__ import annotations
@@ -15,6 +16,9 @@ from typing import Any
 import numpy as np
 
 ColumnSpec = tuple[Any, tuple[int, ...], Any]  # dtype, per-row shape, fill value
+
+SLOT_BITS = 32
+SLOT_MASK = (1 << SLOT_BITS) - 1
 
 
 class Table:
@@ -30,8 +34,10 @@ class Table:
             for key, (dtype, shape, fill) in self.specs.items()
         }
         self.ids = np.zeros(self._capacity, dtype=np.int64)
-        self._row_of = np.full(16, -1, dtype=np.int64)
-        self._next_id = 0
+        self._row_of = np.full(16, -1, dtype=np.int64)  # per slot: its row, -1 if free
+        self._gen = np.zeros(16, dtype=np.int64)  # per slot: the generation of its id
+        self._slots = 0  # slots ever used (the high-water mark of live rows)
+        self._free = np.zeros(0, dtype=np.int64)  # free slots, reused oldest first
         self.version = 0  # grows on every add and remove
         self.data_version = 0  # grows on every add, remove and write()
 
@@ -83,14 +89,10 @@ class Table:
                 raise KeyError(f"{self.name} has no column {key!r}")
         start = self.n
         self._grow(start + count)
-        new_ids = np.arange(self._next_id, self._next_id + count, dtype=np.int64)
-        self._next_id += count
-        if self._next_id > len(self._row_of):
-            row_of = np.full(max(self._next_id, 2 * len(self._row_of)), -1, dtype=np.int64)
-            row_of[: len(self._row_of)] = self._row_of
-            self._row_of = row_of
+        slots = self._take_slots(count)
+        new_ids = (self._gen[slots] << SLOT_BITS) | slots
         self.ids[start : start + count] = new_ids
-        self._row_of[new_ids] = np.arange(start, start + count)
+        self._row_of[slots] = np.arange(start, start + count)
         for key, arr in self._data.items():
             _dtype, _shape, fill = self.specs[key]
             arr[start : start + count] = values.get(key, fill)
@@ -99,29 +101,56 @@ class Table:
         self.data_version += 1
         return new_ids
 
+    def _take_slots(self, count: int) -> np.ndarray:
+        """``count`` slots: free ones first (in the order they were freed), then new ones."""
+        reused = self._free[:count]
+        self._free = self._free[count:]
+        fresh = count - reused.size
+        if self._slots + fresh > SLOT_MASK:
+            raise OverflowError(f"{self.name}: more than {SLOT_MASK} rows alive")
+        if self._slots + fresh > len(self._row_of):
+            size = max(self._slots + fresh, 2 * len(self._row_of))
+            for key in ("_row_of", "_gen"):
+                old = getattr(self, key)
+                new = np.full(size, -1 if key == "_row_of" else 0, dtype=np.int64)
+                new[: len(old)] = old
+                setattr(self, key, new)
+        new = np.arange(self._slots, self._slots + fresh, dtype=np.int64)
+        self._slots += fresh
+        return np.concatenate([reused, new]) if reused.size else new
+
+    def _slot_rows(self, ids: np.ndarray) -> np.ndarray:
+        """The row of each id, -1 where the id is not (or no longer) alive."""
+        slots = ids & SLOT_MASK
+        out = np.full(ids.shape, -1, dtype=np.int64)
+        ok = (ids >= 0) & (slots < self._slots)
+        ok[ok] = self._gen[slots[ok]] == (ids[ok] >> SLOT_BITS)
+        out[ok] = self._row_of[slots[ok]]
+        return out
+
     def rows(self, ids: np.ndarray | int) -> np.ndarray:
         """Rows of live ids; ``KeyError`` if any id is not (or no longer) in the table."""
-        ids_arr = np.asarray(ids, dtype=np.int64)
-        if ids_arr.size and (ids_arr.min() < 0 or ids_arr.max() >= self._next_id):
-            raise KeyError(f"{self.name}: unknown id")
-        rows = self._row_of[ids_arr]
+        rows = self._slot_rows(np.asarray(ids, dtype=np.int64))
         if rows.size and rows.min() < 0:
-            raise KeyError(f"{self.name}: id was removed")
+            raise KeyError(f"{self.name}: id was removed or never added")
         return rows
 
     def row(self, id_: int) -> int:
         """The row of one live id (``KeyError`` if it was removed)."""
-        if id_ < 0 or id_ >= self._next_id or self._row_of[id_] < 0:
+        slot = id_ & SLOT_MASK
+        if (id_ < 0 or slot >= self._slots or self._gen[slot] != id_ >> SLOT_BITS
+                or self._row_of[slot] < 0):
             raise KeyError(f"{self.name}: id {id_} was removed")
-        return int(self._row_of[id_])
+        return int(self._row_of[slot])
 
     def alive(self, ids: np.ndarray) -> np.ndarray:
         """Boolean mask: which of ``ids`` still have rows."""
-        ids_arr = np.asarray(ids, dtype=np.int64)
-        ok = (ids_arr >= 0) & (ids_arr < self._next_id)
-        out = np.zeros(ids_arr.shape, dtype=bool)
-        out[ok] = self._row_of[ids_arr[ok]] >= 0
-        return out
+        return self._slot_rows(np.asarray(ids, dtype=np.int64)) >= 0
+
+    @property
+    def slots(self) -> int:
+        """Slots ever used: the most rows alive at once (what the id map's memory follows)."""
+        return self._slots
 
     def remove(self, ids: np.ndarray | int) -> None:
         """Remove rows by id, moving rows from the end into the holes."""
@@ -137,8 +166,11 @@ class Table:
         for arr in self._data.values():
             arr[holes] = arr[movers]
         self.ids[holes] = self.ids[movers]
-        self._row_of[self.ids[holes]] = holes
-        self._row_of[ids_arr] = -1
+        self._row_of[self.ids[holes] & SLOT_MASK] = holes
+        slots = ids_arr & SLOT_MASK
+        self._row_of[slots] = -1
+        self._gen[slots] += 1  # the removed ids are stale from now on
+        self._free = np.concatenate([self._free, slots])
         self.n = n_new
         self.version += 1
         self.data_version += 1
@@ -149,7 +181,7 @@ class Table:
         for arr in self._data.values():
             arr[:n] = arr[:n][perm]
         self.ids[:n] = self.ids[:n][perm]
-        self._row_of[self.ids[:n]] = np.arange(n)
+        self._row_of[self.ids[:n] & SLOT_MASK] = np.arange(n)
         self.version += 1
         self.data_version += 1
 
@@ -157,5 +189,8 @@ class Table:
         """Check the internal invariants (for tests): ids and rows map one to one."""
         ids = self.ids[: self.n]
         assert len(np.unique(ids)) == self.n, f"{self.name}: duplicate ids"
-        assert np.array_equal(self._row_of[ids], np.arange(self.n)), f"{self.name}: bad id map"
+        slots = ids & SLOT_MASK
+        assert np.array_equal(self._row_of[slots], np.arange(self.n)), f"{self.name}: bad id map"
+        assert np.array_equal(self._gen[slots], ids >> SLOT_BITS), f"{self.name}: bad generation"
         assert int((self._row_of >= 0).sum()) == self.n, f"{self.name}: dangling rows"
+        assert self._slots == self.n + self._free.size, f"{self.name}: lost slots"

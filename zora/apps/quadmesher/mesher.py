@@ -196,16 +196,16 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
 
     @property
     def mesh(self) -> QuadMesh:
-        """The topology over node body ids (built from the saved faces after a load)."""
+        """The topology over the nodes' keys (built from the saved faces after a load)."""
         if self._mesh is None:
-            ids = self.nodes._ids
+            keys = self.nodes.keys
             faces = self._saved_faces if self._saved_faces is not None else np.zeros((0, 4))
-            self._mesh = QuadMesh(ids[faces.astype(np.int64)])
+            self._mesh = QuadMesh(keys[faces.astype(np.int64)])
         return self._mesh
 
     def array_data(self) -> dict[str, np.ndarray]:
-        return {"faces": positions_in(self.nodes._ids, self.mesh.face_array()),
-                "anchor_nodes": positions_in(self.nodes._ids, self._anchor_nodes),
+        return {"faces": self.nodes.indices_of(self.mesh.face_array()),
+                "anchor_nodes": self.nodes.indices_of(self._anchor_nodes),
                 "anchor_planes": self._anchor_planes.copy()}
 
     def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
@@ -221,13 +221,13 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
 
     @property
     def _anchor_nodes(self) -> np.ndarray:
-        """Body ids of the anchored nodes (one per entry of ``_anchor_planes``)."""
+        """Keys of the anchored nodes (one per entry of ``_anchor_planes``)."""
         saved = self.__dict__.get("_saved_anchors")
         if saved is not None:
-            ids = self.nodes._ids
-            if len(saved) and saved.max() >= len(ids):
+            keys = self.nodes.keys
+            if len(saved) and saved.max() >= len(keys):
                 raise ValueError("anchor arrays do not match the nodes")
-            self._anchor_ids = ids[saved]
+            self._anchor_ids = keys[saved]
             self._saved_anchors = None
         return self._anchor_ids
 
@@ -248,7 +248,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             planes = self.planes()
             points = np.array([planes[k][1] for k in self._anchor_planes])
             normals = np.array([planes[k][2] for k in self._anchor_planes])
-            self._anchor_rows = (key, (world.bodies.rows(self._anchor_nodes), points, normals))
+            self._anchor_rows = (key, (self.nodes.rows_of(self._anchor_nodes), points, normals))
         return self._anchor_rows[1]
 
     def anchor_paths(self) -> None:
@@ -263,7 +263,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         mesh = self.mesh
         world = self.model.world
         ids = np.array(mesh.nodes(), dtype=np.int64)
-        pos = world.bodies.col("pos")[world.bodies.rows(ids)]
+        pos = world.bodies.col("pos")[self.nodes.rows_of(ids)]
         finder = ChainFinder(mesh)
         ei = positions_in(ids, finder.edges)
         length = np.linalg.norm(pos[ei[:, 1]] - pos[ei[:, 0]], axis=1)
@@ -377,7 +377,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         key = (world.bodies.version, id(self._mesh), len(self.mesh.faces), self._version)
         if self._face_rows is None or self._face_rows[0] != key:
             faces = self.mesh.face_array()
-            rows = world.bodies.rows(faces) if faces.size else faces
+            rows = self.nodes.rows_of(faces) if faces.size else faces
             self._face_rows = (key, rows)
         return self._face_rows[1]
 
@@ -418,15 +418,13 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     def rebuild_springs(self) -> None:
         """Edges and diagonals from the current topology (after edits)."""
         edges, diagonals = self.find("edges"), self.find("diagonals")
-        edges.disconnect(np.arange(len(edges)))
-        diagonals.disconnect(np.arange(len(diagonals)))
         mesh = self.mesh
-        edges.connect(positions_in(self.nodes._ids, mesh.edges()),
-                      rest_length=self.working_edge_length())
+        edges.set_pairs(self.nodes.indices_of(mesh.edges()))
+        edges.rest_lengths = self.working_edge_length()
         faces = mesh.face_array()
         diag = np.concatenate([faces[:, [0, 2]], faces[:, [1, 3]]])
-        diagonals.connect(positions_in(self.nodes._ids, diag),
-                          rest_length=self.edge_length * math.sqrt(2))
+        diagonals.set_pairs(self.nodes.indices_of(diag),
+                            rest_length=self.edge_length * math.sqrt(2))
         self._face_rows = None
 
     # -- rules --------------------------------------------------------------------------------
@@ -515,14 +513,14 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         # on the anchored chains too (the chains are chosen again after every edit)
         blocked: set[int] = set(held)
         for fid, f in self._untouched_faces(blocked):
-            p = pos[world.bodies.rows(np.array(f))]
+            p = pos[self.nodes.rows_of(np.array(f))]
             d0, d1 = np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[3] - p[1])
             if min(d0, d1) < self._values["join_ratio"] * max(d0, d1):
                 k = 0 if d0 < d1 else 1
                 kept = mesh.collapse(fid, k)
                 if kept is not None:
                     a, c = kept
-                    ra, rc = world.bodies.rows(np.array([a, c]))
+                    ra, rc = self.nodes.rows_of(np.array([a, c]))
                     pos[ra] = (pos[ra] + pos[rc]) / 2
                     self._drop_node(c)
                     blocked.update(f)
@@ -531,9 +529,9 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         changed |= self._regularise(pos, target, held)
         # splits: the most stretched nodes first, not two neighbours in one check
         ids = np.array(mesh.nodes(), dtype=np.int64)
-        rows = world.bodies.rows(ids)
+        rows = self.nodes.rows_of(ids)
         edges = mesh.edges()
-        er = world.bodies.rows(edges)
+        er = self.nodes.rows_of(edges)
         length = np.linalg.norm(pos[er[:, 1]] - pos[er[:, 0]], axis=1)
         ei = positions_in(ids, edges)
         total = np.bincount(ei.ravel(), weights=np.repeat(length, 2), minlength=len(ids))
@@ -581,7 +579,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                     continue
                 # a step the line has flattened: x and y about an edge apart (a chain
                 # that only zigzags topologically would lose an edge's length)
-                rx, ry = world.bodies.rows(np.array([x, y]))
+                rx, ry = self.nodes.rows_of(np.array([x, y]))
                 if np.linalg.norm(pos[rx] - pos[ry]) > self._values["step_reach"] * h_len:
                     continue
                 h = mesh.hexagon(b, c)
@@ -600,7 +598,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         world = self.model.world
         mesh = self.mesh
         p = pos[row]
-        nb = pos[world.bodies.rows(np.array(nbrs))] - p
+        nb = pos[self.nodes.rows_of(np.array(nbrs))] - p
         normal = (p - self.scene().centre) / np.linalg.norm(p - self.scene().centre)
         nb -= np.outer(nb @ normal, normal)
         stretch = sum(np.outer(u, u) * np.linalg.norm(u) for u in nb)
@@ -623,16 +621,16 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         step = 0.25 * self.working_edge_length() * side
         new_index = self.nodes.append((p + step)[None],
                                       velocities=world.bodies.col("vel")[row][None])
-        w = int(self.nodes._ids[new_index[0]])
+        w = int(self.nodes.keys[new_index[0]])
         pos = world.bodies.col("pos")
-        pos[world.bodies.row(v)] = p - step
+        pos[self._row(v)] = p - step
         mesh.split(v, i, w)
         # the moved faces are on the w side: make sure w sits on their side
         moved = [f for f in mesh.faces_of(w)]
         others = {x for fid in moved for x in mesh.faces[fid]} - {v, w}
-        towards = pos[world.bodies.rows(np.array(sorted(others)))].mean(axis=0) - p
+        towards = pos[self.nodes.rows_of(np.array(sorted(others)))].mean(axis=0) - p
         if towards @ side < 0:
-            rv, rw = world.bodies.row(v), world.bodies.row(w)
+            rv, rw = self._row(v), self._row(w)
             pos[[rv, rw]] = pos[[rw, rv]]
 
     def _untouched_faces(self, blocked: set[int]) -> Any:
@@ -648,7 +646,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         """Collapse small quads whose collapse leaves fewer nodes without four faces
         (two opposite valence-3 nodes between two of valence five or more)."""
         mesh = self.mesh
-        world = self.model.world
         changed = False
         blocked: set[int] = set(held)
 
@@ -663,12 +660,12 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                          + irregular(vb - 1) - irregular(vb) + irregular(vd - 1) - irregular(vd))
                 if delta > -3:
                     continue
-                p = pos[world.bodies.rows(np.array(f))]
+                p = pos[self.nodes.rows_of(np.array(f))]
                 if np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1).mean() > target:
                     continue
                 kept = mesh.collapse(fid, k)
                 if kept is not None:
-                    ra, rc = world.bodies.rows(np.array(kept))
+                    ra, rc = self.nodes.rows_of(np.array(kept))
                     pos[ra] = (pos[ra] + pos[rc]) / 2
                     self._drop_node(kept[1])
                     blocked.update(f)
@@ -683,7 +680,6 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         """Turn edges whose turning leaves fewer nodes without four faces (a node of
         valence five or more next to one of three), if the new edge is not too long."""
         mesh = self.mesh
-        world = self.model.world
         changed = False
         # the chains' edges stay
         allowed = self._turn_allowed(set(self._anchor_nodes.tolist()), 1.6 * target, pos)
@@ -699,7 +695,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                 r = mesh.rotation_gain(a, b, turn)
                 if r is None or r[0] > -2 or not allowed(a, b, *r[1]):
                     continue
-                rc, re = world.bodies.rows(np.array(r[1]))
+                rc, re = self.nodes.rows_of(np.array(r[1]))
                 length = float(np.linalg.norm(pos[rc] - pos[re]))
                 if best is None or (r[0], length) < best[::2]:
                     best = (r[0], turn, length)
@@ -712,7 +708,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         """Which edge turns a-b -> c-e the rules may make: none that removes or makes an
         edge between two chain nodes (in ``keep``), none whose new edge is longer than
         ``longest`` (m)."""
-        rows = self.model.world.bodies.row
+        rows = self._row
 
         def allowed(a: int, b: int, c: int, e: int) -> bool:
             if (a in keep and b in keep) or (c in keep and e in keep):
@@ -741,15 +737,18 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
             changed = True
         return changed
 
+    def _row(self, key: int) -> int:
+        """The body-table row of the node with ``key``."""
+        return int(self.nodes.rows_of([key])[0])
+
     def _drop_node(self, node_id: int) -> None:
-        index = int(np.flatnonzero(self.nodes._ids == node_id)[0])
-        self.nodes.remove_rows([index])
+        self.nodes.remove_rows(self.nodes.indices_of([node_id]))
 
     def _held_nodes(self) -> set[int]:
-        """Ids of the nodes being dragged (held) in the GUI."""
-        ids = self.nodes._ids
-        flags = self.model.world.bodies.col("flags")[self.model.world.bodies.rows(ids)]
-        return set(ids[(flags & HELD) != 0].tolist())
+        """Keys of the nodes being dragged (held) in the GUI."""
+        keys = self.nodes.keys
+        flags = self.model.world.bodies.col("flags")[self.nodes.rows_of(keys)]
+        return set(keys[(flags & HELD) != 0].tolist())
 
     def _remove_doublets(self, held: set[int]) -> bool:
         mesh = self.mesh
@@ -772,7 +771,7 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
     def mesh_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         """Node positions (V, 3) in metres and quads (F, 4) as indices into them."""
         nodes = self.nodes
-        return nodes.positions, positions_in(nodes._ids, self.mesh.face_array())
+        return nodes.positions, nodes.indices_of(self.mesh.face_array())
 
     def metrics(self) -> dict[str, Any]:
         from zora.apps.quadmesher.metrics import measure
