@@ -146,3 +146,66 @@ def test_group_add_remove_find_and_version():
     b2 = other.add(Beam())
     with pytest.raises(ValueError, match="already a member"):
         inner.add(b2)
+
+
+class Range(zora.Component, type_name="test.Range"):
+    """A component with a rule between two properties."""
+
+    low = zora.Property("float", 0.0)
+    high = zora.Property("float", 1.0)
+
+    def _check(self, name, value):
+        v = {**self._values, name: value}
+        if v["low"] > v["high"]:
+            raise ValueError(f"{self.label}: low must not exceed high")
+
+
+def test_rules_between_properties_refuse_and_change_nothing():
+    r = Range(low=0.5, high=2.0)  # the constructor sees the values together
+    with pytest.raises(ValueError, match="low must not exceed high"):
+        r.low = 3.0
+    with pytest.raises(ValueError, match="low must not exceed high"):
+        r.set_properties(low=2.5, high=2.2)
+    assert (r.low, r.high) == (0.5, 2.0)  # neither was changed
+    r.set_properties(low=3.0, high=4.0)  # moved together: fine
+    assert (r.low, r.high) == (3.0, 4.0)
+    with pytest.raises(ValueError, match="low must not exceed high"):
+        Range(low=5.0)
+
+
+def test_the_twister_refuses_a_smallest_column_above_the_largest(tmp_path, capsys):
+    from zora.apps.catalog import build_model
+    from zora.cli import main
+
+    _, model = build_model("twister")
+    swarm = model.find("swarm")
+    with pytest.raises(ValueError, match=r"min_diameter .* must not exceed max_diameter"):
+        swarm.min_diameter = 2.0
+    assert main(["run", "twister", "--set", "swarm.min_diameter=2", "--steps", "1"]) == 2
+    assert "must not exceed max_diameter" in capsys.readouterr().err
+    # moved together on the command line: accepted
+    _, model = build_model("twister", {"swarm.min_diameter": "1.0",
+                                       "swarm.max_diameter": "1.5"})
+    assert (model.find("swarm").min_diameter, model.find("swarm").max_diameter) == (1.0, 1.5)
+    # a file that breaks the rule is refused by the reader with its line
+    path = tmp_path / "t.xml"
+    zora.save(model, path)
+    text = path.read_text().replace('min_diameter="1.0"', 'min_diameter="1.8"')
+    path.write_text(text)
+    with pytest.raises(zora.FileFormatError, match=r"t\.xml:\d+: .*must not exceed"):
+        zora.load(path)
+
+
+def test_an_edge_length_the_mesher_can_no_longer_use_is_refused():
+    from zora.apps.quadmesher import quadmesher
+
+    model = quadmesher(edge_length=0.5)
+    mesher = model.find("mesher")
+    with pytest.raises(ValueError, match="must lie within"):
+        mesher.edge_length = 5.0  # longer than the sphere's radius
+    mesher.edge_length = 0.45  # while it grows the new length acts
+    mesher.set_property("full_size_at", 0.0)  # as if the edit window were long over
+    model.set_property("time", mesher.planes_after + mesher.edit_time + 1.0)
+    with pytest.raises(ValueError, match="cannot change now"):
+        mesher.edge_length = 0.4
+    assert mesher.edge_length == 0.45

@@ -24,8 +24,10 @@ import numpy as np
 from zora.core.component import Component
 from zora.core.errors import SimulationDiverged
 from zora.core.group import Group
+from zora.core.hooks import Advising, Agent, Measured, Settling
 from zora.core.properties import Property
 from zora.physics.integrators import INTEGRATORS
+from zora.physics.step import advance
 from zora.physics.threads import ThreadTuner
 from zora.physics.world import World
 
@@ -88,6 +90,15 @@ class Model(Group, type_name="zora.Model"):
             self._next_uid = max(self._next_uid, node._uid + 1)
         node._attach(self)
 
+    @property
+    def next_uid(self) -> int:
+        """The uid the next component added will get (saved in files as ``next_id``)."""
+        return self._next_uid
+
+    @next_uid.setter
+    def next_uid(self, value: int) -> None:
+        self._next_uid = max(int(value), self._next_uid)
+
     def _release(self, node: Component) -> None:
         """Called for each component leaving the tree, before its ``_detach``."""
 
@@ -106,7 +117,7 @@ class Model(Group, type_name="zora.Model"):
         if self._agents_version != self._version:
             self._agents = [
                 node for node in self.walk()
-                if node is not self and callable(getattr(node, "update", None))
+                if node is not self and isinstance(node, Agent)
             ]
             self._agents_version = self._version
         return self._agents
@@ -119,34 +130,30 @@ class Model(Group, type_name="zora.Model"):
     # -- stepping -----------------------------------------------------------------------------
 
     def step(self) -> None:
-        """Advance the model by one step of ``dt`` seconds."""
+        """Advance the model by one step of ``dt`` seconds (the phases of
+        docs/architecture.md)."""
         world = self.world
-        world.compile()
         values = self._values
-        dt, substeps = values["dt"], values["substeps"]
-        integrate = INTEGRATORS[values["integrator"]]
-        h = dt / substeps
-        snapshot = self._snapshot() if substeps > 1 else None
+        world.compile()  # 1. rows and adjacency, only after a structural change
         self._threads.before()
-        for _ in range(substeps):
-            if integrate(world, h):
-                if snapshot is not None:
-                    self._restore(snapshot)
-                self._diverged()
+        bad = advance(world, INTEGRATORS[values["integrator"]], values["dt"],
+                      values["substeps"])  # 2. forces, integration, commit
         self._threads.after()
-        self.set_property("time", values["time"] + dt)
+        if bad.size:
+            self._diverged(bad)
+        self.set_property("time", values["time"] + values["dt"])
         self.set_property("step_count", values["step_count"] + 1)
         agents = self.agents()
         if agents:
             self._deferring = True
             try:
-                for agent in agents:
+                for agent in agents:  # 3. the agents' rules, in tree order
                     if not agent.removed:
-                        agent.update(dt)
+                        agent.update(values["dt"])
             finally:
                 self._deferring = False
-                self._apply_edits()
-        for observer in tuple(self._step_observers):
+                self._apply_edits()  # 4. their structural edits, in the order made
+        for observer in tuple(self._step_observers):  # 5. step observers
             observer(self)
 
     def _apply_edits(self) -> None:
@@ -154,21 +161,8 @@ class Model(Group, type_name="zora.Model"):
         for edit, arg in edits:
             edit(arg)
 
-    def _snapshot(self) -> dict[str, np.ndarray]:
-        b = self.world.bodies
-        return {key: b.col(key).copy() for key in ("pos", "vel", "q", "angmom")}
-
-    def _restore(self, snapshot: dict[str, np.ndarray]) -> None:
-        b = self.world.bodies
-        for key, arr in snapshot.items():
-            b.col(key)[:] = arr
-
-    def _diverged(self) -> None:
-        world = self.world
-        world.bodies.col("force")[:] = 0.0
-        world.bodies.col("torque")[:] = 0.0
-        rows = world.bad_rows
-        where = world.describe_row(int(rows[0])) if rows.size else "the model"
+    def _diverged(self, rows: np.ndarray) -> None:
+        where = self.world.describe_row(int(rows[0]))
         step = self._values["step_count"] + 1
         raise SimulationDiverged(
             f"step {step}: the state of {where} became non-finite "
@@ -225,23 +219,18 @@ class Model(Group, type_name="zora.Model"):
                          kinetic_energy=ke, wall_seconds=_time.perf_counter() - start)
 
     def _agents_settled(self) -> bool:
-        for node in self.agents():
-            settled = getattr(node, "settled", None)
-            if callable(settled) and not settled():
-                return False
-        return True
+        return all(node.settled() for node in self.agents() if isinstance(node, Settling))
 
     # -- summaries ----------------------------------------------------------------------------
 
     def notes(self) -> list[str]:
         """Advice on the model as set up, one line each, from every component that has a
         ``notes()`` method (a scene whose openings are too small for its mesh, say)."""
-        return [line for report in self._reports("notes") for line in report()]
+        return [line for node in self._offering(Advising) for line in node.notes()]
 
-    def _reports(self, name: str) -> list[Any]:
-        """The ``name`` methods of the components below the model that have one."""
-        return [getattr(node, name) for node in self.walk()
-                if node is not self and callable(getattr(node, name, None))]
+    def _offering(self, hook: type) -> list[Component]:
+        """The components below the model that offer ``hook`` (a protocol of core/hooks)."""
+        return [node for node in self.walk() if node is not self and isinstance(node, hook)]
 
     def metrics(self) -> dict[str, Any]:
         """Figures that describe the model's state (extended by applications)."""
@@ -254,6 +243,6 @@ class Model(Group, type_name="zora.Model"):
         }
         for cls, table in w.tables.items():
             out[f"{cls.__name__.lower()}s"] = table.n
-        for report in self._reports("metrics"):
-            out.update(report())
+        for node in self._offering(Measured):
+            out.update(node.metrics())
         return out

@@ -162,6 +162,9 @@ def _convert_property(component: Any, prop_name: str, text: str, what: str) -> A
 
 def _set_properties(model: Model, name: str, overrides: dict[str, str],
                     params: Any = ()) -> None:
+    """Apply ``--set`` overrides, all of one component in one call (its rules between
+    properties see them together)."""
+    batches: dict[int, tuple[Any, dict[str, Any], list[str]]] = {}
     for key, text in overrides.items():
         path, _, prop_name = key.rpartition(".")
         target = model.find(path) if path else model
@@ -174,10 +177,14 @@ def _set_properties(model: Model, name: str, overrides: dict[str, str],
             raise ModelSpecError(f"--set {key}: read-only (state the model keeps, not a "
                                  f"parameter)")
         value = _convert_property(target, prop_name, text, key)
+        batch = batches.setdefault(id(target), (target, {}, []))
+        batch[1][prop_name] = value
+        batch[2].append(key)
+    for target, values, keys in batches.values():
         try:
-            target.set_property(prop_name, value)
+            target.set_properties(**values)
         except ValueError as exc:
-            raise ModelSpecError(f"--set {key}: {exc}") from None
+            raise ModelSpecError(f"--set {', '.join(keys)}: {exc}") from None
 
 
 def build_model(spec: str, overrides: dict[str, str] | None = None,

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from zora.core import registry
-from zora.core.describe import properties_section
+from zora.core.docstrings import properties_section
 from zora.core.events import Callback, Change, Observers, Subscription
 from zora.core.properties import Property, properties_of
 
@@ -52,6 +52,9 @@ class Component:
     def __init_subclass__(cls, type_name: str | None = None, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
         cls._props = properties_of(cls)
+        for prop in cls._props.values():
+            if prop.kind == "ref" and prop.ref_type is None:
+                prop.ref_type = Component  # a reference to any component
         # help(zora.Spring) lists the properties with their units, ranges and docs
         own = vars(cls).get("__doc__") or ""
         cls.__doc__ = inspect.cleandoc(own) + properties_section(cls)
@@ -74,7 +77,13 @@ class Component:
             if prop.field is None and prop.default is not None:
                 self._values[prop.name] = prop.validate(prop.default, type(self).__name__)
         self._values["name"] = name if name is not None else type(self).__name__.lower()
+        self._ready = False  # the rules between properties apply once all are set
         self.set_properties(**props)
+        self._ready = True
+        if type(self)._check is not Component._check:
+            for prop_name, prop in self._props.items():
+                if prop.field is None:
+                    self._check(prop_name, self._values.get(prop_name))
 
     # -- properties ---------------------------------------------------------------------------
 
@@ -96,22 +105,47 @@ class Component:
         except KeyError:
             raise AttributeError(self._unknown(name)) from None
 
-    def set_property(self, name: str, value: Any, *, notify: bool = True) -> None:
+    def get_property(self, name: str) -> Any:
+        """The current value of property ``name`` (read-only arrays for vectors)."""
+        return self._prop_get(self.property_meta(name))
+
+    def _check(self, name: str, value: Any) -> None:
+        """Refuse (``ValueError``) a value that passed its own checks but breaks a rule
+        between properties (min <= max) or that the component cannot act on now. Called
+        with the candidate value before it is set, the others as they are; a subclass adds
+        its rules. The API, files, the CLI and the GUI all go through it."""
+
+    def set_property(self, name: str, value: Any, *, notify: bool = True,
+                     check: bool = True) -> None:
         """Validate and set one property (read-only ones included: this is the engine's door)."""
         prop = self.property_meta(name)
         new = prop.validate(value, self)
+        if check and self.__dict__.get("_ready", True):
+            self._check(name, new)
         old = self._prop_get(prop) if self._observers else None
         self._prop_set(prop, new)
         if notify and self._observers and not _same(old, new):
             self._observers.notify(Change(self, name, old, self._prop_get(prop)))
 
-    def set_properties(self, **values: Any) -> None:
-        """Set several properties at once (each validated)."""
+    def set_properties(self, *, notify: bool = True, **values: Any) -> None:
+        """Set several properties at once: each validated, then the rules between them
+        checked on the new values together (so ``min`` and ``max`` may move in one call);
+        if one is broken, none is changed."""
         for key in values:
             if key not in self._props:
                 raise TypeError(self._unknown(key))
+        ready = self.__dict__.get("_ready", True)
+        old = {key: self._prop_get(self._props[key]) for key in values} if ready else {}
         for key, value in values.items():
-            self.set_property(key, value)
+            self.set_property(key, value, notify=notify, check=False)
+        if ready:
+            try:
+                for key in values:
+                    self._check(key, self._prop_get(self._props[key]))
+            except ValueError:
+                for key, value in old.items():
+                    self._prop_set(self._props[key], value)
+                raise
 
     def get_properties(self, saved_only: bool = False) -> dict[str, Any]:
         """Current values of the properties by name."""
@@ -154,6 +188,14 @@ class Component:
     def uid(self) -> int | None:
         """The id the model gave this component; stable for its life, saved in files."""
         return self._uid
+
+    @uid.setter
+    def uid(self, value: int) -> None:
+        """Choose the id before the component joins a model (a file reader keeps the saved
+        ids this way); a model keeps ids unique and gives the next free one otherwise."""
+        if self._model is not None:
+            raise ValueError(f"{self.label} is in a model: its uid is fixed")
+        self._uid = int(value)
 
     @property
     def removed(self) -> bool:

@@ -5,53 +5,14 @@ range, default or current value, and docs; for class docstrings, ``help()`` and
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from zora.core.component import Component
-    from zora.core.properties import Property
-
-
-def _facts(kind: str, unit: str, low: float | None, high: float | None,
-           choices: Any, readonly: bool, default: str | None = None) -> str:
-    """``kind, unit, range[, default ...][, read-only]`` (the parts that apply)."""
-    facts = [kind]
-    if unit:
-        facts.append(unit)
-    if choices:
-        facts.append("one of " + ", ".join(choices))
-    elif low is not None or high is not None:
-        facts.append(f"{'' if low is None else f'{low:g}'}.."
-                     f"{'' if high is None else f'{high:g}'}")
-    if default is not None:
-        facts.append(default)
-    if readonly:
-        facts.append("read-only")
-    return ", ".join(facts)
-
-
-def property_line(prop: Property) -> str:
-    """One line: ``name (kind, unit, range, default ...): doc``."""
-    default = f"default {prop.default!r}" if prop.default is not None and \
-        prop.field is None else None
-    doc = f": {prop.doc}" if prop.doc else ""
-    facts = _facts(prop.kind, prop.unit, prop.min, prop.max, prop.choices, prop.readonly,
-                   default)
-    return f"{prop.name} ({facts}){doc}"
-
-
-def properties_section(cls: type) -> str:
-    """The "Properties:" section a component class's docstring ends with."""
-    props = [p for name, p in cls._props.items() if name != "name"]
-    if not props:
-        return ""
-    lines = "\n".join(f"    {property_line(p)}" for p in props)
-    return f"\n\nProperties:\n{lines}\n"
+from zora.core.component import Component
+from zora.core.docstrings import facts
+from zora.core.group import Group
 
 
 def _value(value: Any) -> Any:
-    from zora.core.component import Component
-
     if isinstance(value, Component):
         return value.path
     if hasattr(value, "tolist"):
@@ -67,8 +28,6 @@ def describe_component(component: Component) -> dict[str, Any]:
     """Path, type, first docstring line and every property (kind, unit, min, max, value,
     doc, read-only) of ``component``; ``members`` for groups, and a group of many
     members of one type lists the first and counts the rest."""
-    from zora.core.group import Group
-
     doc = (type(component).__doc__ or "").strip().splitlines()
     out: dict[str, Any] = {"path": component.path, "type": type(component).__name__,
                            "doc": doc[0] if doc else "", "properties": []}
@@ -104,13 +63,13 @@ def format_component(info: dict[str, Any], indent: int = 0) -> list[str]:
     lines = [f"{pad}{info['path']} · {info['type']}{count}"
              + (f" — {info['doc']}" if info["doc"] else "")]
     for p in info["properties"]:
-        facts = _facts(p["kind"], p["unit"], p["min"], p["max"], p["choices"], p["readonly"])
+        said = facts(p["kind"], p["unit"], p["min"], p["max"], p["choices"], p["readonly"])
         doc = f"  {p['doc']}" if p["doc"] else ""
         value = p["value"]
         shown = f"{value:.6g}" if isinstance(value, float) else repr(value)
         if len(shown) > 60:
             shown = shown[:56] + " ..."
-        lines.append(f"{pad}    {p['name']} = {shown}  ({facts}){doc}")
+        lines.append(f"{pad}    {p['name']} = {shown}  ({said}){doc}")
     for member in info.get("members", []):
         lines.extend(format_component(member, indent + 1))
     if info.get("more_members"):

@@ -34,7 +34,8 @@ class Property:
         saved: whether files hold it.
         choices: the allowed values for ``kind="choice"``.
         readonly: users may read but not set it (the engine still may).
-        ref_type: for ``kind="ref"``, the component class the reference must be.
+        ref_type: for ``kind="ref"``, the component class the reference must be (any
+            component if not given).
         field: name of the world column a physics handle stores it in.
     """
 
@@ -206,13 +207,9 @@ def _quat(prop: Property, v: Any) -> np.ndarray:
 
 
 def _ref(prop: Property, v: Any) -> Any:
-    from zora.core.component import Component
-
     if v is None:
         return None
-    if not isinstance(v, Component):
-        raise _Invalid(f"expected a component, got {type(v).__name__}")
-    if prop.ref_type is not None and not isinstance(v, prop.ref_type):
+    if not isinstance(v, prop.ref_type):
         raise _Invalid(f"expected a {prop.ref_type.__name__}, got a {type(v).__name__}")
     return v
 

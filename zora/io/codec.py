@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from zora.core.component import Component
+from zora.core.hooks import Bulk
 from zora.core.properties import Property
 
 
@@ -25,14 +26,9 @@ def encode_ref(target: Component) -> str:
     if target.uid is not None and not _is_row_handle(target):
         return str(target.uid)
     parent = target.parent
-    owned = parent._owned_ids() if parent is not None else None
-    key = getattr(target, "_id", None)
-    if key is None or key < 0:
-        key = int(target._row_ids[0])
-    if owned is None or parent.uid is None:
+    if not isinstance(parent, Bulk) or parent.uid is None:
         raise ValueError(f"{target.label} cannot be referred to in a file")
-    index = int(np.flatnonzero(owned == key)[0])
-    return f"{parent.uid}[{index}]"
+    return f"{parent.uid}[{parent.member_index(target)}]"
 
 
 def _is_row_handle(target: Component) -> bool:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from zora.core.component import Component
+from zora.core.hooks import MeshSource
 from zora.model import Model
 from zora.physics.bodies import Block, Body, ParticleGroup, Plane, RigidBody
 from zora.physics.relations import LocalRelation
@@ -97,10 +98,25 @@ def spring_segments(group: SpringGroup) -> np.ndarray:
     return np.stack([pos[pairs[:, 0]], pos[pairs[:, 1]]], axis=1)
 
 
+def oblique_view() -> np.ndarray:
+    """The unit direction an oblique picture looks along: from the south-west, 30 degrees
+    above the horizon (sweep previews)."""
+    az, el = np.radians(-50.0), np.radians(30.0)
+    return np.array([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), -np.sin(el)])
+
+
+def oblique(points: np.ndarray) -> np.ndarray:
+    """x, y, z (m) -> picture-plane coordinates (m) of the oblique view (``oblique_view``)."""
+    az, el = np.radians(-50.0), np.radians(30.0)
+    x = points[..., 0] * np.cos(az) - points[..., 1] * np.sin(az)
+    depth = points[..., 0] * np.sin(az) + points[..., 1] * np.cos(az)
+    y = points[..., 2] * np.cos(el) + depth * np.sin(el)
+    return np.stack([x, y], axis=-1)
+
+
 def relation_segments(relation: LocalRelation) -> np.ndarray:
     """(L, 2, 3) anchor points (m) of every pair of a local relation (springs, magnets)."""
-    pa, pb = relation._endpoint_points(relation._table.rows(relation._row_ids))
-    return np.stack([pa, pb], axis=1)
+    return relation.segments()
 
 
 def _layer_name(component: Component) -> str:
@@ -120,7 +136,7 @@ def extract(model: Model) -> list[Layer]:
         return layers[name]
 
     for node in model.walk():
-        mesh = getattr(node, "mesh_geometry", None)
+        mesh = node.mesh_geometry if isinstance(node, MeshSource) else None
         if node is not model and callable(mesh):
             vertices, faces = mesh()
             layer(node.name).meshes.append(Mesh(np.asarray(vertices, float),

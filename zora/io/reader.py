@@ -26,6 +26,7 @@ from lxml import etree
 from zora.core import registry
 from zora.core.component import Component
 from zora.core.group import Group
+from zora.core.hooks import ArrayRestore
 from zora.io.codec import DecodeError, decode, decode_array, parse_ref
 from zora.io.errors import FileFormatError
 from zora.io.safexml import parse_bytes, parse_file
@@ -135,9 +136,9 @@ class _Reader:
                                     f"property (name constructor parameters like properties)")
         try:
             component = cls(**kwargs)
-            for name, value in values.items():
-                if name not in kwargs or name in arrays:
-                    component.set_property(name, value, notify=False)
+            component.set_properties(notify=False, **{
+                name: value for name, value in values.items()
+                if name not in kwargs or name in arrays})
         except (ValueError, TypeError) as exc:
             raise self.fail(el, str(exc)) from None
         return component
@@ -156,13 +157,12 @@ class _Reader:
         arrays = self.arrays(el)
         component = self.construct(el, cls, values, arrays)
         uid = int(el.get("id"))
-        component._uid = uid
+        component.uid = uid
         siblings = [self.order[m.uid] for m in parent.members]
         try:
             parent.insert(bisect.bisect(siblings, self.order[uid]), component)
-            load_arrays = getattr(component, "load_array_data", None)
-            if arrays and callable(load_arrays):
-                load_arrays(arrays)
+            if arrays and isinstance(component, ArrayRestore):
+                component.load_array_data(arrays)
         except (ValueError, TypeError, KeyError) as exc:
             raise self.fail(el, str(exc)) from None
         self.built[uid] = component
@@ -231,7 +231,7 @@ class _Reader:
                 raise self.fail(left[0][0], "circular references between components")
             waiting = left
         try:
-            model._next_uid = max(int(model_el.get("next_id")), max(known) + 1)
+            model.next_uid = max(int(model_el.get("next_id")), max(known) + 1)
         except ValueError:
             raise self.fail(model_el, "bad next_id") from None
         return model

@@ -10,6 +10,7 @@ from lxml import etree
 from zora._version import __version__
 from zora.core.component import Component
 from zora.core.group import Group
+from zora.core.hooks import ArrayState
 from zora.core.registry import type_name_of
 from zora.io.atomic import write_atomic
 from zora.io.codec import encode, encode_array
@@ -25,12 +26,11 @@ def _element(component: Component, tag: str) -> etree._Element:
     for name, prop in component.properties().items():
         if not prop.saved:
             continue
-        text = encode(prop, component._prop_get(prop))
+        text = encode(prop, component.get_property(name))
         if text is not None:
             el.set(name, text)
-    array_data = getattr(component, "array_data", None)
-    if callable(array_data):
-        for name, arr in array_data().items():
+    if isinstance(component, ArrayState):
+        for name, arr in component.array_data().items():
             attrs, text = encode_array(arr)
             child = etree.SubElement(el, "array", name=name, **attrs)
             child.text = text
@@ -44,7 +44,7 @@ def to_xml(model: Model) -> etree._ElementTree:
     """The model's whole state as an XML tree."""
     root = etree.Element("zora", format=FORMAT_VERSION, generator=f"zora {__version__}")
     el = _element(model, "model")
-    el.set("next_id", str(model._next_uid))
+    el.set("next_id", str(model.next_uid))
     rng = etree.Element("rng", state=json.dumps(model.rng.bit_generator.state,
                                                 sort_keys=True))
     el.insert(0, rng)

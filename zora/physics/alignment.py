@@ -87,7 +87,7 @@ class AxisSpring(LocalRelation, type_name="zora.AxisSpring"):
 
     @classmethod
     def batch_forces(cls, world: World, table: Table, plan: tuple[np.ndarray, np.ndarray],
-                     state: State, plain: bool = True) -> None:
+                     state: State, fused: bool = False) -> None:
         a_rows, b_rows = plan
         axis_forces(state.pos, state.force, a_rows, b_rows, table.col("axis"),
                     table.col("stiffness"), table.col("limit_stiffness"), table.col("tan_max"))

@@ -158,6 +158,10 @@ class Body(Component):
             world.owners.pop(self._uid, None)
         super()._detach()
 
+    def describe_body(self, body_id: int) -> str:
+        """How messages name this body."""
+        return self.label
+
     def _owned_ids(self) -> np.ndarray:
         """Ids of the rows this component owns, in its own order."""
         return np.array([self._id], dtype=np.int64)
@@ -373,6 +377,21 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
                           or not np.array_equal(self._keys[index], keys)):
             raise KeyError(f"{self.label}: no member with one of the keys")
         return index
+
+    def member_index(self, handle: Particle) -> int:
+        """The index of a member's handle (``group[i]``) in the group now."""
+        return self.index_of_id(handle.id)
+
+    def index_of_id(self, body_id: int) -> int:
+        """The index of the member with body id ``body_id``."""
+        hit = np.flatnonzero(self._ids == body_id)
+        if hit.size == 0:
+            raise KeyError(f"{self.label}: body {body_id} is not a member")
+        return int(hit[0])
+
+    def describe_body(self, body_id: int) -> str:
+        """How messages name the member with body id ``body_id``."""
+        return f"{self.label} member {self.index_of_id(body_id)}"
 
     def rows_of(self, keys: Any) -> np.ndarray:
         """The body-table rows of the members named by key (for kernels over world arrays)."""

@@ -10,21 +10,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
 
 from zora.core.properties import Property
 from zora.physics.relations import GlobalRelation
 from zora.physics.world import State, World
-
-
-@njit(cache=True, parallel=True)
-def apply_fields(force, vel, mass, accel, accel_stride, drag, drag_stride):  # pragma: no cover
-    """force += mass * accel - drag * vel, for every body (stride 0: one uniform value)."""
-    for i in prange(force.shape[0]):
-        ia = i * accel_stride
-        c = drag[i * drag_stride]
-        for d in range(3):
-            force[i, d] += mass[i] * accel[ia, d] - c * vel[i, d]
 
 
 class LinearField(GlobalRelation):

@@ -60,7 +60,7 @@ class Magnet(LocalRelation, type_name="zora.Magnet"):
 
     @classmethod
     def batch_forces(cls, world: World, table: Table, plan: tuple[np.ndarray, np.ndarray],
-                     state: State, plain: bool = True) -> None:
+                     state: State, fused: bool = False) -> None:
         a_rows, b_rows = plan
         magnet_scatter(state.pos, state.vel, state.q, state.omega, state.force, state.torque,
                        (state.flags & ROTATES) != 0, a_rows, b_rows, table.col("anchor_a"),

@@ -31,7 +31,9 @@ from zora.physics.world import State, World
 class Relation(Component):
     """Base of everything that applies forces."""
 
-    per_instance: ClassVar[bool] = False
+    per_instance: ClassVar[bool] = False  # implements add_forces (else table-backed)
+    linear_field: ClassVar[bool] = False  # acts through the per-body field arrays
+    pushes: ClassVar[bool] = False  # records the pushing forces in the bodies' pressure
     _attach_phase = 1
 
     def _attach(self, model: Any) -> None:
@@ -249,11 +251,38 @@ class LocalRelation(Relation):
     def _owned_ids(self) -> np.ndarray:
         return self._row_ids
 
+    # -- the class's kernels: the engine calls these for the whole table at once --------------
+
     @classmethod
     def compile_table(cls, world: World, table: Table) -> Any:
-        """After a structural change: what ``batch_forces`` needs (default: the body rows
-        of both ends)."""
+        """After a structural change: what ``batch_forces`` needs (the plan; default: the
+        body rows of both ends)."""
         return world.bodies.rows(table.col("a")), world.bodies.rows(table.col("b"))
+
+    @classmethod
+    def batch_forces(cls, world: World, table: Table, plan: Any, state: State,
+                     fused: bool = False) -> None:
+        """Add the forces (and torques) of every row to ``state``; with ``fused`` leave out
+        the terms ``fused_terms`` gives (the integration kernel sums those)."""
+        raise NotImplementedError(f"{cls.__name__} must implement batch_forces")
+
+    @classmethod
+    def fuses(cls, plan: Any) -> bool:
+        """Whether the class offers per-pair terms (``fused_terms``) for the integration
+        kernel to sum; at most one class in a world is fused, the first that offers."""
+        return False
+
+    @classmethod
+    def fused_terms(cls, world: World, table: Table, plan: Any, pos: np.ndarray,
+                    vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(indptr, entry, terms) at state (pos, vel), as ``physics/csr.py`` describes."""
+        raise NotImplementedError(f"{cls.__name__} offers no fused terms")
+
+    @classmethod
+    def accumulates(cls, plan: Any, fused: bool) -> bool:
+        """Whether ``batch_forces`` adds anything to the force accumulator (when
+        ``fused``, beyond the fused terms)."""
+        return True
 
     def _row_fields(self) -> list[str]:
         return [p.field for p in self._props.values() if p.field is not None]
@@ -280,6 +309,11 @@ class LocalRelation(Relation):
     def __len__(self) -> int:
         """How many body pairs the relation currently joins."""
         return int(self._row_ids.size)
+
+    def segments(self) -> np.ndarray:
+        """(L, 2, 3) world positions (m) of both anchor points of every pair."""
+        pa, pb = self._endpoint_points(self._table.rows(self._row_ids))
+        return np.stack([pa, pb], axis=1)
 
     def _endpoint_points(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World positions (m) of the anchor points of ``rows``."""

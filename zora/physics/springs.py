@@ -24,6 +24,7 @@ from numba import njit, prange
 from zora.core.component import Component
 from zora.core.properties import Property
 from zora.physics.bodies import Body, ParticleGroup, body_ids
+from zora.physics.csr import build_adjacency, gather_forces
 from zora.physics.numerics import HOT_MATH
 from zora.physics.pairs import anchored_pair
 from zora.physics.relations import LocalRelation, Relation
@@ -62,36 +63,6 @@ def spring_forces(pos, vel, a, b, k, c, rest, stride, out):  # pragma: no cover
             out[s, 2] = 0.0
 
 
-@njit(cache=True, inline="always")
-def gathered(i, indptr, entry, per_spring):  # pragma: no cover
-    """The sum of the per-spring forces listed for row i (entry s: +, entry ~s: -)."""
-    fx = 0.0
-    fy = 0.0
-    fz = 0.0
-    for e in range(indptr[i], indptr[i + 1]):
-        s = entry[e]
-        if s >= 0:
-            fx += per_spring[s, 0]
-            fy += per_spring[s, 1]
-            fz += per_spring[s, 2]
-        else:
-            s = ~s
-            fx -= per_spring[s, 0]
-            fy -= per_spring[s, 1]
-            fz -= per_spring[s, 2]
-    return fx, fy, fz
-
-
-@njit(cache=True, parallel=True)
-def gather_forces(indptr, entry, per_spring, force):  # pragma: no cover
-    """force[i] += the per-spring forces listed for row i, for every row."""
-    for i in prange(indptr.shape[0] - 1):
-        fx, fy, fz = gathered(i, indptr, entry, per_spring)
-        force[i, 0] += fx
-        force[i, 1] += fy
-        force[i, 2] += fz
-
-
 @njit(cache=True)
 def spring_scatter(pos, vel, q, omega, force, torque, rotates, a_rows, b_rows, anchor_a,
                    anchor_b, sel, k, c, rest):  # pragma: no cover
@@ -112,18 +83,6 @@ def spring_scatter(pos, vel, q, omega, force, torque, rotates, a_rows, b_rows, a
         force[j] -= f
         torque[i] += np.cross(ra, f)
         torque[j] -= np.cross(rb, f)
-
-
-def build_adjacency(n: int, a_rows: np.ndarray,
-                    b_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """CSR per body row of the pairs touching it: entry s for an a end, ~s for a b end."""
-    m = len(a_rows)
-    src = np.concatenate([a_rows, b_rows])
-    entry = np.concatenate([np.arange(m), ~np.arange(m)]).astype(np.int32)
-    order = np.argsort(src, kind="stable")
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(src, minlength=n), out=indptr[1:])
-    return indptr, entry[order]
 
 
 @dataclass
@@ -230,17 +189,31 @@ class Spring(LocalRelation, type_name="zora.Spring"):
 
     @classmethod
     def batch_forces(cls, world: World, table: Table, plan: SpringPlan, state: State,
-                     plain: bool = True) -> None:
+                     fused: bool = False) -> None:
         k, c, rest = table.col("stiffness"), table.col("damping"), table.col("rest_length")
-        if plain and plan.plain.size:
-            springs = plan.packed(table)
-            gather_forces(springs.indptr, springs.entry, springs.compute(state.pos, state.vel),
+        if not fused and plan.plain.size:
+            gather_forces(*cls.fused_terms(world, table, plan, state.pos, state.vel),
                           state.force)
         if plan.anchored.size:
             rotates = (state.flags & ROTATES) != 0
             spring_scatter(state.pos, state.vel, state.q, state.omega, state.force, state.torque,
                            rotates, plan.a_rows, plan.b_rows, table.col("anchor_a"),
                            table.col("anchor_b"), plan.anchored, k, c, rest)
+
+    @classmethod
+    def fuses(cls, plan: SpringPlan) -> bool:
+        return plan.plain.size > 0
+
+    @classmethod
+    def fused_terms(cls, world: World, table: Table, plan: SpringPlan, pos: np.ndarray,
+                    vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The plain springs' forces on their a ends, with their CSR."""
+        springs = plan.packed(table)
+        return springs.indptr, springs.entry, springs.compute(pos, vel)
+
+    @classmethod
+    def accumulates(cls, plan: SpringPlan, fused: bool) -> bool:
+        return plan.anchored.size > 0 or (not fused and plan.plain.size > 0)
 
     @classmethod
     def _row_handle(cls, world: World, table: Table, row_id: int, parent: Component,
@@ -265,7 +238,7 @@ class Spring(LocalRelation, type_name="zora.Spring"):
 def _body_handle(world: World, body_id: int) -> Body | None:
     owner = world.owners.get(int(world.bodies.col("owner")[world.bodies.row(body_id)]))
     if isinstance(owner, ParticleGroup):
-        return owner[int(np.flatnonzero(owner._ids == body_id)[0])]
+        return owner[owner.index_of_id(body_id)]
     return owner
 
 
@@ -434,6 +407,10 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         if self._pending_pairs is not None:
             return len(self._pending_pairs)
         return int(self._ids.size)
+
+    def member_index(self, handle: Spring) -> int:
+        """The index of a spring's handle (``group[i]``) in the group now."""
+        return int(np.flatnonzero(self._ids == handle._row_ids[0])[0])
 
     def __getitem__(self, index: int) -> Spring:
         n = len(self)

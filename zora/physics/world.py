@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numba import njit, prange
 
 from zora.physics.rotation import omegas
 from zora.physics.table import Table
@@ -41,6 +42,16 @@ BODY_COLUMNS = {
 }
 
 
+@njit(cache=True, parallel=True)
+def apply_fields(force, vel, mass, accel, accel_stride, drag, drag_stride):  # pragma: no cover
+    """force += mass * accel - drag * vel, for every body (stride 0: one uniform value)."""
+    for i in prange(force.shape[0]):
+        ia = i * accel_stride
+        c = drag[i * drag_stride]
+        for d in range(3):
+            force[i, d] += mass[i] * accel[ia, d] - c * vel[i, d]
+
+
 def _compact(per_body: np.ndarray) -> tuple[np.ndarray, int]:
     """One row and stride 0 if every row is the same, else the array and stride 1."""
     if len(per_body) == 0 or (per_body == per_body[:1]).all():
@@ -61,7 +72,24 @@ class State:
     torque: np.ndarray
     mass: np.ndarray
     inv_mass: np.ndarray
+    inv_inertia: np.ndarray
     flags: np.ndarray
+
+
+@dataclass
+class NextState:
+    """Where an integrator writes the state after its step: the back buffers (body rows).
+
+    ``q`` and ``angmom`` start as copies of the current values, so an integrator need
+    only write the rows of rotating bodies."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    q: np.ndarray
+    angmom: np.ndarray
+
+
+_NO_ROWS = np.zeros(0, dtype=np.int64)
 
 
 class World:
@@ -78,7 +106,7 @@ class World:
         self._omega = np.zeros((0, 3))
         self._back: dict[str, np.ndarray] = {}
         self.owners: dict[int, Any] = {}  # component uid -> component, for error messages
-        self.bad_rows = np.zeros(0, dtype=np.int64)  # set by an integrator that diverged
+        self._fused: type | None = None  # the relation class whose terms the kernel sums
         self.accel = np.zeros((0, 3))  # per-body field acceleration (m/s^2), from fields
         self.drag = np.zeros(0)  # per-body drag coefficient (N s/m), from fields
         self._fields: tuple[np.ndarray, int, np.ndarray, int] = (np.zeros((1, 3)), 0,
@@ -170,7 +198,7 @@ class World:
             if self._fields_dirty:
                 self._compile_fields()
             return
-        self.relations.sort(key=lambda r: r._uid)
+        self.relations.sort(key=lambda r: r.uid)
         for table in (self.bodies, *self.tables.values()):
             self._canonicalize(table)
         flags = self.bodies.col("flags")
@@ -181,12 +209,13 @@ class World:
         for relation in self.relations:
             relation._compile(self)
         self._compile_fields()
+        self._fused = next((cls for cls, table in self.tables.items()
+                            if table.n and cls.fuses(self.compiled[cls])), None)
         self.has_forces = any(
-            table.n and (cls.__name__ != "Spring" or self.compiled[cls].anchored.size)
+            table.n and cls.accumulates(self.compiled[cls], fused=cls is self._fused)
             for cls, table in self.tables.items()
-        ) or any(r.per_instance and not getattr(r, "linear_field", False)
-                 for r in self.relations)
-        self.has_pushers = any(getattr(r, "pushes", False) for r in self.relations)
+        ) or any(r.per_instance and not r.linear_field for r in self.relations)
+        self.has_pushers = any(r.pushes for r in self.relations)
         self._compiled_key = self._key()
 
     def _canonicalize(self, table: Table) -> None:
@@ -216,7 +245,7 @@ class World:
         self.accel = np.zeros((n, 3))
         self.drag = np.zeros(n)
         for relation in self.relations:
-            if getattr(relation, "linear_field", False):
+            if relation.linear_field:
                 relation.contribute(self.accel, self.drag)
         self._fields = (*_compact(self.accel), *_compact(self.drag))
         self._fields_dirty = False
@@ -249,27 +278,83 @@ class World:
             torque=b.col("torque") if torque is None else torque,
             mass=b.col("mass"),
             inv_mass=b.col("inv_mass"),
+            inv_inertia=b.col("inv_inertia"),
             flags=b.col("flags"),
         )
 
-    def compute_forces(self, state: State, fused: bool = False) -> None:
-        """Add every relation's forces and torques into ``state.force`` / ``state.torque``.
+    def accumulate(self, state: State, fused: bool = False) -> None:
+        """Clear ``state.force`` and ``state.torque``, then let every force source add to
+        them: each table-backed relation class in one kernel, then the per-instance
+        relations, then the linear fields.
 
-        With ``fused=True`` the plain (particle-to-particle) springs and the linear fields
-        are left out: the caller's kernel applies them in the same pass as integration.
+        With ``fused=True`` the fused terms (``fused_terms``) and the linear fields are
+        left out: the caller's kernel applies them in the same pass as integration; the
+        force accumulator is then only cleared if something else adds to it
+        (``has_forces``).
         """
-        from zora.physics.fields import apply_fields
-
+        if self.has_forces or not fused:
+            state.force[:] = 0.0
+        if self.rot_rows.size:
+            state.torque[:] = 0.0
         if self.has_pushers:
             self.bodies.col("pressure")[:] = 0.0
         for cls, table in self.tables.items():
             if table.n:
-                cls.batch_forces(self, table, self.compiled[cls], state, plain=not fused)
+                cls.batch_forces(self, table, self.compiled[cls], state,
+                                 fused=fused and cls is self._fused)
         for relation in self.relations:
             if relation.per_instance:
                 relation.add_forces(self, state)
         if not fused:
             apply_fields(state.force, state.vel, state.mass, *self._fields)
+
+    def fused_terms(self, pos: np.ndarray,
+                    vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(indptr, entry, terms) the integration kernel sums per body row (``csr.py``):
+        the pair terms of the one relation class that offers them (``fuses``) at state
+        (pos, vel); empty if none does."""
+        cls = self._fused
+        if cls is None:
+            return np.zeros(self.bodies.n + 1, np.int64), np.zeros(0, np.int32), np.zeros((1, 3))
+        return cls.fused_terms(self, self.tables[cls], self.compiled[cls], pos, vel)
+
+    # -- commit or roll back ------------------------------------------------------------------
+
+    def next_state(self) -> NextState:
+        """The back buffers an integrator writes the new state into (see ``NextState``)."""
+        n = self.bodies.n
+        q, angmom = self.back("q")[:n], self.back("angmom")[:n]
+        if self.rot_rows.size:
+            q[:] = self.bodies.col("q")
+            angmom[:] = self.bodies.col("angmom")
+        return NextState(self.back("pos")[:n], self.back("vel")[:n], q, angmom)
+
+    def commit(self, out: NextState, check: float | None) -> np.ndarray:
+        """Make ``out`` the state if every value in it is finite (``check``, when given, is
+        a checksum that is finite exactly when the translational values are). Returns the
+        body rows that are not finite: then nothing changes."""
+        bad = _NO_ROWS
+        if check is None or not np.isfinite(check):
+            bad = _bad_rows(out.pos, out.vel)
+        rows = self.rot_rows
+        if rows.size:
+            bad = np.union1d(bad, rows[_bad_rows(out.q[rows], out.angmom[rows])])
+        if bad.size:
+            return bad
+        self.swap("pos")
+        self.swap("vel")
+        if rows.size:
+            self.swap("q")
+            self.swap("angmom")
+        return _NO_ROWS
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """A copy of the integrated state (to restore if a later substep fails)."""
+        return {key: self.bodies.col(key).copy() for key in ("pos", "vel", "q", "angmom")}
+
+    def restore(self, snapshot: dict[str, np.ndarray]) -> None:
+        for key, arr in snapshot.items():
+            self.bodies.col(key)[:] = arr
 
     def back(self, key: str) -> np.ndarray:
         """The back buffer of column ``key`` (same capacity), for out-of-place integration."""
@@ -306,11 +391,7 @@ class World:
         owner = self.owners.get(int(self.bodies.col("owner")[row]))
         if owner is None:
             return f"body row {row}"
-        ids = getattr(owner, "_ids", None)
-        if ids is not None:
-            index = int(np.flatnonzero(ids == self.bodies.ids[row])[0])
-            return f"{owner.label} member {index}"
-        return owner.label
+        return owner.describe_body(int(self.bodies.ids[row]))
 
     def validate(self) -> None:
         """Check internal invariants (tests call this after structural edits)."""
@@ -320,3 +401,11 @@ class World:
             for key in ("a", "b"):
                 ids = table.col(key)
                 assert self.bodies.alive(ids).all(), f"{table.name}.{key} names a removed body"
+
+
+def _bad_rows(*arrays: np.ndarray) -> np.ndarray:
+    """Rows where any of ``arrays`` (same length) holds a value that is not finite."""
+    ok = np.ones(len(arrays[0]), dtype=bool)
+    for arr in arrays:
+        ok &= np.isfinite(arr.reshape(len(arr), -1)).all(axis=1)
+    return np.flatnonzero(~ok)

@@ -9,16 +9,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-import numpy as np
-
-
-def _oblique(points: np.ndarray) -> np.ndarray:
-    """x, y, z (m) -> a picture plane seen from the south-west, 30 degrees above."""
-    az, el = np.radians(-50.0), np.radians(30.0)
-    x = points[..., 0] * np.cos(az) - points[..., 1] * np.sin(az)
-    depth = points[..., 0] * np.sin(az) + points[..., 1] * np.cos(az)
-    y = points[..., 2] * np.cos(el) + depth * np.sin(el)
-    return np.stack([x, y], axis=-1)
+from zora.core.hooks import Previewable
 
 
 def render(model: Any, path: str | os.PathLike[str], size: tuple[float, float] = (4, 3)) -> None:
@@ -29,28 +20,27 @@ def render(model: Any, path: str | os.PathLike[str], size: tuple[float, float] =
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
 
-    from zora.io.geometry import extract
+    from zora.io.geometry import extract, oblique
 
     fig, ax = plt.subplots(figsize=size, dpi=100)
     drawn = False
     for node in model.walk():
-        draw = getattr(node, "preview", None)
-        if node is not model and callable(draw):
-            draw(ax)
+        if node is not model and isinstance(node, Previewable):
+            node.preview(ax)
             drawn = True
     if not drawn:
         for layer in extract(model):
             lines = layer.line_array()
             if len(lines):
-                ax.add_collection(LineCollection(_oblique(lines), linewidths=0.4,
+                ax.add_collection(LineCollection(oblique(lines), linewidths=0.4,
                                                  colors="#445"))
             for mesh in layer.meshes:
                 segs = [mesh.vertices[[*list(f), f[0]]] for f in mesh.faces]
-                ax.add_collection(LineCollection([_oblique(s) for s in segs], linewidths=0.4,
+                ax.add_collection(LineCollection([oblique(s) for s in segs], linewidths=0.4,
                                                  colors="#a33"))
             pts = layer.point_array()
             if len(pts):
-                q = _oblique(pts)
+                q = oblique(pts)
                 ax.plot(q[:, 0], q[:, 1], ".", ms=1.5, color="#223")
         ax.autoscale()
     ax.set_aspect("equal")

@@ -82,7 +82,7 @@ def display(prop: Property, value: Any) -> Any:
 
 def field(component: Component, prop: Property) -> Field:
     """The editor row for one property of ``component``."""
-    value = display(prop, component._prop_get(prop))
+    value = display(prop, component.get_property(prop.name))
     readonly = prop.readonly or prop.kind == "ref" or (
         prop.kind == "str" and isinstance(value, str) and (len(value) > LONG_TEXT
                                                             or "\n" in value))

@@ -168,7 +168,7 @@ class PropertyPanel:
             if error:
                 self.message.content = f"**Not changed:** {error}"
                 with self.session.lock:
-                    handle.value = editor.display(prop, component._prop_get(prop))
+                    handle.value = editor.display(prop, component.get_property(prop.name))
             else:
                 self.message.content = ""
         return apply
@@ -185,7 +185,7 @@ class PropertyPanel:
         with self.session.lock:
             try:
                 props = {n: component.property_meta(n) for n in self.widgets}
-                current = {n: editor.display(p, component._prop_get(p))
+                current = {n: editor.display(p, component.get_property(p.name))
                            for n, p in props.items()}
             except Exception:  # the component died between two frames
                 return

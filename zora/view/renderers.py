@@ -24,6 +24,7 @@ import numpy as np
 
 from zora.core.component import Component
 from zora.core.group import Group
+from zora.core.hooks import MeshSource
 from zora.io.geometry import relation_segments, spring_segments
 from zora.physics.bodies import Block, Body, Particle, ParticleGroup, Plane
 from zora.physics.relations import LocalRelation
@@ -212,7 +213,7 @@ class ParticlesRenderer(BodyMarks):
     """A ``ParticleGroup``: every particle a small box."""
 
     def body_ids(self) -> np.ndarray:
-        return self.component._owned_ids()
+        return self.component.body_ids()
 
     def pick(self, instance: int | None) -> Component | None:
         group = self.component
@@ -360,7 +361,7 @@ def default_renderers(component: Component) -> Iterator[type[Renderer]]:
         return
     if isinstance(component, Block | Plane):
         yield RigidBodyRenderer
-    if callable(getattr(component, "mesh_geometry", None)):
+    if isinstance(component, MeshSource):
         yield MeshRenderer
     if isinstance(component, Group):
         members = component.members

@@ -480,6 +480,22 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
                                   "(try a longer edge, a slower growth_rate or a smaller "
                                   "max_stretch)", step=step, component=self.path)
 
+    def _check(self, name: str, value: Any) -> None:
+        v = self._values
+        if name in ("edge_length", "target_radius"):
+            h = value if name == "edge_length" else v["edge_length"]
+            r = value if name == "target_radius" else v["target_radius"]
+            if not r / 50 <= h <= r:
+                raise ValueError(f"{self.label}: edge_length {h:g} m must lie within "
+                                 f"target_radius/50..target_radius ({r / 50:g}..{r:g} m)")
+        if name == "edge_length" and value != v["edge_length"] and self.model is not None \
+                and self.frozen():
+            raise ValueError(f"{self.label}: edge_length cannot change now: the grammar "
+                             f"stopped editing the mesh at t = "
+                             f"{v['full_size_at'] + v['planes_after'] + v['edit_time']:g} s, "
+                             f"so a new length would do nothing; build the model with it "
+                             f"(--set edge_length={value:g}) or reset first")
+
     def planes_on(self) -> bool:
         """Whether the mesh is full size and the magnetic planes have switched on."""
         v = self._values
@@ -782,17 +798,16 @@ class QuadMesher(zora.Group, type_name="quadmesher.Mesher"):
         """Draw the mesh from outside, faces shaded by their corner-angle deviation."""
         from matplotlib.collections import PolyCollection
 
-        from zora.sweep.previews import _oblique
+        from zora.io.geometry import oblique, oblique_view
 
         pos, faces = self.mesh_geometry()
         p = pos[faces]
-        az, el = np.radians(-50.0), np.radians(30.0)
-        view = np.array([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), -np.sin(el)])
+        view = oblique_view()
         normal = np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
         front = normal @ view < 0
         depth = (p.mean(axis=1) @ view)[front]
         order = np.argsort(-depth)
-        polys = _oblique(p[front][order])
+        polys = oblique(p[front][order])
         ax.add_collection(PolyCollection(polys, facecolors="#d9c7a3", edgecolors="#5a4a2a",
                                          linewidths=0.5))
         ax.autoscale()

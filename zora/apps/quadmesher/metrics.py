@@ -66,7 +66,8 @@ def alignment(mesher: Any, pos: np.ndarray, edges: np.ndarray,
     """For the floor line and each opening's edges: the share of the curve (plane on
     sphere) that mesh edges lying on that plane follow."""
     scene = mesher.scene()
-    tol = tolerance if tolerance is not None else 0.05 * scene.edge_length
+    h = mesher.edge_length  # the one edge length: the scene file only suggests it
+    tol = tolerance if tolerance is not None else 0.05 * h
     out: dict[str, float] = {}
     shares = []
     for name, point, normal, arc in scene.planes():
@@ -82,7 +83,7 @@ def alignment(mesher: Any, pos: np.ndarray, edges: np.ndarray,
                         / np.maximum((ab * ab).sum(1), 1e-12)[None], 0, 1)
             near = a[None] + t[..., None] * ab[None]
             dist = np.linalg.norm(samples[:, None] - near, axis=2).min(axis=1)
-            share = float((dist < 0.5 * scene.edge_length).mean())
+            share = float((dist < 0.5 * h).mean())
         shares.append(share)
         if name == "floor":
             out["floor_alignment"] = share

@@ -37,7 +37,7 @@ class Scene:
     radius: float
     centre: np.ndarray
     floor_z: float
-    edge_length: float = 0.4
+    edge_length: float = 0.4  # the file's suggestion; the model's is QuadMesher.edge_length
     openings: list[np.ndarray] = field(default_factory=list)  # (4, 3) corners on the sphere
 
     def to_json(self) -> str:

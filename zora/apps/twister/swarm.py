@@ -79,6 +79,15 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     renderer = "zora.apps.twister.view:SwarmRenderer"  # how zora view draws it
 
+    def _check(self, name: str, value: Any) -> None:
+        v = {**self._values, name: value}
+        for low, high, unit in (("min_diameter", "max_diameter", " m"),
+                                ("grow_below", "shrink_above", " N"),
+                                ("shrink_above", "die_above", " N")):
+            if name in (low, high) and v[low] > v[high]:
+                raise ValueError(f"{self.label}: {low} ({v[low]:g}{unit}) must not exceed "
+                                 f"{high} ({v[high]:g}{unit})")
+
     min_diameter = zora.Property("float", 0.25, unit="m", min=0.05, max=5.0,
                                  doc="smallest column")
     max_diameter = zora.Property("float", 0.6, unit="m", min=0.05, max=5.0,

@@ -12,47 +12,15 @@ type, a default, a range and a line of help, checked before anything is written.
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from zora.io.exporters.option import Option
 from zora.model import Model
 
 Writer = Callable[..., "str | None"]  # may return a one-line summary of what it wrote
-
-
-@dataclass(frozen=True)
-class Option:
-    """One option of an exporter: ``name``, a type (int, float, str), its default, an
-    inclusive range for numbers or the allowed values for text, and what it does."""
-
-    name: str
-    kind: type
-    default: Any
-    doc: str
-    low: float | None = None
-    high: float | None = None
-    choices: tuple[Any, ...] | None = None
-    unit: str = ""
-
-    def parse(self, text: str, fmt: str) -> Any:
-        """The value of ``text`` for this option, or ``ValueError`` saying why not."""
-        where = f"--opt {self.name}={text} ({fmt})"
-        try:
-            value = self.kind(text)
-        except ValueError:
-            raise ValueError(f"{where}: expected {self.kind.__name__}") from None
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ValueError(f"{where}: must be a finite number")
-        if self.choices is not None and value not in self.choices:
-            raise ValueError(f"{where}: choose one of {', '.join(map(str, self.choices))}")
-        if (self.low is not None and value < self.low) or \
-                (self.high is not None and value > self.high):
-            raise ValueError(f"{where}: must be within {self.low}..{self.high} {self.unit}"
-                             .rstrip())
-        return value
 
 
 @dataclass(frozen=True)
@@ -77,6 +45,7 @@ class Exporter:
 
 
 _EXPORTERS: dict[str, list[Exporter]] = {}
+_LOADED: list[Callable[..., None]] = []  # the registration functions already called
 
 
 def register_exporter(name: str, write: Writer, description: str,
@@ -159,4 +128,8 @@ def export(model: Model, name: str, path: str | os.PathLike[str],
 
 
 def _load_builtin() -> None:
-    from zora.io.exporters import builtin  # noqa: F401  (registers on import)
+    from zora.io.exporters import builtin
+
+    if builtin.register not in _LOADED:
+        _LOADED.append(builtin.register)
+        builtin.register(register_exporter)

@@ -14,7 +14,7 @@ from typing import Any
 import rhino3dm
 
 from zora.io.atomic import atomic_path
-from zora.io.exporters.registry import Option
+from zora.io.exporters.option import Option
 from zora.io.geometry import Layer, Mesh, extract, layer_colors
 from zora.model import Model
 

@@ -1,0 +1,85 @@
+"""The hooks a component may offer, declared once.
+
+The engine, the files, the sweeps and the GUI find what a component can do by these
+protocols (``isinstance(component, Agent)``), never by probing names. A class offers a
+hook by defining the method; it need not inherit from the protocol.
+
+The GUI's hook is a class attribute, ``renderer = "module:Class"``: a string, so that
+headless runs import nothing of the GUI; ``zora/view/renderers.py`` resolves it.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Agent(Protocol):
+    """Runs its rules once per model step, after the physics (``dt`` in seconds)."""
+
+    def update(self, dt: float) -> None: ...
+
+
+@runtime_checkable
+class Settling(Protocol):
+    """Says whether it has come to rest (growth done, no more splits), for
+    ``Model.run(until_stable=True)``."""
+
+    def settled(self) -> bool: ...
+
+
+@runtime_checkable
+class Advising(Protocol):
+    """Gives advice on the model as set up, one line each (``zora run`` prints them)."""
+
+    def notes(self) -> list[str]: ...
+
+
+@runtime_checkable
+class Measured(Protocol):
+    """Reports figures of its state (``Model.metrics``, sweeps' results, the GUI's plots)."""
+
+    def metrics(self) -> dict[str, Any]: ...
+
+
+@runtime_checkable
+class ArrayState(Protocol):
+    """Keeps bulk state as named arrays, saved as ``<array>`` elements. A file reader
+    passes each to the constructor parameter of the same name, if there is one."""
+
+    def array_data(self) -> dict[str, np.ndarray]: ...
+
+
+@runtime_checkable
+class ArrayRestore(Protocol):
+    """Takes saved arrays back after loading, once the component is in its model."""
+
+    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None: ...
+
+
+@runtime_checkable
+class MeshSource(Protocol):
+    """Is a surface: node positions (V, 3) in metres and faces (F, k) as indices into
+    them, drawn as a mesh by the GUI and by every generic exporter."""
+
+    def mesh_geometry(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@runtime_checkable
+class Previewable(Protocol):
+    """Draws itself into a matplotlib ``axes`` for a sweep's preview picture."""
+
+    def preview(self, axes: Any) -> None: ...
+
+
+@runtime_checkable
+class Bulk(Protocol):
+    """A group whose members are rows of arrays (``group[i]`` makes a handle): files
+    refer to a member as ``uid[index]``."""
+
+    def __len__(self) -> int: ...
+
+    def member_index(self, handle: Any) -> int: ...
+
