@@ -201,7 +201,7 @@ def test_an_edge_length_the_mesher_can_no_longer_use_is_refused():
 
     model = quadmesher(edge_length=0.5)
     mesher = model.find("mesher")
-    with pytest.raises(ValueError, match="must lie within"):
+    with pytest.raises(ValueError, match="must lie in"):
         mesher.edge_length = 5.0  # longer than the sphere's radius
     mesher.edge_length = 0.45  # while it grows the new length acts
     mesher.set_property("full_size_at", 0.0)  # as if the edit window were long over

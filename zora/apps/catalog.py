@@ -44,7 +44,7 @@ CATALOG: dict[str, ShippedModel] = {
         ShippedModel("hanging-net", "zora.apps.examples.hanging_net:hanging_net",
                      "a grid of particles and springs hung from its corners settles into a "
                      "catenary-like net"),
-        ShippedModel("quadmesher", "zora.apps.quadmesher.mesher:quadmesher",
+        ShippedModel("quadmesher", "zora.apps.quadmesher.build:quadmesher",
                      "the QuadMesher pavilion: a quad mesh grows on a 2 m sphere from a "
                      "rhombic dodecahedron (--scene pavilion.json)"),
         ShippedModel("twister", "zora.apps.twister.build:twister",

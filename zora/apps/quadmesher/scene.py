@@ -81,6 +81,14 @@ class Scene:
 MAX_OPENING_DEG = 60.0
 
 
+def check_edge_length(edge_length: float, radius: float) -> None:
+    """Refuse an edge length (m) outside radius/50..radius for a sphere of ``radius`` (m):
+    the one rule, for scene files, the factory and the mesher's property."""
+    if not radius / 50 <= edge_length <= radius:
+        raise ValueError(f"edge_length must lie in {radius / 50:g}..{radius:g} m "
+                         f"(radius/50..radius), not {edge_length:g}")
+
+
 def _vec(value: Any, n: int, where: str, path: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)

@@ -354,3 +354,12 @@ def rhombic_dodecahedron(radius: float = 1.0) -> tuple[np.ndarray, list[tuple[in
         normal = np.cross(p[1] - p[0], p[3] - p[0])
         oriented.append(f if normal @ p.mean(axis=0) > 0 else (f[0], f[3], f[2], f[1]))
     return points, oriented
+
+
+def positions_in(base: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """Where each of ``ids`` stands in the id array ``base`` (every id must be in it)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    if ids.size == 0:
+        return ids.copy()
+    order = np.argsort(base, kind="stable")
+    return order[np.searchsorted(base, ids, sorter=order)]

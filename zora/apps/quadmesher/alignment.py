@@ -1,0 +1,154 @@
+"""How the mesh lines up with the floor and the openings: the scene's magnetic planes and
+the edge chains anchored to them (a part of ``QuadMesher``).
+
+Once the planes are on, ``anchor_paths`` chooses, for the floor line and every side of
+every opening, the cheapest chain of mesh edges near it and pulls its nodes onto the
+plane (``QuadShape`` applies the pull). The plane arrays are computed once per scene.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+
+from zora.apps.quadmesher.scene import from_dict as scene_from_dict
+from zora.apps.quadmesher.topology import positions_in
+
+
+class Alignment:
+    """The QuadMesher's planes and anchored chains (mixed into ``QuadMesher``)."""
+
+    def anchor_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Body rows of the anchored nodes, and a point and unit normal of each one's plane."""
+        if len(self._anchor_nodes) == 0:
+            return None
+        world = self.model.world
+        key = (world.bodies.version, len(self._anchor_nodes), id(self._anchor_nodes))
+        if self._anchor_rows is None or self._anchor_rows[0] != key:
+            planes = self.planes()
+            points = np.array([planes[k][1] for k in self._anchor_planes])
+            normals = np.array([planes[k][2] for k in self._anchor_planes])
+            self._anchor_rows = (key, (self.nodes.rows_of(self._anchor_nodes), points, normals))
+        return self._anchor_rows[1]
+
+    def anchor_paths(self) -> None:
+        """Choose, for the floor line and every side of every opening, the chain of mesh
+        edges closest to it: the cheapest chain, where an edge costs more the farther its
+        ends are from the plane (less if they were anchored to it before) and turning
+        inside a quad costs ``turn_cost`` edge lengths. Its nodes are then pulled onto the
+        plane, so those edges follow the line."""
+        from zora.apps.quadmesher.metrics import plane_curve
+        from zora.apps.quadmesher.paths import ChainFinder
+
+        mesh = self.mesh
+        world = self.model.world
+        ids = np.array(mesh.nodes(), dtype=np.int64)
+        pos = world.bodies.col("pos")[self.nodes.rows_of(ids)]
+        finder = ChainFinder(mesh)
+        ei = positions_in(ids, finder.edges)
+        length = np.linalg.norm(pos[ei[:, 1]] - pos[ei[:, 0]], axis=1)
+        h = self._values["edge_length"]
+        turn = self._values["turn_cost"] * h
+        scene = self.scene()
+        nodes_out: list[int] = []
+        planes_out: list[int] = []
+        for k, (_, point, normal, arc) in enumerate(self.planes()):
+            d = np.abs((pos - point) @ normal)
+            was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
+            marks = plane_curve(scene, point, normal, None, count=6) if arc is None else arc
+            stops = [int(ids[np.argmin(np.linalg.norm(pos - m, axis=1))]) for m in marks]
+            # a node another plane's path holds (but a shared corner) cannot lie on both
+            taken = np.isin(ids, nodes_out) & ~np.isin(ids, stops)
+            # a chain that runs past an opening's corner and back folds the corner quad
+            if arc is not None:
+                taken |= ~self.within_arc(pos, k) & ~np.isin(ids, stops)
+            cost = d / h + np.where(was, 0.0, 0.25) + np.where(taken, 10.0, 0.0)
+            w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
+            # an edge far from the edge length once on the plane is a bad board: its
+            # length then, with both ends moved onto the plane along the sphere
+            on = pos - np.outer((pos - point) @ normal, normal) - scene.centre
+            on = scene.centre + on * (scene.radius / np.linalg.norm(on, axis=1))[:, None]
+            snapped = np.linalg.norm(on[ei[:, 1]] - on[ei[:, 0]], axis=1) / h
+            w += self._values["chain_length_weight"] * h * (snapped - 1.0) ** 2
+            if arc is None:
+                stops.append(stops[0])
+            chain: list[int] = []
+            for a, b in itertools.pairwise(stops):
+                chain.extend(finder.chain(w, a, b, turn))
+            for v in dict.fromkeys(chain):
+                nodes_out.append(v)
+                planes_out.append(k)
+        self._anchor_nodes = np.array(nodes_out, dtype=np.int64)
+        self._anchor_planes = np.array(planes_out, dtype=np.int64)
+        self._anchor_rows = None
+
+    def scene(self):
+        if self._scene is None:
+            self._scene = scene_from_dict(json.loads(self.model.find("scene").spec))
+        return self._scene
+
+    def planes(self) -> list:
+        """The scene's magnetic planes (computed once per scene)."""
+        return self._plane_cache()[1]
+
+    def _plane_cache(self) -> tuple:
+        cached = self.__dict__.get("_planes")
+        if cached is None or cached[0] is not self.scene():
+            planes = self.scene().planes()
+            c = self.scene().centre
+            sides = []
+            for _, _, _, arc in planes:
+                if arc is None:
+                    sides.append(None)
+                    continue
+                # (a x d).n > 0 and (d x b).n > 0, as dot products with two fixed vectors
+                a, b = arc[0] - c, arc[1] - c
+                n = np.cross(a, b)
+                sides.append(np.stack([np.cross(n, a), np.cross(b, n)], axis=1))
+            arrays = (np.array([p[1] for p in planes], dtype=np.float64).reshape(-1, 3),
+                      np.array([p[2] for p in planes], dtype=np.float64).reshape(-1, 3),
+                      np.array([np.zeros((3, 2)) if side is None else side for side in sides],
+                               dtype=np.float64).reshape(-1, 3, 2),
+                      np.array([side is not None for side in sides], dtype=np.bool_))
+            _, normals, arc_tests, has_arc = arrays
+            field_sides = (normals[has_arc], arc_tests[has_arc])  # the openings' sides
+            cached = (self.scene(), planes, sides, field_sides, arrays)
+            self._planes = cached
+        return cached
+
+    def plane_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The magnetic planes for ``shape.plane_forces``: points (P, 3), unit normals
+        (P, 3), arc tests (P, 3, 2) and whether each plane has an arc (P,)."""
+        return self._plane_cache()[4]
+
+    def plane_node_rows(self) -> np.ndarray:
+        """Body rows of the nodes the planes act on: every node of a face but the anchored
+        ones (an anchored node answers to its own plane only: another plane's pull would
+        slide it along its line, towards an opening's corner, say)."""
+        rows = self.face_rows()
+        anchored = self.anchor_rows()
+        held = None if anchored is None else anchored[0]
+        cached = self.__dict__.get("_plane_nodes")  # (face rows, anchored rows, result)
+        if cached is None or cached[0] is not rows or cached[1] is not held:
+            node_rows = np.unique(rows)
+            if held is not None:
+                node_rows = node_rows[~np.isin(node_rows, held)]
+            cached = (rows, held, node_rows.astype(np.int64))
+            self._plane_nodes = cached
+        return cached[2]
+
+    def field_sides(self) -> tuple[np.ndarray, np.ndarray]:
+        """The openings' sides for the direction field: their planes' normals (S, 3) and
+        arc tests (S, 3, 2), as ``field.cross_field`` takes them."""
+        return self._plane_cache()[3]
+
+    def within_arc(self, points: np.ndarray, plane: int) -> np.ndarray:
+        """Which points lie (seen from the centre) between the ends of plane number
+        ``plane``'s arc; all of them for a plane without one (the floor)."""
+        sides = self._plane_cache()[2][plane]
+        if sides is None:
+            return np.ones(len(points), dtype=bool)
+        side = (points - self.scene().centre) @ sides
+        return (side[:, 0] > 0) & (side[:, 1] > 0)

@@ -1,0 +1,79 @@
+"""The QuadMesher model: the scene component and the ``quadmesher()`` factory."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+
+import zora
+from zora.apps.quadmesher.mesher import QuadMesher
+from zora.apps.quadmesher.quadshape import QuadShape
+from zora.apps.quadmesher.scene import from_dict as scene_from_dict
+from zora.apps.quadmesher.topology import rhombic_dodecahedron
+
+START_EDGES = 2.5  # the start's radius, at most, in target edge lengths
+
+
+class Scene(zora.Component, type_name="quadmesher.Scene"):
+    """The scene the mesh grows in, kept in the model (and its files) as JSON."""
+
+    renderer = "zora.apps.quadmesher.view:SceneRenderer"  # how zora view draws it
+
+    spec = zora.Property("str", "{}", doc="the scene in the JSON scene format")
+
+    def __init__(self, spec: str = "{}", name: str | None = None, **props: Any) -> None:
+        super().__init__(name or "scene", spec=spec, **props)
+
+    def notes(self) -> list[str]:
+        """Advice on the scene for the mesher's edge length (see ``scene.Scene.notes``)."""
+        mesher = self.model.find("mesher") if self.model is not None else None
+        if mesher is None:
+            return scene_from_dict(json.loads(self.spec)).notes()
+        return mesher.scene().notes(mesher.edge_length)
+
+
+def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
+               dt: float = 0.01,
+               start_radius: float = 1.0, start_edges: float = START_EDGES) -> zora.Model:
+    """The QuadMesher pavilion: a quad mesh grows on a sphere and aligns with floor and
+    windows.
+
+    Args:
+        scene: a scene file (JSON); empty for the built-in pavilion.
+        edge_length: target edge length (m), radius/50 .. radius; None keeps the scene's.
+        seed: seed of the model's random generator.
+        dt: time step (s).
+        start_radius: radius of the starting rhombic dodecahedron (m), at most.
+        start_edges: the start's radius at most this many target edge lengths: a start
+            far coarser than the target collapses (``QuadMesher.working_edge_length``).
+    """
+    from zora.apps.quadmesher.scene import check_edge_length, pavilion, read
+
+    sc = read(scene) if scene else pavilion()
+    if edge_length is not None:
+        check_edge_length(edge_length, sc.radius)
+        sc.edge_length = edge_length
+    model = zora.Model("quadmesher", dt=dt, seed=seed, tolerance=1e-5)
+    model.add(Scene(sc.to_json()))
+    # the start's edges are about its radius long: a start far coarser than the target
+    # pulls the mesh together until it collapses (see QuadMesher.working_edge_length)
+    if not 0 < start_edges <= 1000:
+        raise ValueError("start_edges must lie in 0..1000")
+    start = min(start_radius, sc.radius, start_edges * sc.edge_length)
+    points, faces = rhombic_dodecahedron(start)
+    mesher = model.add(QuadMesher(radius=start, target_radius=sc.radius,
+                                  edge_length=sc.edge_length, faces=np.array(faces)))
+    centre = mesher.add(zora.Particle(position=sc.centre, fixed=True, name="centre"))
+    nodes = mesher.add(zora.ParticleGroup("nodes", positions=points + sc.centre))
+    mesher.add(zora.Spring(nodes, centre, stiffness=2000.0, damping=5.0, rest_length=start,
+                           name="radial"))
+    mesher.add(zora.SpringGroup("edges", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
+                                damping=1.0))
+    mesher.add(zora.SpringGroup("diagonals", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
+                                damping=0.5))
+    mesher.add(QuadShape())
+    mesher.add(zora.ViscousDrag(nodes, coefficient=2.0, name="drag"))
+    mesher.rebuild_springs()
+    return model

@@ -1,0 +1,71 @@
+"""``QuadShape``: the per-quad forces of the mesh, as one per-instance relation.
+
+Each step it adds the diagonal connections (a quad's diagonals' midpoints pulled
+together: convex and as planar as possible), the direction field's pull (``field.py``)
+while the grammar edits, the anchored chains' pull onto their planes, and the magnetic
+planes (``shape.plane_forces``). It reads the mesh and the planes from its parent
+``QuadMesher``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+import zora
+from zora.apps.quadmesher.field import add_alignment_forces
+from zora.apps.quadmesher.shape import plane_forces, quad_shape_forces
+from zora.physics.world import State, World
+
+
+class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
+    """Diagonal connections of every quad and the magnetic planes (a per-instance relation)."""
+
+    per_instance = True
+    connection_stiffness = zora.Property("float", 20.0, unit="N/m", min=0.0,
+                                         doc="pull between the midpoints of a quad's diagonals")
+    plane_stiffness = zora.Property("float", 0.0, unit="N/m", min=0.0,
+                                    doc="pull of a magnetic plane on nodes near it (0: off)")
+    plane_reach = zora.Property("float", 0.25, unit="m", min=0.0,
+                                doc="distance within which a plane acts")
+    anchor_stiffness = zora.Property("float", 6000.0, unit="N/m", min=0.0,
+                                     doc="pull of a magnetic plane on the nodes of the edge "
+                                         "path anchored to it")
+
+    field_stiffness = zora.Property("float", 80.0, unit="N/m", min=0.0,
+                                    doc="pull turning each edge towards the directions "
+                                        "along and across the floor line and the "
+                                        "openings' sides (0: off)")
+
+    def __init__(self, name: str | None = None, **props: Any) -> None:
+        super().__init__(name or "shape", **props)
+
+    def add_forces(self, world: World, state: State) -> None:
+        mesher = self._parent
+        rows = mesher.face_rows()
+        if rows is None or len(rows) == 0:
+            return
+        pos = state.pos
+        quad_shape_forces(pos, rows, self._values["connection_stiffness"],
+                          mesher.find("diagonals").stiffness, state.force)
+        if self._values["field_stiffness"] > 0 and mesher.align_edges and not mesher.frozen():
+            add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
+                                 mesher.scene().centre, mesher.field_sides(), state, rows)
+        anchored = mesher.anchor_rows()
+        if anchored is not None:
+            arows, points, normals = anchored
+            q = pos[arows]
+            d = ((q - points) * normals).sum(axis=1)
+            pull = -(self._values["anchor_stiffness"] * d)[:, None] * normals
+            # along the sphere only: the radial spring keeps the radius
+            radial = q - mesher.scene().centre
+            radial /= np.linalg.norm(radial, axis=1, keepdims=True)
+            pull -= (pull * radial).sum(axis=1)[:, None] * radial
+            np.add.at(state.force, arows, pull)
+        k = self._values["plane_stiffness"]
+        if k <= 0:
+            return
+        points, normals, arcs, has_arc = mesher.plane_arrays()
+        plane_forces(pos, rows, mesher.plane_node_rows(), mesher.scene().centre, points,
+                     normals, arcs, has_arc, k, self._values["plane_reach"], state.force)

@@ -1,0 +1,284 @@
+"""The shape grammar's rules as the mesher applies them (a part of ``QuadMesher``).
+
+Every ``check_every`` seconds ``_edit_topology`` straightens the anchored chains' steps,
+collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (collapses
+small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
+pairs) and splits the most stretched nodes, never editing two neighbours, a held node
+or an anchored chain's edges in one pass. The edits themselves are ``topology.py``'s.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from zora.apps.quadmesher.topology import positions_in
+from zora.physics.world import HELD
+
+
+class GrammarRules:
+    """The QuadMesher's topology rules (mixed into ``QuadMesher``)."""
+
+    def _edit_topology(self) -> bool:
+        mesh = self.mesh
+        world = self.model.world
+        pos = world.bodies.col("pos")
+        target = self._values["edge_length"]
+        changed = False
+        held = self._held_nodes()  # a node in the user's hand is not edited
+        if len(self._anchor_nodes) and self._values["straighten_steps"]:
+            changed |= self._straighten_steps(held)
+        # joins: quads deformed beyond the threshold collapse along their short diagonal,
+        # on the anchored chains too (the chains are chosen again after every edit)
+        blocked: set[int] = set(held)
+        for fid, f in self._untouched_faces(blocked):
+            p = pos[self.nodes.rows_of(np.array(f))]
+            d0, d1 = np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[3] - p[1])
+            if min(d0, d1) < self._values["join_ratio"] * max(d0, d1):
+                k = 0 if d0 < d1 else 1
+                kept = mesh.collapse(fid, k)
+                if kept is not None:
+                    a, c = kept
+                    ra, rc = self.nodes.rows_of(np.array([a, c]))
+                    pos[ra] = (pos[ra] + pos[rc]) / 2
+                    self._drop_node(c)
+                    blocked.update(f)
+                    changed = True
+        changed |= self._remove_doublets(held)
+        changed |= self._regularise(pos, target, held)
+        # splits: the most stretched nodes first, not two neighbours in one check
+        ids = np.array(mesh.nodes(), dtype=np.int64)
+        rows = self.nodes.rows_of(ids)
+        edges = mesh.edges()
+        er = self.nodes.rows_of(edges)
+        length = np.linalg.norm(pos[er[:, 1]] - pos[er[:, 0]], axis=1)
+        ei = positions_in(ids, edges)
+        total = np.bincount(ei.ravel(), weights=np.repeat(length, 2), minlength=len(ids))
+        count = np.bincount(ei.ravel(), minlength=len(ids))
+        mean = total / np.maximum(count, 1)
+        candidates = np.flatnonzero(mean > self._values["split_ratio"] * target)
+        blocked = set(self._anchor_nodes.tolist()) | held
+        for k in candidates[np.argsort(-mean[candidates], kind="stable")].tolist():
+            v = int(ids[k])
+            if v in blocked or mesh.valence(v) < 4:
+                continue
+            _, nbrs = mesh.fan(v)
+            blocked.add(v)
+            blocked.update(nbrs)
+            self._split(v, rows[k], nbrs, pos)
+            changed = True
+        return changed
+
+    def _straighten_steps(self, held: set[int]) -> bool:
+        """Where an anchored chain x-b-c-y steps from one row of quads to the next (it
+        turns at b one way and at c the other), turn the step edge b-c into x-y: the chain
+        runs straight from x to y, and instead of two quads folded flat along the line the
+        step leaves two pairs of valence 3 and 5 beside it."""
+        mesh = self.mesh
+        world = self.model.world
+        pos = world.bodies.col("pos")
+        h_len = self._values["edge_length"]
+        changed = False
+        anchored = self._anchor_nodes
+        owner: dict[int, int] = {}
+        for v, k in zip(anchored.tolist(), self._anchor_planes.tolist(), strict=True):
+            owner[v] = -1 if owner.get(v, k) != k else k  # -1: on two planes' chains
+        touched: set[int] = set(held)
+        for k in np.unique(self._anchor_planes).tolist():
+            chain = anchored[self._anchor_planes == k].tolist()
+            if self.planes()[k][3] is None and len(chain) > 3:
+                chain = chain + chain[:3]  # the floor line is closed
+            for i in range(len(chain) - 3):
+                x, b, c, y = chain[i:i + 4]
+                if owner.get(b) != k or owner.get(c) != k or touched & {x, b, c, y}:
+                    continue
+                if not (mesh.has_edge(x, b) and mesh.has_edge(b, c) and mesh.has_edge(c, y)):
+                    continue
+                if not (mesh.is_corner(x, b, c) and mesh.is_corner(b, c, y)):
+                    continue
+                # a step the line has flattened: x and y about an edge apart (a chain
+                # that only zigzags topologically would lose an edge's length)
+                rx, ry = self.nodes.rows_of(np.array([x, y]))
+                if np.linalg.norm(pos[rx] - pos[ry]) > self._values["step_reach"] * h_len:
+                    continue
+                h = mesh.hexagon(b, c)
+                if h is None:
+                    continue
+                for turn in (0, 1):
+                    if {h[1 + turn], h[4 + turn]} == {x, y} and \
+                            mesh.rotate(b, c, turn) is not None:
+                        touched.update(h)
+                        changed = True
+                        break
+        return changed
+
+    def _split(self, v: int, row: int, nbrs: list[int], pos: np.ndarray) -> None:
+        """Split node v across its most stretched direction."""
+        world = self.model.world
+        mesh = self.mesh
+        p = pos[row]
+        nb = pos[self.nodes.rows_of(np.array(nbrs))] - p
+        normal = (p - self.scene().centre) / np.linalg.norm(p - self.scene().centre)
+        nb -= np.outer(nb @ normal, normal)
+        stretch = sum(np.outer(u, u) * np.linalg.norm(u) for u in nb)
+        _, vecs = np.linalg.eigh(stretch)
+        pull = vecs[:, -1]
+        k = len(nbrs)
+        best, best_score = 0, np.inf
+        for i in range(k):
+            line = nb[(i + k // 2) % k] - nb[i]
+            across = abs(line @ pull) / max(np.linalg.norm(line), 1e-12)
+            # the two neighbours on the cut gain a face: good for valence 3, bad otherwise
+            gain = sum(-1 if mesh.valence(n) == 3 else 1 for n in (nbrs[i], nbrs[(i + k // 2) % k]))
+            score = across + self._values["regularity_weight"] * gain
+            if score < best_score - 1e-12:
+                best, best_score = i, score
+        i = best
+        j = (i + k // 2) % k
+        side = np.cross(normal, nb[j] - nb[i])
+        side /= max(np.linalg.norm(side), 1e-12)
+        step = 0.25 * self.working_edge_length() * side
+        new_index = self.nodes.append((p + step)[None],
+                                      velocities=world.bodies.col("vel")[row][None])
+        w = int(self.nodes.keys[new_index[0]])
+        pos = world.bodies.col("pos")
+        pos[self._row(v)] = p - step
+        mesh.split(v, i, w)
+        # the moved faces are on the w side: make sure w sits on their side
+        moved = [f for f in mesh.faces_of(w)]
+        others = {x for fid in moved for x in mesh.faces[fid]} - {v, w}
+        towards = pos[self.nodes.rows_of(np.array(sorted(others)))].mean(axis=0) - p
+        if towards @ side < 0:
+            rv, rw = self._row(v), self._row(w)
+            pos[[rv, rw]] = pos[[rw, rv]]
+
+    def _untouched_faces(self, blocked: set[int]) -> Any:
+        """Faces in id order that still exist and share no node with an edit made in this
+        pass (``blocked`` grows as the caller edits)."""
+        mesh = self.mesh
+        for fid in sorted(mesh.faces):
+            f = mesh.faces.get(fid)
+            if f is not None and not blocked & set(f):
+                yield fid, f
+
+    def _regularise(self, pos: np.ndarray, target: float, held: set[int]) -> bool:
+        """Collapse small quads whose collapse leaves fewer nodes without four faces
+        (two opposite valence-3 nodes between two of valence five or more)."""
+        mesh = self.mesh
+        changed = False
+        blocked: set[int] = set(held)
+
+        def irregular(n: int) -> int:
+            return abs(4 - n)
+
+        for fid, f in self._untouched_faces(blocked):
+            val = [mesh.valence(x) for x in f]
+            for k in (0, 1):
+                va, vb, vc, vd = (val[(k + m) % 4] for m in range(4))
+                delta = (irregular(va + vc - 2) - irregular(va) - irregular(vc)
+                         + irregular(vb - 1) - irregular(vb) + irregular(vd - 1) - irregular(vd))
+                if delta > -3:
+                    continue
+                p = pos[self.nodes.rows_of(np.array(f))]
+                if np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1).mean() > target:
+                    continue
+                kept = mesh.collapse(fid, k)
+                if kept is not None:
+                    ra, rc = self.nodes.rows_of(np.array(kept))
+                    pos[ra] = (pos[ra] + pos[rc]) / 2
+                    self._drop_node(kept[1])
+                    blocked.update(f)
+                    changed = True
+                    break
+        changed |= self._rotate_edges(pos, target, blocked)
+        if self._values["move_dipoles"] and self.planes_on():
+            changed |= self._move_dipoles(pos, target, blocked)
+        return changed | self._remove_doublets(held)
+
+    def _rotate_edges(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
+        """Turn edges whose turning leaves fewer nodes without four faces (a node of
+        valence five or more next to one of three), if the new edge is not too long."""
+        mesh = self.mesh
+        changed = False
+        # the chains' edges stay
+        allowed = self._turn_allowed(set(self._anchor_nodes.tolist()), 1.6 * target, pos)
+        for a, b in mesh.edges().tolist():
+            va, vb = mesh.valence(a), mesh.valence(b)
+            if va < 4 or vb < 4 or va + vb < 9 or blocked & {a, b}:
+                continue
+            h = mesh.hexagon(a, b)
+            if h is None or blocked & set(h):
+                continue
+            best = None
+            for turn in (0, 1):
+                r = mesh.rotation_gain(a, b, turn)
+                if r is None or r[0] > -2 or not allowed(a, b, *r[1]):
+                    continue
+                rc, re = self.nodes.rows_of(np.array(r[1]))
+                length = float(np.linalg.norm(pos[rc] - pos[re]))
+                if best is None or (r[0], length) < best[::2]:
+                    best = (r[0], turn, length)
+            if best is not None and mesh.rotate(a, b, best[1]) is not None:
+                blocked.update(h)
+                changed = True
+        return changed
+
+    def _turn_allowed(self, keep: set[int], longest: float, pos: np.ndarray) -> Any:
+        """Which edge turns a-b -> c-e the rules may make: none that removes or makes an
+        edge between two chain nodes (in ``keep``), none whose new edge is longer than
+        ``longest`` (m)."""
+        rows = self._row
+
+        def allowed(a: int, b: int, c: int, e: int) -> bool:
+            if (a in keep and b in keep) or (c in keep and e in keep):
+                return False
+            return float(np.linalg.norm(pos[rows(c)] - pos[rows(e)])) < longest
+
+        return allowed
+
+    def _move_dipoles(self, pos: np.ndarray, target: float, blocked: set[int]) -> bool:
+        """Pairs of edge turns that leave fewer irregular nodes: the first moves a pair of
+        valence 3 and 5 nodes without changing their number, the second then cancels it
+        against another irregular node. The best pair in the mesh goes first; a new edge
+        may be ``dipole_reach`` edge lengths long (across two squares side by side the
+        other diagonals are sqrt(5) edges long)."""
+        mesh = self.mesh
+        allowed = self._turn_allowed(set(self._anchor_nodes.tolist()),
+                                     self._values["dipole_reach"] * target, pos)
+        changed = False
+        for _ in range(8):
+            best = mesh.best_rotation_pair(allowed, blocked)
+            if best is None:
+                break
+            for a, b, turn in best[1:]:
+                blocked.update(mesh.hexagon(a, b))
+                mesh.rotate(a, b, turn)
+            changed = True
+        return changed
+
+    def _row(self, key: int) -> int:
+        """The body-table row of the node with ``key``."""
+        return int(self.nodes.rows_of([key])[0])
+
+    def _drop_node(self, node_id: int) -> None:
+        self.nodes.remove_rows(self.nodes.indices_of([node_id]))
+
+    def _held_nodes(self) -> set[int]:
+        """Keys of the nodes being dragged (held) in the GUI."""
+        keys = self.nodes.keys
+        flags = self.model.world.bodies.col("flags")[self.nodes.rows_of(keys)]
+        return set(keys[(flags & HELD) != 0].tolist())
+
+    def _remove_doublets(self, held: set[int]) -> bool:
+        mesh = self.mesh
+        changed = False
+        again = True
+        while again:
+            again = False
+            for v in mesh.nodes():
+                if v not in held and mesh.valence(v) == 2 and \
+                        mesh.remove_doublet(v) is not None:
+                    self._drop_node(v)
+                    changed = again = True
+        return changed
