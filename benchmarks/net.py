@@ -1,55 +1,149 @@
 """Benchmark: the hanging net at 300 x 300 particles (179,400 springs).
 
 Two corners fixed, gravity, drag 0.1, stiffness 100, damping 0.5, semi-implicit Euler,
-dt 1e-3. Prints steady-state steps per second and million spring updates per second for
-zora and, in the same run, for a plain-numpy implementation of the same step (positions as
-a (3, N) array, np.bincount scatter), and the ratio.
+dt 1e-3, float64. Prints steady-state steps per second for zora and, in the same run,
+for three baselines of the same step, and zora's ratio to each:
 
-    python benchmarks/net.py [--size 300] [--seconds 5]
+* numpy: positions as (N, 3), the per-spring forces summed with ``np.bincount`` (the
+  plain version a good engineer writes first);
+* scipy.sparse: the same with the spring-body incidence matrix (one sparse product for
+  the extensions, one for the sums), the strongest plain-Python baseline;
+* taichi (when installed: ``pip install zora-toolbox[bench]``): a CPU kernel per body that
+  gathers its springs over a CSR adjacency, as taichi's own examples write a mass-spring
+  step; the strongest peer we could install.
+
+Each runs ``--repeats`` times for ``--seconds``, interleaved, and the median counts.
+With ``--busy`` a third process spins on one core the whole time, as a browser beside the
+GUI does: zora chooses its own thread count (``Model.threads`` = 0, the default), and the
+last line shows its speed against the same model held to one thread.
+
+    python benchmarks/net.py [--size 300] [--seconds 3] [--repeats 3] [--busy]
 """
 
-from __future__ import annotations
-
 import argparse
+import multiprocessing
+import statistics
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from zora.apps.examples.hanging_net import grid, hanging_net
 
+K, C, DRAG, DT, G = 100.0, 0.5, 0.1, 1e-3, 9.81
+
 
 class NumpyNet:
-    """The same net stepped with plain numpy: the baseline."""
+    """The net stepped with plain numpy: per-spring forces, np.bincount sums."""
 
-    def __init__(self, n: int, spacing: float = 1.0) -> None:
-        positions, pairs = grid(n, n, spacing)
-        self.x = np.ascontiguousarray(positions.T)  # (3, N)
-        self.v = np.zeros_like(self.x)
+    def __init__(self, n: int) -> None:
+        positions, pairs = grid(n, n, 1.0)
+        self.x, self.v = positions.copy(), np.zeros_like(positions)
         self.i, self.j = pairs[:, 0], pairs[:, 1]
-        self.rest = spacing
-        self.k, self.c, self.drag, self.dt = 100.0, 0.5, 0.1, 1e-3
-        self.free = np.ones(n * n, dtype=bool)
-        self.free[[0, n * n - 1]] = False
+        self.free = np.ones((n * n, 1))
+        self.free[[0, n * n - 1]] = 0.0
         self.n = n * n
 
     def step(self) -> None:
         x, v, i, j = self.x, self.v, self.i, self.j
-        d = x[:, j] - x[:, i]
-        length = np.sqrt((d * d).sum(axis=0))
-        u = d / length
-        vrel = ((v[:, j] - v[:, i]) * u).sum(axis=0)
-        mag = self.k * (length - self.rest) + self.c * vrel
+        d = x[j] - x[i]
+        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        vrel = np.einsum("ij,ij->i", v[j] - v[i], d) / length
+        f_s = ((K * (length - 1.0) + C * vrel) / length)[:, None] * d
         f = np.empty_like(x)
         for axis in range(3):
-            fa = mag * u[axis]
-            f[axis] = np.bincount(i, fa, self.n) - np.bincount(j, fa, self.n)
-        f -= self.drag * v
-        f[2] -= 9.81
-        v += f * self.dt * self.free
-        x += v * self.dt
+            f[:, axis] = (np.bincount(i, f_s[:, axis], self.n)
+                          - np.bincount(j, f_s[:, axis], self.n))
+        f -= DRAG * v
+        f[:, 2] -= G
+        v += f * DT * self.free
+        x += v * DT
 
 
-def measure(step, seconds: float, warmup: int = 20) -> float:
+class SparseNet(NumpyNet):
+    """The same step with the incidence matrix B (B x = x_j - x_i; forces -B^T f_s)."""
+
+    def __init__(self, n: int) -> None:
+        super().__init__(n)
+        m = len(self.i)
+        rows = np.repeat(np.arange(m), 2)
+        cols = np.stack([self.i, self.j], axis=1).ravel()
+        vals = np.tile([-1.0, 1.0], m)
+        self.B = sp.csr_matrix((vals, (rows, cols)), shape=(m, self.n))
+        self.BT = self.B.T.tocsr()
+
+    def step(self) -> None:
+        x, v = self.x, self.v
+        d = self.B @ x
+        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        vrel = np.einsum("ij,ij->i", self.B @ v, d) / length
+        f = -(self.BT @ (((K * (length - 1.0) + C * vrel) / length)[:, None] * d))
+        f -= DRAG * v
+        f[:, 2] -= G
+        v += f * DT * self.free
+        x += v * DT
+
+
+def taichi_net(n: int) -> Callable[[], None] | None:
+    """A taichi CPU step (gather per body over a CSR), or None if taichi is missing."""
+    try:
+        import taichi as ti
+    except ImportError:
+        return None
+    ti.init(arch=ti.cpu, default_fp=ti.f64, log_level=ti.WARN)
+    positions, pairs = grid(n, n, 1.0)
+    count = n * n
+    src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    order = np.argsort(src, kind="stable")
+    indptr = np.zeros(count + 1, dtype=np.int32)
+    np.cumsum(np.bincount(src, minlength=count), out=indptr[1:])
+    x = ti.Vector.field(3, ti.f64, count)
+    v = ti.Vector.field(3, ti.f64, count)
+    x2 = ti.Vector.field(3, ti.f64, count)
+    v2 = ti.Vector.field(3, ti.f64, count)
+    ptr = ti.field(ti.i32, count + 1)
+    nbr = ti.field(ti.i32, len(dst))
+    free = ti.field(ti.f64, count)
+    x.from_numpy(positions)
+    v.from_numpy(np.zeros_like(positions))
+    ptr.from_numpy(indptr)
+    nbr.from_numpy(dst[order].astype(np.int32))
+    f_np = np.ones(count)
+    f_np[[0, count - 1]] = 0.0
+    free.from_numpy(f_np)
+
+    @ti.kernel
+    def step(x: ti.template(), v: ti.template(), xo: ti.template(), vo: ti.template()):
+        for i in range(count):
+            f = ti.Vector([0.0, 0.0, -G]) - DRAG * v[i]
+            for e in range(ptr[i], ptr[i + 1]):
+                j = nbr[e]
+                d = x[j] - x[i]
+                length = d.norm()
+                vrel = (v[j] - v[i]).dot(d) / length
+                f += (K * (length - 1.0) + C * vrel) / length * d
+            nv = v[i] + f * DT * free[i]
+            vo[i] = nv
+            xo[i] = x[i] + nv * DT
+
+    state = [x, v, x2, v2]
+
+    def run() -> None:
+        a, b, c, d = state
+        step(a, b, c, d)
+        state[:] = [c, d, a, b]
+
+    def synced() -> None:
+        run()
+        ti.sync()
+
+    return synced
+
+
+def measure(step: Callable[[], None], seconds: float, warmup: int = 20) -> float:
     for _ in range(warmup):
         step()
     count = 0
@@ -60,22 +154,62 @@ def measure(step, seconds: float, warmup: int = 20) -> float:
     return count / (time.perf_counter() - start)
 
 
+def spin(stop: Any) -> None:  # pragma: no cover
+    """Keep one core busy until ``stop`` is set."""
+    x = 0
+    while not stop.is_set():
+        for _ in range(100_000):
+            x += 1
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=300)
-    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--seconds", type=float, default=3.0)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--busy", action="store_true",
+                        help="keep one core busy with another process meanwhile")
     args = parser.parse_args()
     n = args.size
     springs = 2 * n * (n - 1)
-    model = hanging_net(rows=n, cols=n, spacing=1.0, stiffness=100.0, damping=0.5, drag=0.1,
-                        corners=2, dt=1e-3)
-    zora_sps = measure(model.step, args.seconds)
-    base = NumpyNet(n)
-    base_sps = measure(base.step, args.seconds)
-    print(f"hanging net {n}x{n}: {n * n} particles, {springs} springs")
-    print(f"zora : {zora_sps:8.1f} steps/s  {zora_sps * springs / 1e6:8.1f} M spring updates/s")
-    print(f"numpy: {base_sps:8.1f} steps/s  {base_sps * springs / 1e6:8.1f} M spring updates/s")
-    print(f"ratio: {zora_sps / base_sps:.2f}x the numpy baseline")
+    model = hanging_net(rows=n, cols=n, spacing=1.0, stiffness=K, damping=C, drag=DRAG,
+                        corners=2, dt=DT)
+    single = hanging_net(rows=n, cols=n, spacing=1.0, stiffness=K, damping=C, drag=DRAG,
+                         corners=2, dt=DT)
+    single.threads = 1
+    runs: dict[str, Callable[[], None]] = {"zora": model.step, "zora 1 thread": single.step,
+                                           "numpy": NumpyNet(n).step,
+                                           "scipy.sparse": SparseNet(n).step}
+    taichi = taichi_net(n)
+    if taichi is not None:
+        runs["taichi"] = taichi
+    stop = multiprocessing.Event()
+    busy = multiprocessing.Process(target=spin, args=(stop,), daemon=True)
+    if args.busy:
+        busy.start()
+    try:
+        speeds: dict[str, list[float]] = {name: [] for name in runs}
+        for _ in range(args.repeats):
+            for name, step in runs.items():
+                speeds[name].append(measure(step, args.seconds))
+    finally:
+        stop.set()
+        if args.busy:
+            busy.join()
+    median = {name: statistics.median(s) for name, s in speeds.items()}
+    print(f"hanging net {n}x{n}: {n * n} particles, {springs} springs"
+          + (", one core busy" if args.busy else ""))
+    for name, sps in median.items():
+        spread = f"{min(speeds[name]):.0f}-{max(speeds[name]):.0f}"
+        print(f"{name:>13}: {sps:8.1f} steps/s ({spread})  "
+              f"{sps * springs / 1e6:7.1f} M spring updates/s")
+    for name in median:
+        if name not in ("zora", "zora 1 thread"):
+            print(f"ratio: zora / {name} = {median['zora'] / median[name]:.2f}x")
+    print(f"zora kept {median['zora'] / median['zora 1 thread']:.2f}x of its single-thread "
+          f"speed" + (" with one core busy" if args.busy else ""))
+    if taichi is None:
+        print("taichi is not installed (pip install zora-toolbox[bench]): no peer measured")
 
 
 if __name__ == "__main__":

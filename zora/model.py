@@ -60,6 +60,10 @@ class Model(Group, type_name="zora.Model"):
     seed = Property("int", 0, min=0, doc="seed of the model's random generator")
     time = Property("float", 0.0, unit="s", min=0.0, readonly=True, doc="simulated time")
     step_count = Property("int", 0, min=0, readonly=True, doc="steps taken")
+    threads = Property("int", 0, min=0, max=1024, saved=False,
+                       doc="kernel threads: 0 chooses 1 or all by timing the steps (a busy "
+                           "core never collapses a run), n fixes n; results are the same "
+                           "bits either way")
     tolerance = Property("float", 1e-6, unit="J", min=0.0,
                          doc="kinetic energy per free body below which the model is at rest")
 
@@ -98,6 +102,11 @@ class Model(Group, type_name="zora.Model"):
     @next_uid.setter
     def next_uid(self, value: int) -> None:
         self._next_uid = max(int(value), self._next_uid)
+
+    def _prop_set(self, prop: Property, value: Any) -> None:
+        super()._prop_set(prop, value)
+        if prop.name == "threads" and "_threads" in self.__dict__:
+            self._threads = ThreadTuner(fixed=value or None)
 
     def _release(self, node: Component) -> None:
         """Called for each component leaving the tree, before its ``_detach``."""

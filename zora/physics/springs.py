@@ -8,7 +8,11 @@ Design note. Springs between particles (the vast majority, "plain" springs) take
 parallel passes: ``spring_forces`` computes each spring once into a per-spring force
 array; a *gather* over a CSR adjacency then sums, for each body row, the springs that
 touch it (+ for the a end, - for the b end), so threads never write the same row and no
-atomics are needed. The default integrator fuses the gather with integration. Springs
+atomics are needed. The default integrator fuses the gather with integration
+(``Spring.fused_terms``). Computing each spring from both ends inside the gather instead
+(no per-spring array, as taichi's examples do) was measured no faster on the 300 x 300
+net here (0.84-1.03x taichi against 1.03-1.08x): the net fits the cache and the
+arithmetic doubles; it also needs FMA contraction off to give the same bits. Springs
 with an anchor on a rigid body go through a serial scatter kernel that also accumulates
 torque.
 """

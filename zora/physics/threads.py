@@ -23,14 +23,16 @@ PROBE_AT_MOST_S = 60.0
 
 class ThreadTuner:
     """Picks 1 or ``most`` threads (default: all numba was started with) for the calling
-    thread's kernels, by timing. A probe of the other setting that loses waits twice as
-    long before the next (up to a minute), so a steady machine pays little for probing.
+    thread's kernels, by timing; or always ``fixed`` threads if given. A probe of the
+    other setting that loses waits twice as long before the next (up to a minute), so a
+    steady machine pays little for probing.
 
     Call ``before()`` ahead of each step and ``after()`` behind it.
     """
 
-    def __init__(self, most: int | None = None) -> None:
-        self.choices = sorted({1, most or numba.config.NUMBA_NUM_THREADS})
+    def __init__(self, most: int | None = None, fixed: int | None = None) -> None:
+        limit = numba.config.NUMBA_NUM_THREADS
+        self.choices = [min(fixed, limit)] if fixed else sorted({1, min(most or limit, limit)})
         self.best = self.choices[-1]
         self.current = self.best
         self.rate: dict[int, float] = {}
@@ -41,8 +43,7 @@ class ThreadTuner:
 
     def before(self) -> None:
         """Set this thread's kernel threads for the next step."""
-        if len(self.choices) > 1:
-            numba.set_num_threads(self.current)
+        numba.set_num_threads(self.current)
         if self._window_steps == 0:
             self._window_start = time.perf_counter()
 
