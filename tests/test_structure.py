@@ -208,3 +208,14 @@ def test_a_group_relation_keeps_its_rows_when_members_come_and_go():
     m.world.validate()
     assert np.allclose(spring.array_data()["pair_rest_length"], [1.0, 1.0, 3.0])
     assert len(spring) == 3 and m.world.tables[zora.Spring].slots == 4
+
+
+def test_any_thread_count_gives_the_same_bits():
+    """Model.threads changes speed only: one thread and all threads step alike."""
+    runs = []
+    for threads in (1, 0, 2):
+        m = hanging_net(rows=12, cols=12)
+        m.threads = threads
+        m.run(steps=300)
+        runs.append(m.world.bodies.col("pos").copy())
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
