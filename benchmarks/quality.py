@@ -109,9 +109,9 @@ def main() -> None:
                     and r["floor"] >= 1.0 and r["opening"] >= 1.0 for r in rows)
         print(f"{'targets met':>22}: {meets} of {len(scenes)} scenes")
     print("Twister (targets: >= 99 % carried, no violations, <= 1.2 x the covering bound)")
-    for name, spec in (("built-in plan", "twister"),
-                       ("courtyard", str(ROOT / "examples" / "habitats" / "courtyard.json"))):
-        _, model = build_model(spec)
+    for name, habitat in (("built-in plan", ""),
+                          ("courtyard", str(ROOT / "examples" / "habitats" / "courtyard.json"))):
+        _, model = build_model("twister", {"habitat": habitat} if habitat else None)
         start = time.perf_counter()
         result = model.run(until_stable=True, max_steps=20_000)
         m = model.metrics()

@@ -372,9 +372,9 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         keys = np.asarray(keys, dtype=np.int64)
         if self._pending_arrays is not None:
             raise ValueError(f"{self.label} is not in a model yet")
-        index = np.searchsorted(self._keys, keys)
-        if keys.size and (index.max() >= len(self._keys)
-                          or not np.array_equal(self._keys[index], keys)):
+        have = self._keys
+        index = have.searchsorted(keys)
+        if keys.size and (index.max() >= len(have) or (have[index] != keys).any()):
             raise KeyError(f"{self.label}: no member with one of the keys")
         return index
 

@@ -122,11 +122,17 @@ class Table:
     def _slot_rows(self, ids: np.ndarray) -> np.ndarray:
         """The row of each id, -1 where the id is not (or no longer) alive."""
         slots = ids & SLOT_MASK
-        out = np.full(ids.shape, -1, dtype=np.int64)
-        ok = (ids >= 0) & (slots < self._slots)
-        ok[ok] = self._gen[slots[ok]] == (ids[ok] >> SLOT_BITS)
-        out[ok] = self._row_of[slots[ok]]
-        return out
+        if ids.size and (ids.min() < 0 or slots.max() >= self._slots):  # rare: foreign ids
+            out = np.full(ids.shape, -1, dtype=np.int64)
+            ok = (ids >= 0) & (slots < self._slots)
+            ok[ok] = self._gen[slots[ok]] == (ids[ok] >> SLOT_BITS)
+            out[ok] = self._row_of[slots[ok]]
+            return out
+        rows = self._row_of[slots]  # a new array: fancy indexing copies
+        stale = self._gen[slots] != (ids >> SLOT_BITS)
+        if stale.any():
+            rows[stale] = -1
+        return rows
 
     def rows(self, ids: np.ndarray | int) -> np.ndarray:
         """Rows of live ids; ``KeyError`` if any id is not (or no longer) in the table."""

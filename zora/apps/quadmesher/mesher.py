@@ -120,7 +120,11 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
 
     @property
     def nodes(self) -> zora.ParticleGroup:
-        return self.find("nodes")
+        """The mesh's nodes (the member called "nodes", remembered while it is one)."""
+        nodes = self.__dict__.get("_nodes")
+        if nodes is None or nodes.parent is not self:
+            nodes = self._nodes = self.find("nodes")
+        return nodes
 
     @property
     def mesh(self) -> QuadMesh:

@@ -32,6 +32,8 @@ class QuadMesh:
         self.faces: dict[int, tuple[int, int, int, int]] = {}
         self._next = 0
         self._around: dict[int, set[int]] = defaultdict(set)
+        self._version = 0  # grows with every face added or removed
+        self._edges: tuple[int, np.ndarray] | None = None
         for f in faces:
             self._add(tuple(int(v) for v in f))
 
@@ -42,6 +44,7 @@ class QuadMesh:
             raise ValueError(f"not a quad of four distinct nodes: {face}")
         fid = self._next
         self._next += 1
+        self._version += 1
         self.faces[fid] = face  # type: ignore[assignment]
         for v in face:
             self._around[v].add(fid)
@@ -49,6 +52,7 @@ class QuadMesh:
 
     def _remove(self, fid: int) -> tuple[int, int, int, int]:
         face = self.faces.pop(fid)
+        self._version += 1
         for v in face:
             self._around[v].discard(fid)
             if not self._around[v]:
@@ -66,13 +70,17 @@ class QuadMesh:
         return len(self._around.get(v, ()))
 
     def edges(self) -> np.ndarray:
-        """(E, 2) unique edges (smaller id first), sorted."""
-        pairs = set()
-        for f in self.faces.values():
-            for k in range(4):
-                a, b = f[k], f[(k + 1) % 4]
-                pairs.add((min(a, b), max(a, b)))
-        return np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2)
+        """(E, 2) unique edges (smaller id first), sorted (cached until the next edit; a
+        copy, the caller may keep it)."""
+        if self._edges is None or self._edges[0] != self._version:
+            pairs = set()
+            for f in self.faces.values():
+                for k in range(4):
+                    a, b = f[k], f[(k + 1) % 4]
+                    pairs.add((min(a, b), max(a, b)))
+            self._edges = (self._version,
+                           np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2))
+        return self._edges[1].copy()
 
     def face_array(self) -> np.ndarray:
         """(F, 4) faces in face-id order."""
@@ -246,34 +254,45 @@ class QuadMesh:
         irregular node. Only turns of edges a-b into c-e with ``allowed(a, b, c, e)`` and
         no node in ``blocked``; None if no pair lowers it. Returns (change, (a, b, turn),
         (a, b, turn)), the second as it applies after the first."""
-        irregular = {v for v, f in self._around.items() if len(f) != 4}
+        around = self._around
+        irregular = {v for v, f in around.items() if len(f) != 4}
         # a turn changes irregular nodes only if a or b is one or next to one
-        close = irregular | {n for v in irregular for n in self.fan(v)[1]}
+        close = irregular | {n for v in irregular for n in self._neighbours(v)}
         best = None
         for a, b in self.edges().tolist():
-            if blocked & {a, b} or not (a in close or b in close):
+            if not (a in close or b in close) or a in blocked or b in blocked:
+                continue
+            va, vb = len(around[a]), len(around[b])
+            if va < 4 or vb < 4:
+                continue
+            h = self.hexagon(a, b)
+            if h is None or len(set(h)) != 6:
                 continue
             for turn in (0, 1):
-                first = self.rotation_gain(a, b, turn)
-                if first is None or first[0] > 0:
+                c, e = h[1 + turn], h[4 + turn]
+                # rotation_gain(a, b, turn), its cheap parts first
+                vc, ve = len(around[c]), len(around[e])
+                gain = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
+                        + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
+                if gain > 0 or ((a in irregular) + (b in irregular) + (c in irregular)
+                                + (e in irregular)) < 2 or c in blocked or e in blocked:
                     continue
-                moved = {a, b, *first[1]}
-                if len(moved & irregular) < 2 or blocked & moved or \
-                        not allowed(a, b, *first[1]):
+                if self.has_edge(c, e) or not allowed(a, b, c, e):
                     continue
                 record = self.try_rotate(a, b, turn)
-                near = {(min(x, y), max(x, y)) for v in self.hexagon(*first[1])
-                        for x, y in ((v, n) for n in self.fan(v)[1])}
+                near = {(min(x, y), max(x, y)) for v in self.hexagon(c, e)
+                        for x, y in ((v, n) for n in self._neighbours(v))}
+                bar = best[0] if best is not None else 0  # to beat
                 for x, y in sorted(near):
-                    if blocked & {x, y}:
+                    if x in blocked or y in blocked:
                         continue
                     for t2 in (0, 1):
                         second = self.rotation_gain(x, y, t2)
-                        bar = best[0] if best is not None else 0  # to beat
-                        if second is None or first[0] + second[0] >= bar or \
+                        if second is None or gain + second[0] >= bar or \
                                 not allowed(x, y, *second[1]):
                             continue
-                        best = (first[0] + second[0], (a, b, turn), (x, y, t2))
+                        best = (gain + second[0], (a, b, turn), (x, y, t2))
+                        bar = best[0]
                 self.undo(record)
         return best
 
