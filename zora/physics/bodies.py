@@ -116,12 +116,7 @@ class Body(Component):
                 b.col("vel")[row] = 0.0
                 b.col("angmom")[row] = 0.0
         elif field == "mass":
-            b.col("mass")[row] = value
-            b.col("inv_mass")[row] = 1.0 / value
-            if self._rotates:
-                inertia = self.unit_inertia() * value
-                b.col("inertia")[row] = inertia
-                b.col("inv_inertia")[row] = 1.0 / inertia
+            self._world.set_mass(row, value, self.unit_inertia() if self._rotates else None)
         elif field == "angmom":
             b.col("angmom")[row] = momentum_from_omega(b.col("q")[row], b.col("inertia")[row],
                                                        np.asarray(value, dtype=np.float64))
@@ -285,8 +280,7 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         b = world.bodies
         b.col("pos")[rows] = arrays["pos"]
         b.col("vel")[rows] = arrays["vel"]
-        b.col("mass")[rows] = arrays["mass"]
-        b.col("inv_mass")[rows] = 1.0 / arrays["mass"]
+        world.set_mass(rows, arrays["mass"])
         b.col("flags")[rows] = np.where(arrays["fixed"], FIXED, 0).astype(np.uint8)
         self._ids = np.concatenate([self._ids, ids])
         self._keys = np.concatenate([self._keys, np.arange(self._next_key,
@@ -476,9 +470,10 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     @masses.setter
     def masses(self, value: Any) -> None:
         m = _masses(value, len(self))
-        self._set_column("mass", m)
-        if self._pending_arrays is None:
-            self._world.bodies.col("inv_mass")[self._rows()] = 1.0 / m
+        if self._pending_arrays is not None:
+            self._pending_arrays["mass"] = m
+        else:
+            self._world.set_mass(self._rows(), m)
 
     @property
     def fixed_mask(self) -> np.ndarray:

@@ -175,6 +175,18 @@ class World:
         rows = b.rows(ids[b.alive(ids)])
         b.col("flags")[rows] &= ~HELD
 
+    def set_mass(self, rows: Any, mass: Any, unit_inertia: np.ndarray | None = None) -> None:
+        """Set bodies' mass (kg) and, in this one place, what derives from it: the inverse
+        mass and, for rotating bodies (``unit_inertia``: principal moments per kilogram,
+        m^2), the inertia and its inverse."""
+        b = self.bodies
+        b.col("mass")[rows] = mass
+        b.col("inv_mass")[rows] = 1.0 / mass
+        if unit_inertia is not None:
+            inertia = unit_inertia * mass
+            b.col("inertia")[rows] = inertia
+            b.col("inv_inertia")[rows] = 1.0 / inertia
+
     def fields_changed(self) -> None:
         """A linear field's parameters changed: rebuild the field arrays before the next step."""
         self._fields_dirty = True
