@@ -339,3 +339,42 @@ def test_reset_redraws_the_new_model():
                                       session.model.find("net").positions)
     finally:
         viewer.close()
+
+
+def test_restart_keeps_the_edited_values_and_file_values_forgets_them():
+    from zora.apps.quadmesher import quadmesher
+
+    session = Session(quadmesher(), paused=True)
+    mesher = session.model.find("mesher")
+    assert session.edit(mesher, "split_ratio", 1.2) is None
+    assert session.edit(session.model, "dt", 0.005) is None
+    assert session.edit(mesher, "split_ratio", 1.25) is None  # the last value counts
+    session.step(20)
+    assert session.reset(keep_edits=True) == []  # "Restart": regrow with these values
+    mesher = session.model.find("mesher")
+    assert session.model.step_count == 0
+    assert (mesher.split_ratio, session.model.dt) == (1.25, 0.005)
+    session.reset(keep_edits=False)  # "Back to the file's values"
+    assert (session.model.find("mesher").split_ratio, session.model.dt) == (1.15, 0.01)
+    session.reset(keep_edits=True)
+    assert session.model.find("mesher").split_ratio == 1.15  # the edits were forgotten
+    session.close()
+
+
+def test_models_say_which_phase_they_are_in(pavilion_state):
+    from zora.apps.quadmesher import quadmesher
+
+    model = quadmesher()
+    assert model.phases() == {"mesher": "growing"}
+    mesher = model.find("mesher")
+    mesher.set_property("full_size_at", 0.0)
+    model.set_property("time", 1.0)
+    assert model.phases() == {"mesher": "waiting for the planes"}
+    model.set_property("time", mesher.planes_after + 1.0)
+    assert model.phases() == {"mesher": "aligning"}
+    model.set_property("time", mesher.planes_after + mesher.edit_time + 0.5)
+    mesher.set_property("last_edit", model.time)
+    assert model.phases() == {"mesher": "relaxing"}
+    assert load(pavilion_state).phases() == {"mesher": "settled"}
+    _, twister = build_model("twister")
+    assert twister.phases() == {"swarm": "settling"}

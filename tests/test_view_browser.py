@@ -229,11 +229,23 @@ def test_applications_in_the_gui(open_view, name, steps, objects):
                              if o[0] == "triangles" and o[2] == nodes) == 2 * quads,
                  "two triangles per quad")
         assert ("instances", nodes) in scene_objects(page)
+    # the status line names the phase the model reports
+    phase = {"twister": "swarm: settling", "quadmesher": "mesher: growing"}[name]
+    wait_for(lambda: page.get_by_text(phase).count() >= 1, f"the status line to say {phase}")
     session.play()
     wait_for(lambda: session.steps_taken > 50, "the simulation to run")
     wait_frames(viewer)
     shoot(page, f"view-{name}")
     assert (ARTIFACTS / f"view-{name}.png").stat().st_size > 10_000
+    if name == "quadmesher":  # "Restart" regrows with the values edited since
+        assert session.edit(session.model.find("mesher"), "split_ratio", 1.2) is None
+        page.get_by_role("button", name="Restart").click()
+        wait_for(lambda: session.model.step_count == steps and not session.playing,
+                 "the restart from the first state")
+        assert session.model.find("mesher").split_ratio == 1.2
+        page.get_by_role("button", name="Back to the file's values").click()
+        wait_for(lambda: session.model.find("mesher").split_ratio == 1.15,
+                 "the file's values")
 
 
 def test_a_column_is_picked_and_dragged_along_the_ground(open_view):

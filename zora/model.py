@@ -24,7 +24,7 @@ import numpy as np
 from zora.core.component import Component
 from zora.core.errors import SimulationDiverged
 from zora.core.group import Group
-from zora.core.hooks import Advising, Agent, Measured, Settling
+from zora.core.hooks import Advising, Agent, Measured, Phased, Settling
 from zora.core.properties import Property
 from zora.physics.integrators import INTEGRATORS
 from zora.physics.step import advance
@@ -77,6 +77,7 @@ class Model(Group, type_name="zora.Model"):
         self._agents: list[Component] = []
         self._agents_version = -1
         self._step_observers: list[Callable[[Model], None]] = []
+        self._hooked: dict[type, tuple[int, list[Component]]] = {}
         self._threads = ThreadTuner()  # speed only: results are the same bits either way
         super().__init__(name, dt=dt, integrator=integrator, substeps=substeps, seed=seed,
                          **props)
@@ -237,9 +238,19 @@ class Model(Group, type_name="zora.Model"):
         ``notes()`` method (a scene whose openings are too small for its mesh, say)."""
         return [line for node in self._offering(Advising) for line in node.notes()]
 
+    def phases(self) -> dict[str, str]:
+        """The phase each component that reports one is in, by name."""
+        return {node.name: node.phase() for node in self._offering(Phased)}
+
     def _offering(self, hook: type) -> list[Component]:
-        """The components below the model that offer ``hook`` (a protocol of core/hooks)."""
-        return [node for node in self.walk() if node is not self and isinstance(node, hook)]
+        """The components below the model that offer ``hook`` (a protocol of core/hooks),
+        in tree order (found again only after the tree changed)."""
+        cached = self._hooked.get(hook)
+        if cached is None or cached[0] != self._version:
+            cached = (self._version, [node for node in self.walk()
+                                      if node is not self and isinstance(node, hook)])
+            self._hooked[hook] = cached
+        return cached[1]
 
     def metrics(self) -> dict[str, Any]:
         """Figures that describe the model's state (extended by applications)."""

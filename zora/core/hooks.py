@@ -38,6 +38,14 @@ class Advising(Protocol):
 
 
 @runtime_checkable
+class Phased(Protocol):
+    """Says which phase of its process it is in ("growing", "aligning", "settled"...), for
+    the GUI's status line and ``zora run``'s progress."""
+
+    def phase(self) -> str: ...
+
+
+@runtime_checkable
 class Measured(Protocol):
     """Reports figures of its state (``Model.metrics``, sweeps' results, the GUI's plots)."""
 

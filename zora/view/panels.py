@@ -40,7 +40,10 @@ class RunPanel:
             self.play = gui.add_button("Pause" if session.playing else "Play",
                                        icon=None)
             self.step = gui.add_button("Step")
-            self.reset = gui.add_button("Reset")
+            # Restart: from the first state with the values edited since; back to the
+            # file's values: from the first state, every edit forgotten
+            self.reset = gui.add_button("Restart")
+            self.file_values = gui.add_button("Back to the file's values")
             self.spf = gui.add_number("steps per frame", session.steps_per_frame, min=1,
                                       max=10000, step=1)
             self.dt = gui.add_number("dt [s]", float(session.model.dt), min=1e-7, max=10.0,
@@ -48,7 +51,8 @@ class RunPanel:
             self.status = gui.add_markdown("")
         self.play.on_click(lambda _: self._toggle())
         self.step.on_click(lambda _: session.step(1))
-        self.reset.on_click(lambda _: session.reset())
+        self.reset.on_click(lambda _: session.reset(keep_edits=True))
+        self.file_values.on_click(lambda _: session.reset(keep_edits=False))
         self.spf.on_update(self._steps_per_frame)
         self.dt.on_update(self._dt)
         self._last = (time.perf_counter(), session.steps_taken)
@@ -87,6 +91,9 @@ class RunPanel:
             self.dt.value = float(m.dt)
         text = (f"**t** = {m.time:.3f} s · **step** {m.step_count} · "
                 f"{self.rate:.0f} steps/s")
+        phases = m.phases()
+        if phases:
+            text += " · " + ", ".join(f"**{name}**: {phase}" for name, phase in phases.items())
         if s.error:
             text += f"\n\n**Error:** {s.error}"
         if self.status.content != text:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from zora.core.errors import ModelDegenerate, SimulationDiverged
+from zora.core.hooks import Bulk
 from zora.io import loads, to_bytes
 from zora.model import Model
 
@@ -67,6 +68,7 @@ class Session:
         self.lock = threading.RLock()
         self.model = model
         self.initial = to_bytes(model)
+        self.edits: dict[tuple[str, str], Any] = {}  # (path, property) -> value, in order
         self.steps_per_frame = max(1, int(steps_per_frame))
         self.metrics_every = metrics_every
         self.history = History()
@@ -167,16 +169,33 @@ class Session:
         self._emit("step")
         return ok
 
-    def reset(self) -> None:
-        """Pause and go back to the state the session started with."""
+    def reset(self, keep_edits: bool = True) -> list[str]:
+        """Pause and start again from the state the session started with; with
+        ``keep_edits`` (restart with these values) the parameters edited since are set
+        again on the new model, in the order they were made, else they are forgotten
+        (back to the file's values). Returns the edits that no longer apply, as messages."""
         self.pause()
+        refused = []
         with self.lock:
             self.model = loads(self.initial, "<initial state>")
+            if keep_edits:
+                by_path = {c.path: c for c in self.model.walk()}
+                for (path, name), value in self.edits.items():
+                    target = by_path.get(path)
+                    try:
+                        if target is None:
+                            raise ValueError(f"{path} is not in the model at the start")
+                        target.set_property(name, value)
+                    except (ValueError, TypeError) as exc:
+                        refused.append(f"{path}.{name}: {exc}")
+            else:
+                self.edits.clear()
             self._held.clear()
-            self.error = None
+            self.error = "; ".join(refused) if refused else None
             self.history.clear()
             self.record_metrics()
         self._emit("reset")
+        return refused
 
     # -- edits --------------------------------------------------------------------------------
 
@@ -190,6 +209,12 @@ class Session:
                 setattr(component, name, value)
             except (ValueError, TypeError, AttributeError) as exc:
                 return str(exc)
+            # a tree component's edit is kept for a restart (a bulk member's is not: its
+            # index may name another body by then)
+            if component is self.model or (component.model is self.model
+                                           and not isinstance(component.parent, Bulk)):
+                self.edits.pop((component.path, name), None)
+                self.edits[(component.path, name)] = component.get_property(name)
         return None
 
     def hold(self, body_ids: Any, positions: Any) -> None:

@@ -293,6 +293,18 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                              f"so a new length would do nothing; build the model with it "
                              f"(--set edge_length={value:g}) or reset first")
 
+    def phase(self) -> str:
+        """growing, then waiting for the planes, aligning (the grammar edits along them),
+        relaxing (edits over, the physics comes to rest), settled."""
+        v = self._values
+        if v["full_size_at"] < 0:
+            return "growing"
+        if not self.planes_on():
+            return "waiting for the planes"
+        if not self.frozen():
+            return "aligning"
+        return "settled" if self.settled() else "relaxing"
+
     def planes_on(self) -> bool:
         """Whether the mesh is full size and the magnetic planes have switched on."""
         v = self._values

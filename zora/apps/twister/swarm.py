@@ -301,6 +301,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             outward = np.maximum((rel * unit).sum(axis=1), 0.0)
             vel[feet, :2] -= outward[:, None] * unit
 
+    def phase(self) -> str:
+        """settling (columns still split, die or change size) or settled."""
+        return "settled" if self.settled() else "settling"
+
     def settled(self) -> bool:
         """Nobody split or died for ``calm_time`` and hardly anyone still changes size."""
         model = self.model
