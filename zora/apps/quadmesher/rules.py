@@ -66,7 +66,7 @@ class GrammarRules:
             _, nbrs = mesh.fan(v)
             blocked.add(v)
             blocked.update(nbrs)
-            self._split(v, rows[k], nbrs, pos)
+            self._split(v, rows[k], nbrs)
             changed = True
         return changed
 
@@ -113,10 +113,11 @@ class GrammarRules:
                         break
         return changed
 
-    def _split(self, v: int, row: int, nbrs: list[int], pos: np.ndarray) -> None:
+    def _split(self, v: int, row: int, nbrs: list[int]) -> None:
         """Split node v across its most stretched direction."""
         world = self.model.world
         mesh = self.mesh
+        pos = world.bodies.col("pos")  # an earlier split may have grown the table
         p = pos[row]
         nb = pos[self.nodes.rows_of(np.array(nbrs))] - p
         normal = (p - self.scene().centre) / np.linalg.norm(p - self.scene().centre)
