@@ -378,3 +378,29 @@ def test_models_say_which_phase_they_are_in(pavilion_state):
     assert load(pavilion_state).phases() == {"mesher": "settled"}
     _, twister = build_model("twister")
     assert twister.phases() == {"swarm": "settling"}
+
+
+def test_plots_run_in_simulated_seconds_with_a_log_scale_over_decades_and_clear_on_reset():
+    from zora.view.panels import plot_scales
+    from zora.view.viewer import Viewer
+
+    assert plot_scales(False)["x"] == {"time": False}  # seconds, not a 1970 date
+    assert plot_scales(True)["y"]["distr"] == 3
+    session = Session(net(), paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        plots = viewer.plots
+        plots.choice.value = "kinetic_energy_J"
+        for _ in range(3):
+            session.step(40)
+            plots._last = 0.0  # refresh now, not twice a second
+            plots.refresh()
+        assert plots.plot is not None
+        energy = session.history.series("kinetic_energy_J")
+        assert plots._log == bool(energy.min() > 0 and energy.max() > 100 * energy.min())
+        session.reset()
+        plots._last = 0.0
+        plots.refresh()
+        assert plots.plot is None  # the old run's curve is gone
+    finally:
+        viewer.close()

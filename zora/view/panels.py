@@ -286,7 +286,8 @@ class TreePanel:
 
 
 class PlotPanel:
-    """Live plots of the model's metrics: kinetic energy and one chosen metric over time."""
+    """Live plots of the model's metrics: one chosen metric over simulated time (s), on a log
+    scale when its positive values span more than two decades; cleared on reset."""
 
     def __init__(self, gui: Any, session: Session) -> None:
         self.gui = gui
@@ -298,6 +299,7 @@ class PlotPanel:
             self.plot: Any = None
             self.table = gui.add_markdown("")
         self._key = ""
+        self._log = False
         self._last = 0.0
 
     def refresh(self) -> None:
@@ -317,21 +319,33 @@ class PlotPanel:
             if key not in keys:
                 self.choice.value = key = keys[0]
                 y = history.series(key)
-        if len(x) < 2:
+        if len(x) < 2:  # a new run (after a reset): no old curve stays
+            if self.plot is not None:
+                self.plot.remove()
+                self.plot = None
             return
+        finite = y[np.isfinite(y)]
+        log = bool(finite.size and finite.min() > 0 and finite.max() > 100 * finite.min())
         data = (x, np.nan_to_num(y, nan=0.0))
-        if self.plot is None or key != self._key:
+        if self.plot is None or key != self._key or log != self._log:
             if self.plot is not None:
                 self.plot.remove()
             with self.folder:
                 self.plot = self.gui.add_uplot(
-                    data, ({"label": "time (s)"}, {"label": key, "stroke": "#3a7bd5"}),
-                    aspect=1.6, order=1.5)
-            self._key = key
+                    data, ({"label": "simulated time (s)"},
+                           {"label": key, "stroke": "#3a7bd5"}),
+                    scales=plot_scales(log), aspect=1.6, order=1.5)
+            self._key, self._log = key, log
         else:
             self.plot.data = data
         rows = "\n".join(f"| {k} | {_fmt(v)} |" for k, v in latest.items())
         self.table.content = f"| metric | now |\n|---|---|\n{rows}"
+
+
+def plot_scales(log: bool) -> dict[str, dict[str, Any]]:
+    """uPlot scales: x is simulated seconds (not a date, uPlot's default), y linear or
+    logarithmic."""
+    return {"x": {"time": False}, "y": {"distr": 3, "log": 10} if log else {"distr": 1}}
 
 
 class FilePanel:
