@@ -18,6 +18,7 @@ fewest circles of the largest bearing radius that can cover the area; target <= 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import statistics
 import tempfile
@@ -28,10 +29,16 @@ import numpy as np
 
 from zora.apps.catalog import build_model
 from zora.apps.quadmesher import quadmesher
-from zora.apps.quadmesher.scene import _window, from_dict
+from zora.apps.quadmesher.scene import from_dict, window
 from zora.core.errors import ModelDegenerate
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def scene_spec(radius: float, centre: np.ndarray, edge: float, openings: list[tuple]) -> dict:
+    """A scene file's content: windows given as (azimuth, elevation, width, height) deg."""
+    return {"radius": radius, "centre": centre.tolist(), "floor_z": 0.0, "edge_length": edge,
+            "openings": [window(centre, *o, radius) for o in openings]}
 
 
 def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
@@ -43,25 +50,21 @@ def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
         centre = np.array([0.0, 0.0, rng.uniform(0.3, 0.5) * radius])
         edge = rng.uniform(0.35, 0.5)
         wanted = int(rng.integers(3, 7))
+        spec = functools.partial(scene_spec, radius, centre, edge)
+
         openings: list[tuple] = []
         for _ in range(200):
             if len(openings) == wanted:
                 break
             candidate = (rng.uniform(-180, 180), rng.uniform(5, 35), rng.uniform(20, 40),
                          rng.uniform(18, 35))
-            spec = {"radius": radius, "centre": centre.tolist(), "floor_z": 0.0,
-                    "edge_length": edge,
-                    "openings": [_window(centre, *o, radius) for o in [*openings, candidate]]}
             try:
-                from_dict(spec)
+                from_dict(spec([*openings, candidate]))
             except ValueError:
                 continue
             openings.append(candidate)
-        spec = {"radius": radius, "centre": centre.tolist(), "floor_z": 0.0,
-                "edge_length": edge,
-                "openings": [_window(centre, *o, radius) for o in openings]}
         path = folder / f"generated-{seed}-{len(out)}.json"
-        path.write_text(json.dumps(spec))
+        path.write_text(json.dumps(spec(openings)))
         out.append(path)
     return out
 

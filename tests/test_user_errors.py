@@ -44,11 +44,11 @@ def test_a_habitat_polygon_that_crosses_itself_is_refused_with_the_crossing(tmp_
 
 
 def test_a_scene_opening_too_large_for_the_sphere_is_refused(tmp_path, capsys):
-    from zora.apps.quadmesher.scene import _window
+    from zora.apps.quadmesher.scene import window
 
     c = [0.0, 0.0, 1.0]
     scene = {"radius": 2.0, "centre": c, "floor_z": 0.0,
-             "openings": [_window(np.array(c), 0, 40, 170, 30, 2.0)]}
+             "openings": [window(np.array(c), 0, 40, 170, 30, 2.0)]}
     path = tmp_path / "wide.json"
     path.write_text(json.dumps(scene))
     code, _, err = run(capsys, "run", "quadmesher", "--scene", path, "--steps", 1)

@@ -74,10 +74,8 @@ class Model(Group, type_name="zora.Model"):
         self._next_uid = 1
         self._deferring = False
         self._edits: list[tuple[Callable[[Any], None], Any]] = []
-        self._agents: list[Component] = []
-        self._agents_version = -1
         self._step_observers: list[Callable[[Model], None]] = []
-        self._hooked: dict[type, tuple[int, list[Component]]] = {}
+        self._hooked: dict[tuple[type, ...], tuple[int, list[Component]]] = {}
         self._threads = ThreadTuner()  # speed only: results are the same bits either way
         super().__init__(name, dt=dt, integrator=integrator, substeps=substeps, seed=seed,
                          **props)
@@ -124,13 +122,7 @@ class Model(Group, type_name="zora.Model"):
 
     def agents(self) -> list[Component]:
         """Components with an ``update(dt)`` method, in tree order."""
-        if self._agents_version != self._version:
-            self._agents = [
-                node for node in self.walk()
-                if node is not self and isinstance(node, Agent)
-            ]
-            self._agents_version = self._version
-        return self._agents
+        return self._offering(Agent)
 
     def on_step(self, callback: Callable[[Model], None]) -> Callable[[], None]:
         """Call ``callback(model)`` after every step; returns a function that stops it."""
@@ -229,7 +221,7 @@ class Model(Group, type_name="zora.Model"):
                          kinetic_energy=ke, wall_seconds=_time.perf_counter() - start)
 
     def _agents_settled(self) -> bool:
-        return all(node.settled() for node in self.agents() if isinstance(node, Settling))
+        return all(node.settled() for node in self._offering(Agent, Settling))
 
     # -- summaries ----------------------------------------------------------------------------
 
@@ -242,14 +234,15 @@ class Model(Group, type_name="zora.Model"):
         """The phase each component that reports one is in, by name."""
         return {node.name: node.phase() for node in self._offering(Phased)}
 
-    def _offering(self, hook: type) -> list[Component]:
-        """The components below the model that offer ``hook`` (a protocol of core/hooks),
-        in tree order (found again only after the tree changed)."""
-        cached = self._hooked.get(hook)
+    def _offering(self, *hooks: type) -> list[Component]:
+        """The components below the model that offer every one of ``hooks`` (protocols of
+        core/hooks), in tree order (found again only after the tree changed)."""
+        cached = self._hooked.get(hooks)
         if cached is None or cached[0] != self._version:
-            cached = (self._version, [node for node in self.walk()
-                                      if node is not self and isinstance(node, hook)])
-            self._hooked[hook] = cached
+            found = [node for node in self.walk()
+                     if node is not self and all(isinstance(node, h) for h in hooks)]
+            cached = (self._version, found)
+            self._hooked[hooks] = cached
         return cached[1]
 
     def metrics(self) -> dict[str, Any]:

@@ -356,10 +356,13 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
 
     @property
     def keys(self) -> np.ndarray:
-        """(N,) the members' keys, ascending (a copy)."""
+        """(N,) the members' keys, ascending (read-only; it stays as it was when later
+        edits change the group)."""
         if self._pending_arrays is not None:
             return np.arange(len(self), dtype=np.int64)
-        return self._keys.copy()
+        view = self._keys.view()
+        view.flags.writeable = False
+        return view
 
     def indices_of(self, keys: Any) -> np.ndarray:
         """The current index of each member named by key (``KeyError`` if one is gone)."""
@@ -390,12 +393,6 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     def rows_of(self, keys: Any) -> np.ndarray:
         """The body-table rows of the members named by key (for kernels over world arrays)."""
         return self._world.bodies.rows(self._ids[self.indices_of(keys)])
-
-    def keys_of_rows(self, rows: np.ndarray) -> np.ndarray:
-        """The keys of members given by body-table row (every row must be a member's)."""
-        member_rows = self._rows()
-        order = np.argsort(member_rows)
-        return self._keys[order[np.searchsorted(member_rows, rows, sorter=order)]]
 
     def body_ids(self) -> np.ndarray:
         """The ids of the group's particles, in group order."""

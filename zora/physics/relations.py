@@ -194,21 +194,13 @@ class LocalRelation(Relation):
         a_ids, b_ids = self._pairs()
         old = self._row_ids[table.alive(self._row_ids)]
         rows = table.rows(old)
-        old_pairs = np.stack([table.col("a")[rows], table.col("b")[rows]], axis=1)
-        new_pairs = np.stack([a_ids, b_ids], axis=1)
-        _, codes = np.unique(np.concatenate([old_pairs, new_pairs]).reshape(-1, 2), axis=0,
-                             return_inverse=True)
-        codes = codes.ravel()
-        old_codes, new_codes = codes[: len(old)], codes[len(old):]
-        stays = np.isin(old_codes, new_codes)
-        if not stays.all():
-            table.remove(old[~stays])
-        fresh = ~np.isin(new_codes, old_codes)
-        ids = np.zeros(len(new_codes), dtype=np.int64)
-        order = np.argsort(old_codes[stays])
-        kept = ~fresh
-        ids[kept] = old[stays][order[np.searchsorted(old_codes[stays], new_codes[kept],
-                                                     sorter=order)]]
+        have = dict(zip(zip(table.col("a")[rows].tolist(), table.col("b")[rows].tolist(),
+                            strict=True), old.tolist(), strict=True))
+        ids = np.array([have.pop(pair, -1) for pair in
+                        zip(a_ids.tolist(), b_ids.tolist(), strict=True)], dtype=np.int64)
+        if have:  # members that left
+            table.remove(np.fromiter(have.values(), dtype=np.int64))
+        fresh = ids < 0  # members that came
         if fresh.any():
             ids[fresh] = self._add_rows(a_ids[fresh], b_ids[fresh])
         self._row_ids = ids
@@ -263,7 +255,8 @@ class LocalRelation(Relation):
     def batch_forces(cls, world: World, table: Table, plan: Any, state: State,
                      fused: bool = False) -> None:
         """Add the forces (and torques) of every row to ``state``; with ``fused`` leave out
-        the terms ``fused_terms`` gives (the integration kernel sums those)."""
+        the terms ``fused_terms`` gives (the integration kernel sums those). Every
+        table-backed relation class defines it: the base has no force law to apply."""
         raise NotImplementedError(f"{cls.__name__} must implement batch_forces")
 
     @classmethod
@@ -275,8 +268,10 @@ class LocalRelation(Relation):
     @classmethod
     def fused_terms(cls, world: World, table: Table, plan: Any, pos: np.ndarray,
                     vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(indptr, entry, terms) at state (pos, vel), as ``physics/csr.py`` describes."""
-        raise NotImplementedError(f"{cls.__name__} offers no fused terms")
+        """(indptr, entry, terms) at state (pos, vel), as ``physics/csr.py`` describes;
+        called only for a class whose ``fuses`` is true, which must define both."""
+        raise NotImplementedError(f"{cls.__name__}.fuses is true but it defines no "
+                                  f"fused_terms")
 
     @classmethod
     def accumulates(cls, plan: Any, fused: bool) -> bool:

@@ -353,12 +353,14 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         group's own where not given), so a topology edit touches only what it changed.
         """
         pairs_arr = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+        n = max(len(self._values["nodes"]), int(pairs_arr.max(initial=0)) + 1)
+        want = pairs_arr[:, 0] * n + pairs_arr[:, 1]  # one code per ordered pair
+        if len(np.unique(want)) != len(want):
+            raise ValueError(f"{self.label}: a pair is listed twice")
         if self._table is None:
             self.disconnect(np.arange(len(self)))
             self.connect(pairs_arr, stiffness, damping, rest_length)
             return
-        n = max(len(body_ids(self._values["nodes"])), 1)
-        want = pairs_arr[:, 0] * n + pairs_arr[:, 1]
         have = self.pairs
         have_codes = have[:, 0] * n + have[:, 1]
         gone = np.flatnonzero(~np.isin(have_codes, want))
@@ -369,8 +371,6 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         if new.any():
             self.connect(pairs_arr[new], stiffness, damping, rest_length)
             have_codes = np.concatenate([have_codes, want[new]])
-        if len(np.unique(want)) != len(want):
-            raise ValueError(f"{self.label}: a pair is listed twice")
         order = np.argsort(have_codes)
         self._ids = self._ids[order[np.searchsorted(have_codes, want, sorter=order)]]
         self._world.touch()

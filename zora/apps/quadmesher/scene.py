@@ -180,7 +180,7 @@ def read(path: str | os.PathLike[str]) -> Scene:
     return from_dict(read_json(path, SceneError), str(path))
 
 
-def _window(centre: np.ndarray, azimuth: float, elevation: float, width: float,
+def window(centre: np.ndarray, azimuth: float, elevation: float, width: float,
             height: float, radius: float) -> list[list[float]]:
     """Four corners of a window seen from the centre (angles in degrees)."""
     out = []
@@ -197,10 +197,10 @@ def pavilion() -> Scene:
     """The built-in trade-fair pavilion: a 2 m sphere 3 m high (centre 1 m above the
     floor), one large opening and four smaller ones, placed asymmetrically."""
     c = np.array([0.0, 0.0, 1.0])
-    openings = [_window(c, -90, 3, 46, 40, 2.0),       # the large one, 0.4 m above the floor
-                _window(c, 20, 20, 22, 20, 2.0),
-                _window(c, 75, 5, 18, 24, 2.0),
-                _window(c, 150, 30, 24, 18, 2.0),
-                _window(c, 215, 0, 20, 20, 2.0)]
+    openings = [window(c, -90, 3, 46, 40, 2.0),       # the large one, 0.4 m above the floor
+                window(c, 20, 20, 22, 20, 2.0),
+                window(c, 75, 5, 18, 24, 2.0),
+                window(c, 150, 30, 24, 18, 2.0),
+                window(c, 215, 0, 20, 20, 2.0)]
     return from_dict({"radius": 2.0, "centre": c.tolist(), "floor_z": 0.0, "edge_length": 0.4,
                       "openings": openings}, "pavilion")
