@@ -6,11 +6,17 @@ array, the clock and the random generator), not the ids' numbering or the versio
 
 Floating-point results may differ between builds of numpy and numba, so the digests are
 checked with the versions they were recorded with and skipped, saying why, with others.
+They must not depend on the CPU: no result may go through BLAS, whose kernels are chosen
+per CPU and round differently (the QuadMesher's rules did, and its digest changed from one
+machine to the next); a run with another OpenBLAS kernel set gives the same bits.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
+import subprocess
+import sys
 
 import numba
 import numpy as np
@@ -24,7 +30,7 @@ RECORDED_WITH = {"numpy": "2.4.6", "numba": "0.68.1"}
 GOLDEN = {
     # model: (steps, digest of the state after them)
     "hanging-net": (400, "5636da483831f223"),
-    "quadmesher": (700, "5a6212be51bfaf7c"),
+    "quadmesher": (700, "a29279ce45aad2dc"),
     "twister": (400, "4b2a940373b0fdc0"),
 }
 
@@ -45,3 +51,19 @@ def test_shipped_models_give_the_recorded_bits(name):
     _, model = build_model(name)
     model.run(steps)
     assert state_digest(model) == digest
+
+
+def test_the_bits_do_not_depend_on_the_blas_kernels():
+    """The QuadMesher's golden run with OpenBLAS's generic x86 kernels (as another CPU
+    would pick others) gives the digest it gives here."""
+    steps, _ = GOLDEN["quadmesher"]
+    _, model = build_model("quadmesher")
+    model.run(steps)
+    here = state_digest(model)
+    script = ("import sys; sys.path.insert(0, sys.argv[1]); from test_golden import "
+              "state_digest; from zora.apps.catalog import build_model; "
+              f"_, m = build_model('quadmesher'); m.run({steps}); print(state_digest(m))")
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Prescott"}
+    other = subprocess.run([sys.executable, "-c", script, os.path.dirname(__file__)],
+                           env=env, capture_output=True, text=True, check=True, timeout=900)
+    assert other.stdout.strip() == here

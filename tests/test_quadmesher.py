@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 import zora
 from zora.apps.quadmesher import quadmesher
+from zora.apps.quadmesher.dipoles import DipoleSearch
 from zora.apps.quadmesher.scene import SceneError, pavilion, read
 from zora.apps.quadmesher.shape import plane_forces, quad_shape_forces
 from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
@@ -288,13 +289,45 @@ def test_a_pair_of_turns_cancels_a_moved_dipole_pair():
     assert mesh.irregularity() == base + 4
     gains = [mesh.rotation_gain(x, y, t) for x, y in mesh.edges().tolist() for t in (0, 1)]
     assert min(g[0] for g in gains if g is not None) > -4
-    best = mesh.best_rotation_pair(lambda *nodes: True, set())
+    best = DipoleSearch(mesh, lambda *nodes: True, set()).best()
     assert best is not None and best[0] == -4
     for x, y, t in best[1:]:
         assert mesh.rotate(x, y, t) is not None
     assert mesh.irregularity() == base
     check_closed_quad_manifold(mesh)
-    assert mesh.best_rotation_pair(lambda *nodes: True, set()) is None
+    assert DipoleSearch(mesh, lambda *nodes: True, set()).best() is None
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_dipole_search_makes_the_pairs_a_full_scan_would(seed):
+    """After each pair made, the search scores again only the edges near it; the pair it
+    gives next is the one a search scoring every edge of the mesh gives."""
+    mesh, points = cube_sphere(8)
+    rng = np.random.default_rng(seed)
+    for _ in range(60):  # scatter irregular nodes: random turns
+        edges = mesh.edges()
+        a, b = edges[rng.integers(len(edges))].tolist()
+        mesh.rotate(a, b, int(rng.integers(2)))
+    check_closed_quad_manifold(mesh)
+    far = {v for v in mesh.nodes() if points[v][2] > 0.9}  # a rule on lengths, as the mesher's
+
+    def allowed(a, b, c, e):
+        return np.linalg.norm(points[c] - points[e]) < 1.2
+
+    blocked = set(list(far)[:5])
+    search = DipoleSearch(mesh, allowed, blocked)
+    made = 0
+    for _ in range(40):
+        best = search.best()
+        assert best == DipoleSearch(mesh, allowed, set(blocked), full=True).best()
+        if best is None:
+            break
+        before = mesh.irregularity()
+        search.make(best)
+        assert mesh.irregularity() == before + best[0] < before
+        made += 1
+    assert made >= 5
+    check_closed_quad_manifold(mesh)
 
 
 def test_the_direction_field_runs_along_the_floor_and_the_openings():

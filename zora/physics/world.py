@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numba import njit, prange
 
+from zora.physics.numerics import dot
 from zora.physics.rotation import omegas
 from zora.physics.table import Table
 
@@ -387,11 +388,11 @@ class World:
         """Total kinetic energy (J): translational plus rotational."""
         b = self.bodies
         v = b.col("vel")
-        ke = 0.5 * float(np.dot(b.col("mass"), np.einsum("ij,ij->i", v, v)))
+        ke = 0.5 * float((b.col("mass") * dot(v, v)).sum())  # no BLAS: the same bits anywhere
         if self.rot_rows.size:
             st = self.state()
             r = self.rot_rows
-            ke += 0.5 * float(np.einsum("ij,ij->", st.omega[r], b.col("angmom")[r]))
+            ke += 0.5 * float(dot(st.omega[r], b.col("angmom")[r]).sum())
         return ke
 
     def free_count(self) -> int:

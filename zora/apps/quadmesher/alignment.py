@@ -15,6 +15,7 @@ import numpy as np
 
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
 from zora.apps.quadmesher.topology import positions_in
+from zora.physics.numerics import dot
 
 
 class Alignment:
@@ -55,7 +56,7 @@ class Alignment:
         nodes_out: list[int] = []
         planes_out: list[int] = []
         for k, (_, point, normal, arc) in enumerate(self.planes()):
-            d = np.abs((pos - point) @ normal)
+            d = np.abs(dot(pos - point, normal))
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
             marks = plane_curve(scene, point, normal, None, count=6) if arc is None else arc
             stops = [int(ids[np.argmin(np.linalg.norm(pos - m, axis=1))]) for m in marks]
@@ -68,7 +69,7 @@ class Alignment:
             w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
             # an edge far from the edge length once on the plane is a bad board: its
             # length then, with both ends moved onto the plane along the sphere
-            on = pos - np.outer((pos - point) @ normal, normal) - scene.centre
+            on = pos - np.outer(dot(pos - point, normal), normal) - scene.centre
             on = scene.centre + on * (scene.radius / np.linalg.norm(on, axis=1))[:, None]
             snapped = np.linalg.norm(on[ei[:, 1]] - on[ei[:, 0]], axis=1) / h
             w += self._values["chain_length_weight"] * h * (snapped - 1.0) ** 2
@@ -150,5 +151,5 @@ class Alignment:
         sides = self._plane_cache()[2][plane]
         if sides is None:
             return np.ones(len(points), dtype=bool)
-        side = (points - self.scene().centre) @ sides
-        return (side[:, 0] > 0) & (side[:, 1] > 0)
+        offsets = points - self.scene().centre
+        return (dot(offsets, sides[:, 0]) > 0) & (dot(offsets, sides[:, 1]) > 0)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
 from zora.apps.quadmesher.frames import kept_faces
+from zora.physics.numerics import dot, norm
 
 
 def measure(mesher: Any) -> dict[str, Any]:
@@ -71,7 +73,7 @@ def alignment(mesher: Any, pos: np.ndarray, edges: np.ndarray,
     out: dict[str, float] = {}
     shares = []
     for name, point, normal, arc in scene.planes():
-        d = (pos - point) @ normal
+        d = dot(pos - point, normal)
         on = (np.abs(d[edges[:, 0]]) < tol) & (np.abs(d[edges[:, 1]]) < tol)
         samples = plane_curve(scene, point, normal, arc)
         if not on.any():
@@ -97,19 +99,22 @@ def plane_curve(scene: Any, point: np.ndarray, normal: np.ndarray,
            arc: np.ndarray | None, count: int = 200) -> np.ndarray:
     """Points along the plane's intersection with the sphere (the arc, for an opening)."""
     c = scene.centre
-    h = (point - c) @ normal
-    r = np.sqrt(max(scene.radius**2 - h * h, 0.0))
+    h = float(dot(point - c, normal))
+    r = math.sqrt(max(scene.radius**2 - h * h, 0.0))
     base = c + h * normal
+    # math's functions, point by point: numpy's array versions differ between CPUs
     if arc is None:
         u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-        u /= np.linalg.norm(u)
+        u /= norm(u)
         v = np.cross(normal, u)
-        t = np.linspace(0, 2 * np.pi, count, endpoint=False)
-        return base + r * (np.outer(np.cos(t), u) + np.outer(np.sin(t), v))
+        t = [2 * math.pi * k / count for k in range(count)]
+        return base + r * (np.outer([math.cos(x) for x in t], u) +
+                           np.outer([math.sin(x) for x in t], v))
     a, b = arc[0] - base, arc[1] - base
-    angle = np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1, 1))
+    angle = math.acos(min(max(float(dot(a, b) / (norm(a) * norm(b))), -1.0), 1.0))
     t = np.linspace(0, 1, count)
     # slerp between the two corners on the circle
-    s = np.sin(angle)
-    weights = (np.sin((1 - t) * angle) / s)[:, None], (np.sin(t * angle) / s)[:, None]
+    s = math.sin(angle)
+    weights = (np.array([math.sin((1 - x) * angle) for x in t]) / s)[:, None], \
+        (np.array([math.sin(x * angle) for x in t]) / s)[:, None]
     return base + weights[0] * a + weights[1] * b

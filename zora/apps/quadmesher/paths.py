@@ -38,20 +38,27 @@ class ChainFinder:
         ends = np.searchsorted(tails, self.head, side="right")
         counts = ends - starts
         src = np.repeat(np.arange(2 * n), counts)
-        offsets = np.concatenate([np.arange(s, t) for s, t in zip(starts, ends, strict=True)]) \
-            if len(src) else np.zeros(0, dtype=np.int64)
+        # the positions starts[k] .. ends[k] - 1 in ``order``, for every directed edge k
+        offsets = np.arange(len(src)) + np.repeat(starts - (np.cumsum(counts) - counts),
+                                                  counts)
         dst = order[offsets]
         keep = self.head[dst] != self.tail[src]
         self.src, self.dst = src[keep], dst[keep]
-        corners = set()
-        for f in mesh.faces.values():
-            for k in range(4):
-                a, b, c = f[k - 1], f[k], f[(k + 1) % 4]
-                corners.add((a, b, c))
-                corners.add((c, b, a))
-        self.turn = np.array([(int(self.tail[s]), int(self.head[s]), int(self.head[d]))
-                              in corners for s, d in zip(self.src, self.dst, strict=True)],
-                             dtype=np.float64)
+        # a turn: u -> v -> w runs along two sides of one face (corner at v), either way
+        faces = mesh.face_array()
+        ids = np.unique(faces)
+        size = len(ids)
+
+        def code(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+            u, v, w = (np.searchsorted(ids, x) for x in (u, v, w))
+            return (u * size + v) * size + w
+
+        corners = np.concatenate([code(faces[:, k - 1], faces[:, k], faces[:, (k + 1) % 4])
+                                  for k in range(4)] +
+                                 [code(faces[:, (k + 1) % 4], faces[:, k], faces[:, k - 1])
+                                  for k in range(4)])
+        self.turn = np.isin(code(self.tail[self.src], self.head[self.src],
+                                 self.head[self.dst]), corners).astype(np.float64)
         self.n_states = 2 * n
 
     def chain(self, costs: np.ndarray, start: int, end: int, turn_cost: float) -> list[int]:

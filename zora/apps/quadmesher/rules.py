@@ -9,11 +9,14 @@ or an anchored chain's edges in one pass. The edits themselves are ``topology.py
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
+from zora.apps.quadmesher.dipoles import DipoleSearch
 from zora.apps.quadmesher.topology import positions_in
+from zora.physics.numerics import dot, norm
 from zora.physics.world import HELD
 
 
@@ -34,7 +37,7 @@ class GrammarRules:
         blocked: set[int] = set(held)
         for fid, f in self._untouched_faces(blocked):
             p = pos[self.nodes.rows_of(np.array(f))]
-            d0, d1 = np.linalg.norm(p[2] - p[0]), np.linalg.norm(p[3] - p[1])
+            d0, d1 = norm(p[2] - p[0]), norm(p[3] - p[1])
             if min(d0, d1) < self._values["join_ratio"] * max(d0, d1):
                 k = 0 if d0 < d1 else 1
                 kept = mesh.collapse(fid, k)
@@ -100,7 +103,7 @@ class GrammarRules:
                 # a step the line has flattened: x and y about an edge apart (a chain
                 # that only zigzags topologically would lose an edge's length)
                 rx, ry = self.nodes.rows_of(np.array([x, y]))
-                if np.linalg.norm(pos[rx] - pos[ry]) > self._values["step_reach"] * h_len:
+                if norm(pos[rx] - pos[ry]) > self._values["step_reach"] * h_len:
                     continue
                 h = mesh.hexagon(b, c)
                 if h is None:
@@ -120,16 +123,14 @@ class GrammarRules:
         pos = world.bodies.col("pos")  # an earlier split may have grown the table
         p = pos[row]
         nb = pos[self.nodes.rows_of(np.array(nbrs))] - p
-        normal = (p - self.scene().centre) / np.linalg.norm(p - self.scene().centre)
-        nb -= np.outer(nb @ normal, normal)
-        stretch = sum(np.outer(u, u) * np.linalg.norm(u) for u in nb)
-        _, vecs = np.linalg.eigh(stretch)
-        pull = vecs[:, -1]
+        normal = (p - self.scene().centre) / norm(p - self.scene().centre)
+        nb -= np.outer(dot(nb, normal), normal)
+        pull = _main_direction(nb, normal)
         k = len(nbrs)
         best, best_score = 0, np.inf
         for i in range(k):
             line = nb[(i + k // 2) % k] - nb[i]
-            across = abs(line @ pull) / max(np.linalg.norm(line), 1e-12)
+            across = abs(dot(line, pull)) / max(norm(line), 1e-12)
             # the two neighbours on the cut gain a face: good for valence 3, bad otherwise
             gain = sum(-1 if mesh.valence(n) == 3 else 1 for n in (nbrs[i], nbrs[(i + k // 2) % k]))
             score = across + self._values["regularity_weight"] * gain
@@ -138,7 +139,7 @@ class GrammarRules:
         i = best
         j = (i + k // 2) % k
         side = np.cross(normal, nb[j] - nb[i])
-        side /= max(np.linalg.norm(side), 1e-12)
+        side /= max(norm(side), 1e-12)
         step = 0.25 * self.working_edge_length() * side
         new_index = self.nodes.append((p + step)[None],
                                       velocities=world.bodies.col("vel")[row][None])
@@ -150,7 +151,7 @@ class GrammarRules:
         moved = [f for f in mesh.faces_of(w)]
         others = {x for fid in moved for x in mesh.faces[fid]} - {v, w}
         towards = pos[self.nodes.rows_of(np.array(sorted(others)))].mean(axis=0) - p
-        if towards @ side < 0:
+        if dot(towards, side) < 0:
             rv, rw = self._row(v), self._row(w)
             pos[[rv, rw]] = pos[[rw, rv]]
 
@@ -217,7 +218,7 @@ class GrammarRules:
                 if r is None or r[0] > -2 or not allowed(a, b, *r[1]):
                     continue
                 rc, re = self.nodes.rows_of(np.array(r[1]))
-                length = float(np.linalg.norm(pos[rc] - pos[re]))
+                length = float(norm(pos[rc] - pos[re]))
                 if best is None or (r[0], length) < best[::2]:
                     best = (r[0], turn, length)
             if best is not None and mesh.rotate(a, b, best[1]) is not None:
@@ -229,12 +230,16 @@ class GrammarRules:
         """Which edge turns a-b -> c-e the rules may make: none that removes or makes an
         edge between two chain nodes (in ``keep``), none whose new edge is longer than
         ``longest`` (m)."""
-        rows = self._row
+        keys = self.nodes.keys
+        # the positions as they are now, per node key (the rules test many turns)
+        at = dict(zip(keys.tolist(), pos[self.nodes.rows_of(keys)].tolist(), strict=True))
 
         def allowed(a: int, b: int, c: int, e: int) -> bool:
             if (a in keep and b in keep) or (c in keep and e in keep):
                 return False
-            return float(np.linalg.norm(pos[rows(c)] - pos[rows(e)])) < longest
+            (x0, y0, z0), (x1, y1, z1) = at[c], at[e]
+            dx, dy, dz = x0 - x1, y0 - y1, z0 - z1
+            return math.sqrt(dx * dx + dy * dy + dz * dz) < longest
 
         return allowed
 
@@ -247,14 +252,13 @@ class GrammarRules:
         mesh = self.mesh
         allowed = self._turn_allowed(set(self._anchor_nodes.tolist()),
                                      self._values["dipole_reach"] * target, pos)
+        search = DipoleSearch(mesh, allowed, blocked)
         changed = False
         for _ in range(8):
-            best = mesh.best_rotation_pair(allowed, blocked)
+            best = search.best()
             if best is None:
                 break
-            for a, b, turn in best[1:]:
-                blocked.update(mesh.hexagon(a, b))
-                mesh.rotate(a, b, turn)
+            search.make(best)
             changed = True
         return changed
 
@@ -283,3 +287,18 @@ class GrammarRules:
                     self._drop_node(v)
                     changed = again = True
         return changed
+
+
+def _main_direction(offsets: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """The unit direction in the tangent plane (unit ``normal``) along which the
+    neighbour ``offsets`` (K, 3) (in that plane) stretch most: the main axis of the sum of
+    |u| u u^T, in closed form (0.5 atan2(2 s_xy, s_xx - s_yy) in a tangent basis)."""
+    helper = np.array([1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 = np.cross(normal, helper)
+    e1 /= norm(e1)
+    e2 = np.cross(normal, e1)
+    x, y = dot(offsets, e1), dot(offsets, e2)
+    w = np.sqrt(x * x + y * y)
+    sxx, syy, sxy = float((w * x * x).sum()), float((w * y * y).sum()), float((w * x * y).sum())
+    angle = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+    return math.cos(angle) * e1 + math.sin(angle) * e2

@@ -26,6 +26,7 @@ import numpy as np
 
 from zora.core.errors import ZoraError
 from zora.io.jsonread import read_json
+from zora.physics.numerics import dot, norm
 
 
 class SceneError(ZoraError, ValueError):
@@ -72,7 +73,7 @@ class Scene:
             for m in range(4):
                 a, b = corners[m], corners[(m + 1) % 4]
                 n = np.cross(a - self.centre, b - self.centre)
-                out.append((f"opening{k}.{m}", self.centre.copy(), n / np.linalg.norm(n),
+                out.append((f"opening{k}.{m}", self.centre.copy(), n / norm(n),
                             np.stack([a, b])))
         return out
 
@@ -111,11 +112,12 @@ def _angles(corners: np.ndarray, centre: np.ndarray) -> tuple[np.ndarray, np.nda
     dirs = corners - centre
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     mid = dirs.mean(axis=0)
-    mid /= np.linalg.norm(mid)
+    mid /= norm(mid)
     u = np.cross(mid, [0.0, 0.0, 1.0] if abs(mid[2]) < 0.9 else [1.0, 0.0, 0.0])
-    u /= np.linalg.norm(u)
+    u /= norm(u)
     v = np.cross(mid, u)
-    return mid, np.arctan2(dirs @ v, dirs @ u)
+    return mid, np.array([math.atan2(y, x) for x, y in zip(dot(dirs, u).tolist(),
+                                                          dot(dirs, v).tolist(), strict=True)])
 
 
 def from_dict(data: Any, path: str = "<scene>") -> Scene:
@@ -152,7 +154,7 @@ def from_dict(data: Any, path: str = "<scene>") -> Scene:
         if (on_sphere[:, 2] <= floor_z).any():
             raise SceneError(f"{path}: openings[{k}]: corners must lie above the floor")
         mid, ang = _angles(on_sphere, centre)
-        spread = max(math.degrees(math.acos(np.clip(((q - centre) / radius) @ mid, -1, 1)))
+        spread = max(math.degrees(math.acos(np.clip(dot((q - centre) / radius, mid), -1, 1)))
                      for q in on_sphere)
         if spread >= MAX_OPENING_DEG:
             raise SceneError(f"{path}: openings[{k}]: reaches {spread:.0f} degrees from its "
@@ -168,9 +170,9 @@ def from_dict(data: Any, path: str = "<scene>") -> Scene:
             b = openings[j]
             ma, _ = _angles(a, centre)
             mb, _ = _angles(b, centre)
-            ra = max(math.acos(np.clip(((p - centre) / radius) @ ma, -1, 1)) for p in a)
-            rb = max(math.acos(np.clip(((p - centre) / radius) @ mb, -1, 1)) for p in b)
-            if math.acos(np.clip(ma @ mb, -1, 1)) < ra + rb:
+            ra = max(math.acos(np.clip(dot((p - centre) / radius, ma), -1, 1)) for p in a)
+            rb = max(math.acos(np.clip(dot((p - centre) / radius, mb), -1, 1)) for p in b)
+            if math.acos(np.clip(dot(ma, mb), -1, 1)) < ra + rb:
                 raise SceneError(f"{path}: openings[{k}]: overlaps openings[{j}]")
     return Scene(radius, centre, floor_z, edge, openings)
 

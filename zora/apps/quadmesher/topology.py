@@ -20,7 +20,7 @@ Each keeps every face a quad and the mesh closed, manifold and oriented; each re
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -62,6 +62,11 @@ class QuadMesh:
     def nodes(self) -> list[int]:
         """Node ids in use, sorted."""
         return sorted(self._around)
+
+    @property
+    def around(self) -> dict[int, set[int]]:
+        """The face ids around each node in use (read only: edit through the grammar)."""
+        return self._around
 
     def faces_of(self, v: int) -> set[int]:
         return set(self._around.get(v, ()))
@@ -159,8 +164,8 @@ class QuadMesh:
             return None
         # no face around c may already hold a's other neighbours in a way that would make
         # a face hold a twice or create a duplicate edge
-        nbrs_a = self._neighbours(a)
-        nbrs_c = self._neighbours(c) - {b, d}
+        nbrs_a = self.neighbours(a)
+        nbrs_c = self.neighbours(c) - {b, d}
         if nbrs_a & nbrs_c:
             return None
         self._remove(fid)
@@ -169,7 +174,8 @@ class QuadMesh:
             self._add(tuple(a if x == c else x for x in face))
         return a, c
 
-    def _neighbours(self, v: int) -> set[int]:
+    def neighbours(self, v: int) -> set[int]:
+        """The nodes joined to v by an edge."""
         out = set()
         for fid in self._around.get(v, ()):
             f = self.faces[fid]
@@ -247,69 +253,21 @@ class QuadMesh:
         """Summed |valence - 4| over the nodes (8 at least on a closed quad mesh)."""
         return sum(abs(len(f) - 4) for f in self._around.values())
 
-    def best_rotation_pair(self, allowed: Callable[[int, int, int, int], bool],
-                           blocked: set[int]) -> tuple | None:
-        """The pair of edge turns that lowers the irregularity most, the first not raising
-        it: a move of a valence 3-5 pair, then a turn that cancels it against another
-        irregular node. Only turns of edges a-b into c-e with ``allowed(a, b, c, e)`` and
-        no node in ``blocked``; None if no pair lowers it. Returns (change, (a, b, turn),
-        (a, b, turn)), the second as it applies after the first."""
-        around = self._around
-        irregular = {v for v, f in around.items() if len(f) != 4}
-        # a turn changes irregular nodes only if a or b is one or next to one
-        close = irregular | {n for v in irregular for n in self._neighbours(v)}
-        best = None
-        for a, b in self.edges().tolist():
-            if not (a in close or b in close) or a in blocked or b in blocked:
-                continue
-            va, vb = len(around[a]), len(around[b])
-            if va < 4 or vb < 4:
-                continue
-            h = self.hexagon(a, b)
-            if h is None or len(set(h)) != 6:
-                continue
-            for turn in (0, 1):
-                c, e = h[1 + turn], h[4 + turn]
-                # rotation_gain(a, b, turn), its cheap parts first
-                vc, ve = len(around[c]), len(around[e])
-                gain = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
-                        + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
-                if gain > 0 or ((a in irregular) + (b in irregular) + (c in irregular)
-                                + (e in irregular)) < 2 or c in blocked or e in blocked:
-                    continue
-                if self.has_edge(c, e) or not allowed(a, b, c, e):
-                    continue
-                record = self.try_rotate(a, b, turn)
-                near = {(min(x, y), max(x, y)) for v in self.hexagon(c, e)
-                        for x, y in ((v, n) for n in self._neighbours(v))}
-                bar = best[0] if best is not None else 0  # to beat
-                for x, y in sorted(near):
-                    if x in blocked or y in blocked:
-                        continue
-                    for t2 in (0, 1):
-                        second = self.rotation_gain(x, y, t2)
-                        if second is None or gain + second[0] >= bar or \
-                                not allowed(x, y, *second[1]):
-                            continue
-                        best = (gain + second[0], (a, b, turn), (x, y, t2))
-                        bar = best[0]
-                self.undo(record)
-        return best
-
     def try_rotate(self, a: int, b: int, turn: int) -> tuple | None:
         """``rotate``, returning what ``undo`` needs to put the mesh back exactly (face ids
         included), or None if the edit was refused."""
         before = self._next
         removed = [(fid, self.faces[fid]) for fid in sorted(self._around.get(a, set()) &
                                                              self._around.get(b, set()))]
+        cached = self._edges[1] if self._edges and self._edges[0] == self._version else None
         edge = self.rotate(a, b, turn)
         if edge is None:
             return None
-        return edge, removed, list(range(before, self._next)), before
+        return edge, removed, list(range(before, self._next)), before, cached
 
     def undo(self, record: tuple) -> None:
         """Reverse the edit ``try_rotate`` made."""
-        _, removed, added, before = record
+        _, removed, added, before, cached = record
         for fid in added:
             self._remove(fid)
         for fid, face in removed:
@@ -317,6 +275,8 @@ class QuadMesh:
             for v in face:
                 self._around[v].add(fid)
         self._next = before
+        if cached is not None:  # the mesh is as it was: so are its edges
+            self._edges = (self._version, cached)
 
     # -- checks -------------------------------------------------------------------------------
 
