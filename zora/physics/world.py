@@ -145,7 +145,10 @@ class World:
         for table in self.tables.values():
             if not table.n:
                 continue
-            dead = np.isin(table.col("a"), ids) | np.isin(table.col("b"), ids)
+            if ids.size == 1:  # the common case (a mesh edit): no sort
+                dead = (table.col("a") == ids[0]) | (table.col("b") == ids[0])
+            else:
+                dead = np.isin(table.col("a"), ids) | np.isin(table.col("b"), ids)
             if not dead.any():
                 continue
             dead_ids = table.ids[: table.n][dead]
@@ -388,11 +391,13 @@ class World:
         """Total kinetic energy (J): translational plus rotational."""
         b = self.bodies
         v = b.col("vel")
-        ke = 0.5 * float((b.col("mass") * dot(v, v)).sum())  # no BLAS: the same bits anywhere
-        if self.rot_rows.size:
-            st = self.state()
-            r = self.rot_rows
-            ke += 0.5 * float(dot(st.omega[r], b.col("angmom")[r]).sum())
+        # no BLAS: the same bits anywhere; a diverging run's energy is inf, not a warning
+        with np.errstate(over="ignore", invalid="ignore"):
+            ke = 0.5 * float((b.col("mass") * dot(v, v)).sum())
+            if self.rot_rows.size:
+                st = self.state()
+                r = self.rot_rows
+                ke += 0.5 * float(dot(st.omega[r], b.col("angmom")[r]).sum())
         return ke
 
     def free_count(self) -> int:

@@ -35,19 +35,25 @@ class GrammarRules:
         # joins: quads deformed beyond the threshold collapse along their short diagonal,
         # on the anchored chains too (the chains are chosen again after every edit)
         blocked: set[int] = set(held)
-        for fid, f in self._untouched_faces(blocked):
-            p = pos[self.nodes.rows_of(np.array(f))]
-            d0, d1 = norm(p[2] - p[0]), norm(p[3] - p[1])
-            if min(d0, d1) < self._values["join_ratio"] * max(d0, d1):
-                k = 0 if d0 < d1 else 1
-                kept = mesh.collapse(fid, k)
-                if kept is not None:
-                    a, c = kept
-                    ra, rc = self.nodes.rows_of(np.array([a, c]))
-                    pos[ra] = (pos[ra] + pos[rc]) / 2
-                    self._drop_node(c)
-                    blocked.update(f)
-                    changed = True
+        # a face the loop reaches is untouched, so its nodes are where they are now: the
+        # test runs over all faces at once
+        fids = sorted(mesh.faces)
+        p = pos[self.nodes.rows_of(mesh.face_array())] if fids else np.zeros((0, 4, 3))
+        d0, d1 = norm(p[:, 2] - p[:, 0]), norm(p[:, 3] - p[:, 1])
+        deformed = np.minimum(d0, d1) < self._values["join_ratio"] * np.maximum(d0, d1)
+        for i in np.flatnonzero(deformed).tolist():
+            fid = fids[i]
+            f = mesh.faces.get(fid)
+            if f is None or blocked & set(f):
+                continue
+            kept = mesh.collapse(fid, 0 if d0[i] < d1[i] else 1)
+            if kept is not None:
+                a, c = kept
+                ra, rc = self.nodes.rows_of(np.array([a, c]))
+                pos[ra] = (pos[ra] + pos[rc]) / 2
+                self._drop_node(c)
+                blocked.update(f)
+                changed = True
         changed |= self._remove_doublets(held)
         changed |= self._regularise(pos, target, held)
         # splits: the most stretched nodes first, not two neighbours in one check

@@ -78,13 +78,10 @@ class QuadMesh:
         """(E, 2) unique edges (smaller id first), sorted (cached until the next edit; a
         copy, the caller may keep it)."""
         if self._edges is None or self._edges[0] != self._version:
-            pairs = set()
-            for f in self.faces.values():
-                for k in range(4):
-                    a, b = f[k], f[(k + 1) % 4]
-                    pairs.add((min(a, b), max(a, b)))
-            self._edges = (self._version,
-                           np.array(sorted(pairs), dtype=np.int64).reshape(-1, 2))
+            f = self.face_array()
+            a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
+            pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+            self._edges = (self._version, np.unique(pairs, axis=0).reshape(-1, 2))
         return self._edges[1].copy()
 
     def face_array(self) -> np.ndarray:
