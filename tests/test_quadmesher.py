@@ -552,18 +552,23 @@ def test_a_mesh_far_too_coarse_for_its_sphere_stops_the_run():
         m.run(steps=50)
 
 
-def test_the_start_is_made_at_the_targets_scale_and_a_fine_mesh_grows():
+@pytest.mark.parametrize(("edge", "checks", "faces"), [(0.12, 7, 150), (0.08, 9, 1500)])
+def test_the_start_is_made_at_the_targets_scale_and_a_fine_mesh_grows(edge, checks, faces):
     """0.12 m collapsed to 2 faces from the 1 m start; the start is now at most
-    start_edges target edges in radius, and the edges' pull is capped."""
-    m = quadmesher(edge_length=0.12)
+    start_edges target edges in radius, and the edges' pull is capped: the face count
+    only rises while the sphere grows, the mesh stays closed and on the sphere."""
+    m = quadmesher(edge_length=edge)
     mesher = m.find("mesher")
-    assert mesher.radius == pytest.approx(2.5 * 0.12)
+    assert mesher.radius == pytest.approx(2.5 * edge)
     counts = []
-    for _ in range(7):  # the old start had collapsed to 2 faces by step 600
+    for _ in range(checks):  # the old start had collapsed to 2 faces by step 600
         m.run(steps=100)
         counts.append(len(mesher.mesh.faces))
-    assert counts == sorted(counts) and counts[-1] > 150, counts
+    assert counts == sorted(counts) and counts[-1] > faces, counts
     assert not mesher.mesh.problems() and mesher.mesh.euler() == 2
+    pos, _ = mesher.mesh_geometry()
+    off = np.linalg.norm(pos - mesher.scene().centre, axis=1) / mesher.radius - 1.0
+    assert np.abs(off).mean() < 0.05, np.abs(off).mean()
 
 
 def test_cli_exit_1_and_nothing_written_for_a_degenerate_mesh(tmp_path, capsys):
