@@ -30,7 +30,7 @@ RECORDED_WITH = {"numpy": "2.4.6", "numba": "0.68.1"}
 GOLDEN = {
     # model: (steps, digest of the state after them)
     "hanging-net": (400, "5636da483831f223"),
-    "quadmesher": (700, "a29279ce45aad2dc"),
+    "quadmesher": (700, "384924c70fc79bbb"),
     "twister": (400, "4b2a940373b0fdc0"),
 }
 

@@ -27,8 +27,10 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                                          doc="pull between the midpoints of a quad's diagonals")
     plane_stiffness = zora.Property("float", 0.0, unit="N/m", min=0.0,
                                     doc="pull of a magnetic plane on nodes near it (0: off)")
-    plane_reach = zora.Property("float", 0.25, unit="m", min=0.0,
-                                doc="distance within which a plane acts")
+    plane_reach_edges = zora.Property("float", 0.625, min=0.0, max=10.0,
+                                      doc="distance within which a plane acts, in edge "
+                                          "lengths (a reach in metres pulled a band of "
+                                          "several rows onto the line on a fine mesh)")
     anchor_stiffness = zora.Property("float", 6000.0, unit="N/m", min=0.0,
                                      doc="pull of a magnetic plane on the nodes of the edge "
                                          "path anchored to it")
@@ -68,4 +70,5 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
             return
         points, normals, arcs, has_arc = mesher.plane_arrays()
         plane_forces(pos, rows, mesher.plane_node_rows(), mesher.scene().centre, points,
-                     normals, arcs, has_arc, k, self._values["plane_reach"], state.force)
+                     normals, arcs, has_arc, k,
+                     self._values["plane_reach_edges"] * mesher.edge_length, state.force)
