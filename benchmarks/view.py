@@ -1,7 +1,7 @@
 """Benchmark: what the GUI costs the simulation, and how often updates reach the browser.
 
-For the hanging net at 100 x 100, the QuadMesher pavilion and a 30 x 30 net that keeps
-swinging, in the same run:
+For the hanging net at 100 x 100, the QuadMesher pavilion at 0.4 m and at 0.1 m (about
+5,000 quads) and a 30 x 30 net that keeps swinging, in the same run:
 
 - baseline: the session's simulation thread with no viewer (headless speed);
 - GUI attached: the same with the viewer sending frames (and, with ``--browser``, a
@@ -12,7 +12,7 @@ printing steps per second, the ratio to the baseline, frames sent per second and
 browser, updates applied per second in the page (how often the drawn bodies' positions
 change in the client's three.js scene, polled every 5 ms).
 
-    python benchmarks/view.py [--seconds 10] [--browser]
+    python benchmarks/view.py [--seconds 10] [--browser] [--small] [--cases pavilion-fine]
 """
 
 from __future__ import annotations
@@ -113,6 +113,18 @@ def measure(spec: str, overrides: dict[str, str], warm: int, seconds: float,
           f"{cost:5.1f} ms each{extra}", flush=True)
 
 
+# name: (model, parameters, steps run first, steps per frame)
+CASES = {
+    "net100": ("hanging-net", {"rows": "100", "cols": "100"}, 200, 10),
+    "pavilion": ("quadmesher", {}, 1500, 5),
+    # the pavilion at 0.1 m edges, full size (about 5,000 quads) and aligning
+    "pavilion-fine": ("quadmesher", {"edge_length": "0.1"}, 4000, 5),
+    # a smaller net that keeps swinging: software WebGL can paint it, so the page's update
+    # rate shows what reaches the browser (the settled pavilion hardly moves)
+    "net30": ("hanging-net", {"rows": "30", "cols": "30", "drag": "0.0"}, 50, 2),
+}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
@@ -120,18 +132,17 @@ def main() -> None:
                         help="connect a headless chromium (software WebGL) as the client")
     parser.add_argument("--small", action="store_true",
                         help="a 400 x 300 viewport, so software WebGL paints faster")
+    parser.add_argument("--cases", default=",".join(CASES),
+                        help="comma-separated, of: " + ", ".join(CASES))
     args = parser.parse_args()
     global VIEW
     if args.small:
         VIEW = (400, 300)
-    measure("hanging-net", {"rows": "100", "cols": "100"}, 200, args.seconds, args.browser,
-            steps_per_frame=10)
-    measure("quadmesher", {}, 1500, args.seconds, args.browser, steps_per_frame=5)
-    # a smaller net that keeps swinging: software WebGL can paint it, so the page's update
-    # rate shows what reaches the browser (the settled pavilion hardly moves)
-    measure("hanging-net", {"rows": "30", "cols": "30", "drag": "0.0"}, 50, args.seconds,
-            args.browser, steps_per_frame=2)
-
+    for name in args.cases.split(","):
+        if name not in CASES:
+            parser.error(f"--cases: unknown case {name!r}; expected some of {', '.join(CASES)}")
+        spec, overrides, warm, per_frame = CASES[name]
+        measure(spec, overrides, warm, args.seconds, args.browser, steps_per_frame=per_frame)
 
 if __name__ == "__main__":
     main()

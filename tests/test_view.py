@@ -91,12 +91,11 @@ def test_viewing_does_not_change_what_the_simulation_computes():
         session.start()
         session.play()
         end = time.monotonic() + 120  # a generous limit for a busy machine
-        while session.steps_taken < 300:
-            assert time.monotonic() < end, "the session did not step"
+        while session.steps_taken < 300 or viewer.frames <= 3:  # frames read mid-run
+            assert time.monotonic() < end, "the session did not step or draw"
             time.sleep(0.01)
         session.pause()
         session.step(50)  # single steps after a paused batch, as the Step button does
-        assert viewer.frames > 3
     finally:
         session.close()
         viewer.close()
@@ -399,8 +398,11 @@ def test_plots_run_in_simulated_seconds_with_a_log_scale_over_decades_and_clear_
         energy = session.history.series("kinetic_energy_J")
         assert plots._log == bool(energy.min() > 0 and energy.max() > 100 * energy.min())
         session.reset()
-        plots._last = 0.0
-        plots.refresh()
-        assert plots.plot is None  # the old run's curve is gone
+        end = time.monotonic() + 60  # the frame thread refreshes too: wait for the result
+        while plots.plot is not None:  # the old run's curve goes
+            assert time.monotonic() < end, "the old run's plot stayed after reset"
+            plots._last = 0.0
+            plots.refresh()
+            time.sleep(0.01)
     finally:
         viewer.close()

@@ -9,6 +9,7 @@ value), and ``refresh()`` brings the widgets up to date with the running model.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -301,8 +302,13 @@ class PlotPanel:
         self._key = ""
         self._log = False
         self._last = 0.0
+        self._refreshing = threading.Lock()  # the frame thread and a caller may both ask
 
     def refresh(self) -> None:
+        with self._refreshing:
+            self._refresh()
+
+    def _refresh(self) -> None:
         now = time.perf_counter()
         if now - self._last < 0.5:
             return

@@ -29,21 +29,28 @@ class Viewer:
         session: the running model.
         host: address to bind (127.0.0.1: this machine only).
         port: TCP port (0: any free port).
-        fps: frames per second sent to the browsers.
+        fps: frames per second sent to the browsers, at most.
+        frame_share: the largest share of the time the frames may take: a frame that took
+            t seconds is followed by a wait of at least t (1 / share - 1), so a big model
+            gets fewer frames instead of a slower run.
         lighting: ``"studio"`` (an environment map and shadows: for a graphics card) or
             ``"plain"`` (directional lights only: fast where the browser renders in
             software, as on a machine without a GPU).
     """
 
     def __init__(self, session: Session, *, host: str = "127.0.0.1", port: int = 8080,
-                 fps: float = 30.0, lighting: str = "studio") -> None:
+                 fps: float = 30.0, frame_share: float = 0.25,
+                 lighting: str = "studio") -> None:
         import viser
 
         if lighting not in LIGHTING:
             raise ValueError(f"lighting {lighting!r}: choose one of {', '.join(LIGHTING)}")
 
         self.session = session
+        if not 0.0 < frame_share <= 1.0:
+            raise ValueError(f"frame_share {frame_share!r}: expected a share in (0, 1]")
         self.fps = fps
+        self.frame_share = frame_share
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.server.gui.configure_theme(control_width="large", dark_mode=False,
                                         show_logo=False)
@@ -170,7 +177,10 @@ class Viewer:
                 self.plots.refresh()
             except Exception as exc:  # keep serving; show what went wrong
                 self.session.error = f"view: {type(exc).__name__}: {exc}"
-            self._stop.wait(max(0.0, period - (time.perf_counter() - start)))
+            # the frame's wall time: reading under the session's lock, drawing and sending
+            # all keep the simulation from its cores or its lock
+            took = time.perf_counter() - start
+            self._stop.wait(max(period - took, took * (1.0 / self.frame_share - 1.0)))
 
     def _session_event(self, event: str) -> None:
         if event == "reset":

@@ -332,8 +332,14 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
 
     def mesh_geometry(self) -> tuple[np.ndarray, np.ndarray]:
         """Node positions (V, 3) in metres and quads (F, 4) as indices into them."""
-        nodes = self.nodes
-        return nodes.positions, nodes.indices_of(self.mesh.face_array())
+        nodes, mesh = self.nodes, self.mesh
+        keys = nodes.keys.base  # a new array whenever nodes come or go
+        cached = self.__dict__.get("_geometry_faces")  # (mesh, its version, keys, faces)
+        if cached is None or cached[0] is not mesh or cached[1] != mesh.version or \
+                cached[2] is not keys:
+            cached = (mesh, mesh.version, keys, nodes.indices_of(mesh.face_array()))
+            self._geometry_faces = cached
+        return nodes.positions, cached[3].copy()
 
     def metrics(self) -> dict[str, Any]:
         from zora.apps.quadmesher.metrics import measure

@@ -64,6 +64,11 @@ class QuadMesh:
         return sorted(self._around)
 
     @property
+    def version(self) -> int:
+        """Grows with every face added or removed (caches of the structure key on it)."""
+        return self._version
+
+    @property
     def around(self) -> dict[int, set[int]]:
         """The face ids around each node in use (read only: edit through the grammar)."""
         return self._around

@@ -7,12 +7,17 @@ Imported only by the GUI (``QuadMesher.renderer`` and ``Scene.renderer`` name th
 from __future__ import annotations
 
 import json
+import time
 from typing import Any
 
 import numpy as np
 
 from zora.core.component import Component
 from zora.view.renderers import Lines, ParticlesRenderer, Renderer, SpringsRenderer, scene_name
+
+#: seconds between re-sorting the quads into colour bands while the mesh keeps its quads
+#: (re-sending a 5,000-quad mesh's bands every frame cost half the frame)
+RECOLOUR_EVERY = 1.0
 
 # corner-angle deviation bands (degrees) and their colours: good to poor
 BANDS = ((0.0, 5.0, (120, 190, 120)), (5.0, 10.0, (200, 200, 110)),
@@ -36,6 +41,8 @@ class MeshQualityRenderer(Renderer):
     def __init__(self, component: Component, scene: Any, size: float) -> None:
         super().__init__(component, scene, size)
         self.bands: dict[int, Any] = {}
+        self._quads: np.ndarray | None = None  # the quads the bands were sorted for
+        self._banded = 0.0  # when (time.monotonic(), s)
         self.nodes_renderer = ParticlesRenderer(component.nodes, scene, size)
         self.edges_renderer = SpringsRenderer(component.find("edges"), scene, size)
         self.label = f"{component.name} (quad mesh)"
@@ -51,6 +58,15 @@ class MeshQualityRenderer(Renderer):
         self.nodes_renderer.draw(nodes)
         self.edges_renderer.draw(edges)
         self.handle = self.nodes_renderer.handle  # picking and dragging act on the nodes
+        now = time.monotonic()
+        same = self._quads is not None and np.array_equal(self._quads, quads)
+        if same and self.bands and now - self._banded < RECOLOUR_EVERY:
+            # the same quads: move the band meshes' vertices, keep their colours a while
+            for band in self.bands.values():
+                band.vertices = pos
+                band.visible = self.visible and band.visible
+            return
+        self._quads, self._banded = quads, now
         dev = angle_deviation(pos[quads]) if len(quads) else np.zeros(0)
         for k, (lo, hi, color) in enumerate(BANDS):
             mine = quads[(dev >= lo) & (dev < hi)]
