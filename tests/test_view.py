@@ -321,6 +321,30 @@ def test_the_panels_follow_the_running_model_and_save_and_export(tmp_path):
         viewer.close()
 
 
+@pytest.mark.parametrize(("name", "fits", "misfits"),
+                         [("twister", {"csv", "ifc", "dxf"}, {"frames-dxf", "cutlist"}),
+                          ("quadmesher", {"frames-dxf", "cutlist", "obj"}, set())])
+def test_the_export_menu_offers_what_applies_with_the_files_ending(name, fits, misfits):
+    """frames-dxf was offered for the Twister, where it fails, and named the file
+    ``twister.frames``."""
+    from zora.view.viewer import Viewer
+
+    _, m = build_model(name)
+    session = Session(m, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        offered = set(viewer.files.format.options)
+        assert fits <= offered and not misfits & offered
+        first = viewer.files.format.value
+        assert viewer.files.out.value == f"{m.name or 'model'}{viewer.files.suffixes[first]}"
+        if name == "quadmesher":
+            assert viewer.files.file_name("pavilion.obj", "frames-dxf") == "pavilion.dxf"
+            assert viewer.files.file_name("pavilion.dxf", "compas") == "pavilion.json"
+    finally:
+        viewer.close()
+        session.close()
+
+
 def test_reset_redraws_the_new_model():
     from zora.view.viewer import Viewer
 

@@ -358,23 +358,35 @@ class FilePanel:
     """Save the state (XML) and export to the formats ``zora export`` knows."""
 
     def __init__(self, gui: Any, session: Session, notify: Callable[[str], None]) -> None:
-        from zora.io.exporters import formats
+        from zora.io.exporters import formats_for
 
         self.session = session
         self.notify = notify
         name = session.model.name or "model"
+        # only the formats that apply to this model, each file named with its ending
+        self.suffixes = {fmt: e.suffix for fmt, e in formats_for(session.model).items()}
         with gui.add_folder("Save and export", expand_by_default=False):
             self.path = gui.add_text("state file", f"{name}-state.xml")
             save = gui.add_button("Save state")
-            fmts = list(formats())
+            fmts = list(self.suffixes)
             self.format = gui.add_dropdown("format", fmts, initial_value=fmts[0])
-            self.out = gui.add_text("export file", f"{name}.{fmts[0]}")
+            self.out = gui.add_text("export file", f"{name}{self.suffixes[fmts[0]]}")
             export = gui.add_button("Export")
         save.on_click(lambda event: self.save(self.path.value, event.client))
         export.on_click(lambda event: self.export(self.format.value, self.out.value,
                                                   event.client))
-        self.format.on_update(lambda _: setattr(
-            self.out, "value", f"{Path(self.out.value).stem}.{self.format.value.split('-')[0]}"))
+        self.format.on_update(lambda _: setattr(self.out, "value", self.file_name(
+            self.out.value, self.format.value)))
+
+    def file_name(self, current: str, fmt: str) -> str:
+        """``current`` with the ending of format ``fmt`` (``pavilion.obj`` ->
+        ``pavilion.dxf`` for frames-dxf)."""
+        stem = current
+        for suffix in sorted(set(self.suffixes.values()), key=len, reverse=True):
+            if stem.endswith(suffix):
+                stem = stem[: -len(suffix)]
+                break
+        return f"{stem}{self.suffixes[fmt]}"
 
     def save(self, path: str, client: Any = None) -> str:
         """Write the state to ``path`` (and offer it to the browser); returns a message."""
