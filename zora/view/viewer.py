@@ -55,6 +55,8 @@ class Viewer:
         self.server.gui.configure_theme(control_width="large", dark_mode=False,
                                         show_logo=False)
         self.server.scene.set_up_direction("+z")
+        # viser serves a fixed page title; the panel's label names the model
+        self.server.gui.set_panel_label(f"ZORA · {session.model.name or 'model'}")
         if lighting == "plain":
             # image-based lighting costs a software renderer most of each frame
             self.server.scene.configure_environment_map(hdri=None)
