@@ -8,6 +8,7 @@ value), and ``refresh()`` brings the widgets up to date with the running model.
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -22,6 +23,22 @@ from zora.core.group import Group
 from zora.physics.bodies import ParticleGroup
 from zora.view import editor
 from zora.view.session import Session
+
+_LOCKS = threading.Lock()  # guards the creation of each panel's own lock
+
+
+def serialised(method: Callable[..., Any]) -> Callable[..., Any]:
+    """Run a panel's method under the panel's own lock: the frame thread refreshes while a
+    click's callback or a direct caller may show or refresh too, and viser's folders
+    refuse to be entered from two threads at once."""
+    @functools.wraps(method)
+    def run(self: Any, *args: Any, **kwargs: Any) -> Any:
+        with _LOCKS:
+            lock = self.__dict__.setdefault("_serial", threading.RLock())
+        with lock:
+            return method(self, *args, **kwargs)
+
+    return run
 
 BIG_GROUP = 12  # groups with more members are shown as counts; pick members by index
 
@@ -77,6 +94,7 @@ class RunPanel:
             self.session.error = error
             self.dt.value = float(self.session.model.dt)
 
+    @serialised
     def refresh(self) -> None:
         s = self.session
         now = time.perf_counter()
@@ -115,6 +133,7 @@ class PropertyPanel:
         self.widgets: dict[str, Any] = {}
         self._touched: dict[str, float] = {}
 
+    @serialised
     def show(self, component: Component | None) -> None:
         """Rebuild the editor for ``component``."""
         for handle in self.widgets.values():
@@ -181,6 +200,7 @@ class PropertyPanel:
                 self.message.content = ""
         return apply
 
+    @serialised
     def refresh(self) -> None:
         """Show values that changed while the simulation runs (not those being edited)."""
         component = self.component
@@ -239,6 +259,7 @@ class TreePanel:
         visit(self.session.model, 0)
         return tuple(out)
 
+    @serialised
     def refresh(self, force: bool = False) -> None:
         now = time.perf_counter()
         if not force and now - self._last < 1.0:
@@ -302,13 +323,9 @@ class PlotPanel:
         self._key = ""
         self._log = False
         self._last = 0.0
-        self._refreshing = threading.Lock()  # the frame thread and a caller may both ask
 
+    @serialised
     def refresh(self) -> None:
-        with self._refreshing:
-            self._refresh()
-
-    def _refresh(self) -> None:
         now = time.perf_counter()
         if now - self._last < 0.5:
             return
