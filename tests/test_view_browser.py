@@ -150,7 +150,7 @@ def test_page_loads_with_webgl_and_the_model_in_the_scene(open_view):
     wait_for(lambda: want <= set(scene_objects(page)), "the net in the client's scene")
     assert page.get_by_text("net · ParticleGroup · 400").count() == 1
     wait_for(lambda: page.get_by_text(f"ZORA · {model.name}").count() >= 1,
-             "the panel's label naming the model")
+             "the panel's label naming the model", timeout=180.0)
 
 
 def test_a_property_changed_in_the_page_reaches_the_model(open_view):

@@ -24,8 +24,6 @@ from zora.physics.bodies import ParticleGroup
 from zora.view import editor
 from zora.view.session import Session
 
-_LOCKS = threading.Lock()  # guards the creation of each panel's own lock
-
 
 def serialised(method: Callable[..., Any]) -> Callable[..., Any]:
     """Run a panel's method under the panel's own lock: the frame thread refreshes while a
@@ -33,8 +31,8 @@ def serialised(method: Callable[..., Any]) -> Callable[..., Any]:
     refuse to be entered from two threads at once."""
     @functools.wraps(method)
     def run(self: Any, *args: Any, **kwargs: Any) -> Any:
-        with _LOCKS:
-            lock = self.__dict__.setdefault("_serial", threading.RLock())
+        # dict.setdefault is atomic: two threads asking first get the same lock
+        lock = self.__dict__.setdefault("_serial", threading.RLock())
         with lock:
             return method(self, *args, **kwargs)
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import heapq
 from collections.abc import Callable
 
-from zora.apps.quadmesher.topology import QuadMesh
+from zora.apps.quadmesher.topology import QuadMesh, gaining, losing
 
 #: how many face rings around a changed node a first turn's score can read
 RINGS = 3
@@ -83,12 +83,15 @@ class DipoleSearch:
             region |= {n for v in region for fid in around.get(v, ())
                        for n in mesh.faces[fid]}
         for a, b, _ in pair[1:]:  # the turned edges are gone
-            self.scores.pop((min(a, b), max(a, b)), None)
-            self.bounds.pop((min(a, b), max(a, b)), None)
-        for a, b in {(min(v, n), max(v, n)) for v in region for n in mesh.neighbours(v)}:
-            self.scores.pop((a, b), None)
-            self.bounds.pop((a, b), None)
-            self._queue(a, b)
+            self._forget((min(a, b), max(a, b)))
+        for edge in {(min(v, n), max(v, n)) for v in region for n in mesh.neighbours(v)}:
+            self._forget(edge)
+            self._queue(*edge)
+
+    def _forget(self, edge: tuple[int, int]) -> None:
+        """Drop the edge's score or bound (its heap entries go stale)."""
+        self.scores.pop(edge, None)
+        self.bounds.pop(edge, None)
 
     @staticmethod
     def _top(heap: list, live: dict, key: Callable) -> tuple | None:
@@ -133,8 +136,7 @@ class DipoleSearch:
             c, e = h[1 + turn], h[4 + turn]
             # rotation_gain(a, b, turn), its cheap parts first
             vc, ve = len(around[c]), len(around[e])
-            gain = (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
-                    + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4))
+            gain = losing(va) + losing(vb) + gaining(vc) + gaining(ve)
             if gain > 0 or ((va != 4) + (vb != 4) + (vc != 4) + (ve != 4)) < 2 or \
                     c in blocked or e in blocked:
                 continue
@@ -163,7 +165,7 @@ class DipoleSearch:
                     continue
                 vx, vy = len(around[x]), len(around[y])
                 # rotation_gain(x, y, t2): x and y's part first (c and e give -2 at best)
-                part = abs(vx - 5) - abs(vx - 4) + abs(vy - 5) - abs(vy - 4)
+                part = losing(vx) + losing(vy)
                 if vx < 4 or vy < 4 or gain + part - 2 >= bar:
                     continue
                 h = mesh.hexagon(x, y)
@@ -171,8 +173,7 @@ class DipoleSearch:
                     continue
                 for t2 in (0, 1):
                     c2, e2 = h[1 + t2], h[4 + t2]
-                    vc, ve = len(around[c2]), len(around[e2])
-                    total = gain + part + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4)
+                    total = gain + part + gaining(len(around[c2])) + gaining(len(around[e2]))
                     if total >= bar or mesh.has_edge(c2, e2) or not allowed(x, y, c2, e2):
                         continue
                     best = (total, (a, b, turn), (x, y, t2))

@@ -248,8 +248,7 @@ class QuadMesh:
         va, vb, vc, ve = self.valence(a), self.valence(b), self.valence(c), self.valence(e)
         if va < 4 or vb < 4 or self.has_edge(c, e):
             return None
-        return (abs(va - 5) - abs(va - 4) + abs(vb - 5) - abs(vb - 4)
-                + abs(vc - 3) - abs(vc - 4) + abs(ve - 3) - abs(ve - 4)), (c, e)
+        return losing(va) + losing(vb) + gaining(vc) + gaining(ve), (c, e)
 
     def irregularity(self) -> int:
         """Summed |valence - 4| over the nodes (8 at least on a closed quad mesh)."""
@@ -303,6 +302,16 @@ class QuadMesh:
             except ValueError as exc:
                 out.append(str(exc))
         return out
+
+
+def losing(valence: int) -> int:
+    """How a node's |valence - 4| changes when it loses a face (a turned edge's ends)."""
+    return abs(valence - 5) - abs(valence - 4)
+
+
+def gaining(valence: int) -> int:
+    """How a node's |valence - 4| changes when it gains a face (a new edge's ends)."""
+    return abs(valence - 3) - abs(valence - 4)
 
 
 def rhombic_dodecahedron(radius: float = 1.0) -> tuple[np.ndarray, list[tuple[int, ...]]]:
