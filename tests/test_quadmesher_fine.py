@@ -1,6 +1,6 @@
 """The QuadMesher at fine resolution: the built-in pavilion at 0.1 m edges (about 5,000
 quads) settles into a closed quad mesh of the size the sphere asks for, as even as the
-coarse one. Its own file, so the test runner gives this long run a worker of its own."""
+coarse one (a run of about 80 s, marked slow: ./test.sh --fast leaves it out)."""
 
 from __future__ import annotations
 
