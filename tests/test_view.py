@@ -28,6 +28,8 @@ class Louvre(zora.Component, type_name="tests.Louvre"):
     axis = zora.Property("vec3", (0.0, 0.0, 1.0), unit="m", min=-1.0, max=1.0)
     note = zora.Property("str", "", doc="free text")
     load = zora.Property("float", 0.0, unit="N", readonly=True, saved=False)
+    stiffness = zora.Property("float", 2e5, unit="N/m", min=0.0, doc="open above")
+    span = zora.Property("float", 0.4, unit="m", min=0.01, max=100.0, doc="four decades")
 
 
 def net(rows: int = 6) -> zora.Model:
@@ -49,18 +51,42 @@ def net(rows: int = 6) -> zora.Model:
 def test_editor_offers_exactly_the_properties_of_a_user_class():
     louvre = Louvre(name="louvre")
     rows = {f.name: f for f in editor.fields(louvre)}
-    assert list(rows) == ["name", "angle", "blades", "open", "finish", "axis", "note", "load"]
-    assert rows["angle"].widget == "number"
+    assert list(rows) == ["name", "angle", "blades", "open", "finish", "axis", "note", "load",
+                          "stiffness", "span"]
+    # a range a slider covers: a slider, stepping at three digits of the value
+    assert rows["angle"].widget == "slider"
     assert (rows["angle"].min, rows["angle"].max, rows["angle"].unit) == (-80.0, 80.0, "deg")
     assert rows["angle"].label == "angle [deg]" and rows["angle"].doc == "blade angle"
     assert rows["angle"].step == pytest.approx(0.1)
-    assert rows["blades"].widget == "integer" and rows["blades"].step == 1
+    assert rows["blades"].widget == "slider" and rows["blades"].step == 1
     assert (rows["blades"].min, rows["blades"].max) == (1, 200)
     assert rows["open"].widget == "checkbox" and rows["open"].value is True
     assert rows["finish"].widget == "dropdown"
     assert rows["finish"].choices == ("oak", "larch", "steel")
     assert rows["axis"].widget == "vector3" and rows["axis"].value == (0.0, 0.0, 1.0)
     assert rows["load"].readonly and not rows["angle"].readonly
+    # no upper bound, or four decades: typed, read exactly, exponents kept
+    assert rows["stiffness"].widget == "number" and rows["stiffness"].value == "200000"
+    assert rows["span"].widget == "number" and rows["span"].value == "0.4"
+    stiffness = louvre.property_meta("stiffness")
+    assert editor.parse(stiffness, "1e9") == 1e9
+    assert editor.parse(stiffness, " 2.5e-4 ") == 2.5e-4
+    with pytest.raises(ValueError, match="'1e' is not a number"):
+        editor.parse(stiffness, "1e")
+    with pytest.raises(ValueError, match="not a whole number"):
+        editor.parse(louvre.property_meta("blades"), "2.5")
+    assert editor.display(stiffness, 1e9, "number") == "1000000000"
+    assert editor.display(stiffness, 2.5e-14, "number") == "2.5e-14"
+
+
+def test_a_slider_steps_at_three_digits_of_the_value_and_gives_way_to_typing():
+    angle = Louvre.angle
+    assert editor.slider_step(angle, 15.0) == pytest.approx(0.1)
+    assert editor.slider_step(angle, 2.5) == pytest.approx(0.01)  # finer for a small value
+    assert editor.slider_step(angle, 0.25) is None  # 160,000 positions: typed
+    assert editor.slider_step(angle, 95.0) is None  # outside its range: typed, then refused
+    assert editor.slider_step(Louvre.span, 0.4) is None  # four decades
+    assert editor.slider_step(Louvre.stiffness, 1.0) is None  # no upper bound
 
 
 def test_an_edit_reaches_the_model_through_the_same_validation():

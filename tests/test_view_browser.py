@@ -158,7 +158,7 @@ def test_a_property_changed_in_the_page_reaches_the_model(open_view):
     _session, viewer, page = open_view(model)
     drag = model.find("drag")
     page.get_by_role("button", name="drag · ViscousDrag").click()
-    field = page.get_by_label("coefficient [N s/m]")
+    field = field_of(page, "coefficient [N s/m]")
     wait_for(lambda: field.count() == 1, "the property editor")
     # the panel is built widget by widget; a busy browser may still be mounting it
     wait_frames(viewer)
@@ -319,3 +319,116 @@ def test_a_mesh_node_is_dragged_and_the_mesh_follows(open_view):
     assert np.linalg.norm(np.asarray(neighbour.position) - before) > 1e-3  # the mesh follows
     page.mouse.up()
     wait_for(lambda: session.held == [], "the release")
+
+
+def client_camera(viewer: Viewer):
+    return next(iter(viewer.server.get_clients().values())).camera
+
+
+def test_the_camera_frames_the_growing_model_until_the_user_moves_it(open_view):
+    _, model = build_model("quadmesher")
+    session, viewer, page = open_view(model, paused=True, steps_per_frame=10)
+    wait_for(lambda: page.title() == "ZORA · quadmesher", "the tab to name the model")
+    cam = client_camera(viewer)
+    wait_for(lambda: cam._state.update_timestamp and np.allclose(
+        cam.position, viewer.framed.position, atol=1e-3), "the page to open framed")
+    first = viewer.framed.radius
+    # a ground grid with its scale, and a legend for the quads' colours
+    wait_for(lambda: page.get_by_text("quad corners off 90 deg by 0-5 deg").count() == 1,
+             "the legend")
+    assert page.get_by_text("Ground grid: cells of").count() == 1
+    session.play()
+    # the sphere grows out of the first view: the camera steps back with it
+    wait_for(lambda: viewer.framed.radius > 1.3 * first, "the view to follow the growth",
+             timeout=180)
+    wait_for(lambda: np.allclose(cam.position, viewer.framed.position, atol=1e-3),
+             "the page's camera to move with it", timeout=60)
+    assert viewer.follow
+    # the user orbits: the camera stops following
+    wait_for(lambda: time.monotonic() - viewer._moved_camera[next(iter(
+        viewer.server.get_clients()))][0] > 2.0, "the last automatic move to settle")
+    page.mouse.move(60, 600)
+    page.mouse.down()
+    page.mouse.move(260, 560, steps=10)
+    page.mouse.up()
+    wait_for(lambda: not viewer.follow, "the camera to stop following the model")
+    wait_for(lambda: not page.get_by_label("frame as it grows").is_checked(),
+             "the checkbox to say so")
+    held = np.asarray(cam.position).copy()
+    framed = viewer.framed
+    wait_for(lambda: model.find("mesher").radius > 1.5, "more growth", timeout=180)
+    assert viewer.framed is framed  # nothing was framed again
+    assert np.allclose(cam.position, held, atol=1e-6)
+    # Top: from above the middle of the model, following again
+    page.get_by_role("button", name="Top").click()
+    wait_for(lambda: viewer.view == "top" and viewer.follow, "the top view")
+    wait_for(lambda: np.allclose(cam.position, viewer.framed.position, atol=1e-3),
+             "the camera above the model")
+    look = np.asarray(cam.position) - np.asarray(cam.look_at)
+    assert look[2] > 0.99 * np.linalg.norm(look)
+    wait_for(lambda: page.get_by_label("frame as it grows").is_checked(), "the checkbox")
+    shoot(page, "view-top")
+
+
+
+def row_of(page, label: str):
+    """The editor row whose label reads ``label`` (a text box has no id to label)."""
+    return page.locator("label").filter(has_text=label).first.locator(
+        "xpath=ancestor::div[contains(@class, 'mantine-Flex-root')][1]")
+
+
+def field_of(page, label: str):
+    """The text box of the editor row labelled ``label``."""
+    return row_of(page, label).locator("input:not([type=hidden])")
+
+
+def slider_of(page, label: str):
+    """The thumb of the slider labelled ``label`` and the number box beside it."""
+    row = row_of(page, label)
+    return row.get_by_role("slider"), row.locator("input:not([type=hidden])")
+
+
+def test_ranged_numbers_slide_and_others_are_typed_exactly(open_view):
+    _, model = build_model("quadmesher")
+    _session, viewer, page = open_view(model, paused=True)
+    mesher = model.find("mesher")
+    viewer.select(mesher)  # as a click on the mesh does
+    wait_for(lambda: page.locator("label", has_text="split_ratio").count() == 1, "the editor")
+    wait_frames(viewer)
+    thumb, box = slider_of(page, "split_ratio")
+    assert thumb.get_attribute("aria-valuenow") == "1.15"
+    thumb.focus()
+    page.keyboard.press("ArrowRight")  # one step: a thousandth of the range 1-10
+    wait_for(lambda: mesher.split_ratio == pytest.approx(1.151), "the slider's edit")
+    box.fill("1.2")  # or typed beside it
+    box.press("Enter")
+    wait_for(lambda: mesher.split_ratio == pytest.approx(1.2), "the typed slider edit")
+    # no upper bound: typed, and 1e9 is a billion (a number box reads it as 19)
+    stiffness = field_of(page, "plane_stiffness [N/m]")
+    wait_for(lambda: stiffness.input_value() == "40", "the typed number's field")
+    stiffness.fill("1e9")
+    wait_for(lambda: mesher.plane_stiffness == 1e9, "the typed edit")
+    stiffness.fill("1e")  # not a number (yet): refused once it rests, the field restored
+    wait_for(lambda: page.get_by_text("'1e' is not a number").count() == 1, "the refusal")
+    wait_for(lambda: stiffness.input_value() == "1000000000", "the model's value back")
+    assert mesher.plane_stiffness == 1e9
+    # state that is not a parameter is shown, not edited
+    assert field_of(page, "last_check [s]").is_disabled()
+    shoot(page, "view-editor")
+
+
+def test_a_rule_between_two_properties_refuses_in_the_gui_as_in_the_api(open_view):
+    _, model = build_model("twister")
+    _session, viewer, page = open_view(model, paused=True)
+    swarm = model.find("swarm")
+    viewer.select(swarm)
+    wait_for(lambda: page.locator("label", has_text="min_diameter").count() == 1, "the editor")
+    wait_frames(viewer)
+    _thumb, box = slider_of(page, "min_diameter")
+    box.fill("2")
+    box.press("Enter")
+    wait_for(lambda: page.get_by_text("must not exceed max_diameter").count() == 1,
+             "the swarm's own refusal")
+    assert swarm.min_diameter == 0.25
+    with pytest.raises(ValueError, match="must not exceed max_diameter"):
+        swarm.min_diameter = 2.0  # the same words from the Python API

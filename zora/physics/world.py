@@ -172,6 +172,15 @@ class World:
         b.col("pos")[rows] = positions
         b.col("vel")[rows] = 0.0
 
+    def fix(self, ids: np.ndarray) -> None:
+        """Fix bodies where they are now (as ``fixed = True`` does; ids no longer alive are
+        ignored): they stop, and stay until unfixed."""
+        b = self.bodies
+        ids = np.asarray(ids, dtype=np.int64)
+        rows = b.rows(ids[b.alive(ids)])
+        b.col("flags")[rows] |= FIXED
+        b.col("vel")[rows] = 0.0
+
     def release(self, ids: np.ndarray) -> None:
         """Let held bodies move again (ids no longer alive are ignored)."""
         b = self.bodies

@@ -4,6 +4,11 @@
 declaration order, with the widget it needs, its unit, range and step. Every class a user
 derives gets an editor this way without writing any GUI code. ``parse`` turns what a
 widget returns into the value the property's own validation then checks.
+
+A number with a range a slider can cover (at most three decades, stepping at a thousandth
+of the range or at the value's third digit, whichever is finer, in at most 100,000 steps)
+is a slider with its number beside it; any other number is a text
+box read exactly, so ``1e9`` is a billion and ``2.5e-4`` keeps its exponent.
 """
 
 from __future__ import annotations
@@ -24,8 +29,9 @@ LONG_TEXT = 120  # strings longer than this (JSON specs) are shown, not edited
 class Field:
     """One row of the property editor.
 
-    ``widget`` is one of ``number``, ``integer``, ``checkbox``, ``dropdown``, ``vector3``,
-    ``text`` and ``reference``; ``step`` is a sensible increment for number widgets.
+    ``widget`` is one of ``slider``, ``number``, ``integer`` (numbers typed as text),
+    ``checkbox``, ``dropdown``, ``vector3``, ``text`` and ``reference``; ``step`` is a
+    sensible increment for number widgets (a slider's step).
     """
 
     name: str
@@ -63,10 +69,41 @@ def _step(prop: Property, value: Any) -> float | None:
     return 10.0 ** math.floor(math.log10(span / 1000))
 
 
-def display(prop: Property, value: Any) -> Any:
-    """The value as its widget shows it."""
+#: the most positions a slider may have; a finer number is typed
+SLIDER_POSITIONS = 100_000
+
+
+def slider_step(prop: Property, value: Any) -> float | int | None:
+    """The step of a slider for ``prop`` at ``value``, or None if a slider cannot serve it
+    (no finite range, more than three decades, or a step too fine to drag)."""
+    if prop.kind not in ("float", "int") or prop.min is None or prop.max is None:
+        return None
+    lo, hi = float(prop.min), float(prop.max)
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo) or value is None:
+        return None
+    v = float(value)
+    if not lo <= v <= hi or (lo > 0 and hi / lo > 1000.0):
+        return None
+    if prop.kind == "int":
+        return 1 if hi - lo <= SLIDER_POSITIONS else None
+    step = 10.0 ** math.floor(math.log10((hi - lo) / 1000))
+    if v != 0:  # three significant digits of the value
+        step = min(step, 10.0 ** (math.floor(math.log10(abs(v))) - 2))
+    return step if (hi - lo) / step <= SLIDER_POSITIONS * (1 + 1e-9) else None
+
+
+def number_text(value: float | int) -> str:
+    """A number as a text box shows it: every digit that matters, exponents kept."""
+    return str(int(value)) if isinstance(value, int | np.integer) else f"{float(value):.12g}"
+
+
+def display(prop: Property, value: Any, widget: str = "") -> Any:
+    """The value as its widget (``Field.widget``) shows it."""
     if value is None:
-        return "" if prop.kind in ("str", "ref", "quat") else value
+        return "" if prop.kind in ("str", "ref", "quat") or widget in ("number", "integer") \
+            else value
+    if widget in ("number", "integer"):
+        return number_text(int(value) if prop.kind == "int" else float(value))
     if prop.kind == "vec3":
         return tuple(float(x) for x in value)
     if prop.kind == "quat":
@@ -82,12 +119,17 @@ def display(prop: Property, value: Any) -> Any:
 
 def field(component: Component, prop: Property) -> Field:
     """The editor row for one property of ``component``."""
-    value = display(prop, component.get_property(prop.name))
+    raw = component.get_property(prop.name)
+    widget, step = _WIDGETS[prop.kind], _step(prop, raw)
+    slide = slider_step(prop, raw)
+    if slide is not None:
+        widget, step = "slider", slide
+    value = display(prop, raw, widget)
     readonly = prop.readonly or prop.kind == "ref" or (
         prop.kind == "str" and isinstance(value, str) and (len(value) > LONG_TEXT
                                                             or "\n" in value))
-    return Field(name=prop.name, widget=_WIDGETS[prop.kind], value=value, unit=prop.unit,
-                 min=prop.min, max=prop.max, step=_step(prop, value), choices=prop.choices,
+    return Field(name=prop.name, widget=widget, value=value, unit=prop.unit,
+                 min=prop.min, max=prop.max, step=step, choices=prop.choices,
                  doc=prop.doc, readonly=readonly)
 
 
@@ -105,6 +147,16 @@ def parse(prop: Property, shown: Any) -> Any:
             raise ValueError(f"{prop.name}: expected four numbers, got {shown!r}") from None
     if prop.kind == "vec3":
         return np.asarray(shown, dtype=float)
+    if prop.kind in ("float", "int") and isinstance(shown, str):
+        try:
+            number = float(shown.strip().replace("_", ""))
+        except ValueError:
+            raise ValueError(f"{prop.name}: {shown.strip()!r} is not a number") from None
+        if prop.kind == "float":
+            return number
+        if not number.is_integer():
+            raise ValueError(f"{prop.name}: {shown.strip()!r} is not a whole number")
+        return int(number)
     if prop.kind == "int" and isinstance(shown, float) and shown.is_integer():
         return int(shown)
     return shown

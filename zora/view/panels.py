@@ -9,10 +9,12 @@ value), and ``refresh()`` brings the widgets up to date with the running model.
 from __future__ import annotations
 
 import functools
+import json
 import math
 import threading
 import time
 from collections.abc import Callable
+from html import escape
 from pathlib import Path
 from typing import Any
 
@@ -20,8 +22,8 @@ import numpy as np
 
 from zora.core.component import Component
 from zora.core.group import Group
-from zora.physics.bodies import ParticleGroup
 from zora.view import editor
+from zora.view.names import tree_path
 from zora.view.session import Session
 
 
@@ -38,7 +40,7 @@ def serialised(method: Callable[..., Any]) -> Callable[..., Any]:
 
     return run
 
-BIG_GROUP = 12  # groups with more members are shown as counts; pick members by index
+TYPING_PAUSE = 0.6  # seconds a typed number must rest before it is set
 
 
 def _fmt(x: Any) -> str:
@@ -60,18 +62,24 @@ class RunPanel:
             # file's values: from the first state, every edit forgotten
             self.reset = gui.add_button("Restart")
             self.file_values = gui.add_button("Back to the file's values")
-            self.spf = gui.add_number("steps per frame", session.steps_per_frame, min=1,
-                                      max=10000, step=1)
-            self.dt = gui.add_number("dt [s]", float(session.model.dt), min=1e-7, max=10.0,
-                                     step=1e-4)
+            self.undo = gui.add_button("Undo", disabled=True,
+                                       hint="put the model back as it was before the last "
+                                            "drag (shift-drag pins what it drops)")
+            self.spf = gui.add_slider("steps per frame", 1, 200, 1,
+                                      min(max(session.steps_per_frame, 1), 200))
+            # typed as text and read exactly (1e-4 keeps its exponent)
+            self.dt = gui.add_text("dt [s]", editor.number_text(float(session.model.dt)),
+                                   hint="time step (1e-07 to 10 s)")
             self.status = gui.add_markdown("")
         self.play.on_click(lambda _: self._toggle())
         self.step.on_click(lambda _: session.step(1))
         self.reset.on_click(lambda _: session.reset(keep_edits=True))
         self.file_values.on_click(lambda _: session.reset(keep_edits=False))
+        self.undo.on_click(lambda _: session.undo())
         self.spf.on_update(self._steps_per_frame)
         self.dt.on_update(self._dt)
         self._last = (time.perf_counter(), session.steps_taken)
+        self._typed: tuple[str, float] | None = None  # dt being typed, and when
         self.rate = 0.0
 
     def _toggle(self) -> None:
@@ -85,12 +93,20 @@ class RunPanel:
             self.session.steps_per_frame = max(1, int(self.spf.value))
 
     def _dt(self, event: Any) -> None:
-        if event.client is None:
-            return
-        error = self.session.edit(self.session.model, "dt", float(self.dt.value))
+        if event.client is not None:
+            self._typed = (self.dt.value, time.perf_counter())
+
+    def _apply_dt(self, shown: str) -> None:
+        model = self.session.model
+        try:
+            value = editor.parse(model.property_meta("dt"), shown)
+            error = self.session.edit(model, "dt", value)
+        except ValueError as exc:
+            error = str(exc)
         if error:
-            self.session.error = error
-            self.dt.value = float(self.session.model.dt)
+            self.session.error = f"dt not changed: {error}"
+        elif self.session.error and self.session.error.startswith("dt not changed"):
+            self.session.error = None
 
     @serialised
     def refresh(self) -> None:
@@ -103,9 +119,17 @@ class RunPanel:
         label = "Pause" if s.playing else "Play"
         if self.play.label != label:
             self.play.label = label
+        action = s.undoable
+        undo = "Undo" if action is None else f"Undo {action}"
+        if self.undo.label != undo:
+            self.undo.label = undo
+            self.undo.disabled = action is None
         m = s.model
-        if abs(self.dt.value - m.dt) > 1e-15:
-            self.dt.value = float(m.dt)
+        if self._typed is not None and now - self._typed[1] >= TYPING_PAUSE:
+            shown, self._typed = self._typed[0], None
+            self._apply_dt(shown)
+        if self._typed is None and self.dt.value != editor.number_text(float(m.dt)):
+            self.dt.value = editor.number_text(float(m.dt))
         text = (f"**t** = {m.time:.3f} s · **step** {m.step_count} · "
                 f"{self.rate:.0f} steps/s")
         phases = m.phases()
@@ -115,6 +139,58 @@ class RunPanel:
             text += f"\n\n**Error:** {s.error}"
         if self.status.content != text:
             self.status.content = text
+
+
+class ViewPanel:
+    """The camera's views (fit, top, front, side, perspective), whether it follows the
+    model, the ground grid's scale and a legend for every colour the renderers use."""
+
+    VIEWS = ("Fit", "Top", "Front", "Side", "Perspective")
+
+    def __init__(self, gui: Any, look: Callable[[str, Any], None],
+                 set_follow: Callable[[bool], None]) -> None:
+        self.gui = gui
+        with gui.add_folder("View"):
+            self.views = gui.add_button_group("camera", self.VIEWS)
+            self.follow = gui.add_checkbox(
+                "frame as it grows", True,
+                hint="the camera keeps the whole model in view until you move it")
+            self.scale_text = gui.add_markdown("")
+            self.legend_html = gui.add_html("")
+        self.views.on_click(lambda event: look(event.target.value.lower(), event.client))
+        self.follow.on_update(lambda event: event.client is not None
+                              and set_follow(bool(self.follow.value)))
+
+    def scale(self, cell: float) -> None:
+        """Say how big the ground grid's cells are (m)."""
+        from zora.view.camera import length_text
+
+        text = f"Ground grid: cells of **{length_text(cell)}**, lines every " \
+               f"{length_text(cell * 5)}"
+        if self.scale_text.content != text:
+            self.scale_text.content = text
+
+    def legend(self, renderers: list[Any]) -> None:
+        """One swatch per colour a drawn renderer uses, under the renderer's label."""
+        rows = []
+        for r in renderers:
+            entries = r.legend()
+            if not entries:
+                continue
+            rows.append(f"<div style='margin-top:4px;font-weight:600'>{escape(r.label)}</div>")
+            rows.extend(
+                f"<div style='display:flex;align-items:center;gap:6px'>"
+                f"<span style='display:inline-block;width:12px;height:12px;"
+                f"background:rgb{tuple(int(c) for c in rgb)}'></span>{escape(text)}</div>"
+                for rgb, text in entries)
+        self.legend_html.content = f"<div style='font-size:0.8em'>{''.join(rows)}</div>"
+
+
+def page_title(title: str) -> str:
+    """HTML that names the browser tab ``title`` (viser's page says "Viser"; its HTML
+    element runs no scripts, but an image that fails to load runs its error handler)."""
+    return (f"<img alt='' style='display:none' src='data:,' "
+            f"onerror='document.title={escape(json.dumps(title), quote=True)}'>")
 
 
 class PropertyPanel:
@@ -129,21 +205,29 @@ class PropertyPanel:
             self.title = gui.add_markdown("Select a component in the tree or in the 3D view.")
             self.message = gui.add_markdown("")
         self.widgets: dict[str, Any] = {}
+        self.kinds: dict[str, str] = {}  # property name -> Field.widget
         self._touched: dict[str, float] = {}
+        self._pending: dict[str, tuple[Component, Any, float]] = {}  # typed, not yet set
 
     @serialised
     def show(self, component: Component | None) -> None:
-        """Rebuild the editor for ``component``."""
+        """Rebuild the editor for ``component`` (numbers still being typed are set first)."""
+        for name, (owner, shown, _) in list(self._pending.items()):
+            self._apply(owner, name, shown)
         for handle in self.widgets.values():
             handle.remove()
         self.widgets = {}
+        self.kinds = {}
+        self._pending = {}
         self.component = component
         self.message.content = ""
         if component is None:
             self.title.content = "Select a component in the tree or in the 3D view."
             return
         count = f" · {len(component)} members" if isinstance(component, Group) else ""
-        self.title.content = f"**{component.path}** ({type(component).__name__}{count})"
+        with self.session.lock:
+            where = tree_path(component)
+        self.title.content = f"**{where}** ({type(component).__name__}{count})"
         with self.session.lock:
             rows = editor.fields(component)
         with self.folder:
@@ -157,11 +241,15 @@ class PropertyPanel:
     def _widget(self, row: editor.Field) -> Any:
         gui, hint = self.gui, row.doc or None
         disabled = row.readonly
+        self.kinds[row.name] = row.widget
+        if row.widget == "slider":
+            number = int if isinstance(row.step, int) else float
+            return gui.add_slider(row.label, number(row.min), number(row.max), row.step,
+                                  number(row.value), disabled=disabled, hint=hint)
         if row.widget in ("number", "integer"):
-            if row.value is None:
-                return None
-            return gui.add_number(row.label, row.value, min=row.min, max=row.max,
-                                  step=row.step, disabled=disabled, hint=hint)
+            # typed as text and read exactly (a number box would read 1e9 as 19)
+            return gui.add_text(row.label, row.value, disabled=disabled, hint=_with_range(
+                hint, row))
         if row.widget == "checkbox":
             return gui.add_checkbox(row.label, bool(row.value), disabled=disabled, hint=hint)
         if row.widget == "dropdown":
@@ -178,29 +266,43 @@ class PropertyPanel:
         return gui.add_text(row.label, str(text), disabled=disabled, hint=hint)
 
     def _edited(self, name: str) -> Callable[[Any], None]:
-        def apply(event: Any) -> None:
+        def edited(event: Any) -> None:
             if event.client is None or self.component is None:
                 return  # our own refresh, not the user
-            component = self.component
-            prop = component.property_meta(name)
-            handle = self.widgets[name]
-            try:
-                value = editor.parse(prop, handle.value)
-                error = self.session.edit(component, name, value)
-            except ValueError as exc:
-                error = str(exc)
             self._touched[name] = time.perf_counter()
-            if error:
-                self.message.content = f"**Not changed:** {error}"
-                with self.session.lock:
-                    handle.value = editor.display(prop, component.get_property(prop.name))
-            else:
-                self.message.content = ""
-        return apply
+            if self.kinds.get(name) in ("number", "integer"):
+                # a number typed key by key ("1", "1e", "1e9"): applied once it rests
+                self._pending[name] = (self.component, self.widgets[name].value,
+                                       time.perf_counter())
+                return
+            self._apply(self.component, name, self.widgets[name].value)
+        return edited
+
+    def _apply(self, component: Component, name: str, shown: Any) -> None:
+        """Set what a widget shows on the component; a refusal says why and puts the
+        model's value back into the widget."""
+        if component is not self.component or name not in self.widgets:
+            return  # the editor moved on to another component meanwhile
+        prop = component.property_meta(name)
+        handle = self.widgets[name]
+        try:
+            value = editor.parse(prop, shown)
+            error = self.session.edit(component, name, value)
+        except ValueError as exc:
+            error = str(exc)
+        self._touched[name] = time.perf_counter()
+        if error:
+            self.message.content = f"**Not changed:** {error}"
+            with self.session.lock:
+                handle.value = editor.display(prop, component.get_property(prop.name),
+                                              self.kinds.get(name, ""))
+        else:
+            self.message.content = ""
 
     @serialised
     def refresh(self) -> None:
-        """Show values that changed while the simulation runs (not those being edited)."""
+        """Apply typed numbers that rest, and show values that changed while the
+        simulation runs (not those being edited)."""
         component = self.component
         if component is None:
             return
@@ -208,19 +310,33 @@ class PropertyPanel:
             self.show(None)
             return
         now = time.perf_counter()
+        for name, (owner, shown, at) in list(self._pending.items()):
+            if now - at >= TYPING_PAUSE:
+                del self._pending[name]
+                self._apply(owner, name, shown)
         with self.session.lock:
             try:
                 props = {n: component.property_meta(n) for n in self.widgets}
-                current = {n: editor.display(p, component.get_property(p.name))
+                current = {n: editor.display(p, component.get_property(p.name),
+                                             self.kinds.get(n, ""))
                            for n, p in props.items()}
             except Exception:  # the component died between two frames
                 return
         for name, value in current.items():
-            if now - self._touched.get(name, 0.0) < 1.0:
+            if name in self._pending or now - self._touched.get(name, 0.0) < 1.0:
                 continue
             handle = self.widgets[name]
             if not _equal(handle.value, value):
                 handle.value = value
+
+
+def _with_range(hint: str | None, row: editor.Field) -> str | None:
+    """The hint, with the range the value must lie in."""
+    if row.min is None and row.max is None:
+        return hint
+    lo = "-inf" if row.min is None else f"{row.min:g}"
+    hi = "inf" if row.max is None else f"{row.max:g}"
+    return f"{hint + ' ' if hint else ''}({lo} to {hi}{' ' + row.unit if row.unit else ''})"
 
 
 def _equal(a: Any, b: Any) -> bool:
@@ -229,80 +345,6 @@ def _equal(a: Any, b: Any) -> bool:
     if isinstance(a, float) and isinstance(b, float):
         return a == b or (math.isnan(a) and math.isnan(b))
     return a == b
-
-
-class TreePanel:
-    """The model tree as collapsible folders; big groups show counts and an index picker."""
-
-    def __init__(self, gui: Any, session: Session, select: Callable[[Component], None]) -> None:
-        self.gui = gui
-        self.session = session
-        self.select = select
-        self.folder = gui.add_folder("Model tree")
-        self.handles: list[Any] = []
-        self.signature: tuple = ()
-        self._last = 0.0
-
-    def _shape(self) -> tuple:
-        out = []
-
-        def visit(node: Component, depth: int) -> None:
-            big = isinstance(node, Group) and (len(node) > BIG_GROUP or
-                                               isinstance(node, ParticleGroup))
-            out.append((node.uid, depth, len(node) if isinstance(node, Group) else -1))
-            if isinstance(node, Group) and not big:
-                for member in node.members:
-                    visit(member, depth + 1)
-
-        visit(self.session.model, 0)
-        return tuple(out)
-
-    @serialised
-    def refresh(self, force: bool = False) -> None:
-        now = time.perf_counter()
-        if not force and now - self._last < 1.0:
-            return
-        self._last = now
-        with self.session.lock:
-            shape = self._shape()
-            if shape == self.signature and not force:
-                return
-            self.signature = shape
-            for handle in reversed(self.handles):
-                handle.remove()
-            self.handles = []
-            with self.folder:
-                self._node(self.session.model, top=True)
-
-    def _node(self, node: Component, top: bool = False) -> None:
-        gui = self.gui
-        kind = type(node).__name__
-        if not isinstance(node, Group):
-            button = gui.add_button(f"{node.name} · {kind}")
-            button.on_click(lambda _, n=node: self.select(n))
-            self.handles.append(button)
-            return
-        count = len(node)
-        folder = gui.add_folder(f"{node.name} · {kind} · {count}", expand_by_default=top)
-        self.handles.append(folder)
-        with folder:
-            button = gui.add_button(f"select {node.name}")
-            button.on_click(lambda _, n=node: self.select(n))
-            if count > BIG_GROUP or isinstance(node, ParticleGroup):
-                index = gui.add_number("member #", 0, min=0, max=max(count - 1, 0), step=1)
-                pick = gui.add_button("select member")
-
-                def pick_member(_: Any, group: Group = node, box: Any = index) -> None:
-                    with self.session.lock:
-                        i = int(box.value)
-                        members = group if isinstance(group, ParticleGroup) else group.members
-                        if 0 <= i < len(group):
-                            self.select(members[i])
-
-                pick.on_click(pick_member)
-            else:
-                for member in node.members:
-                    self._node(member)
 
 
 class PlotPanel:

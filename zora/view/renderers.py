@@ -93,6 +93,10 @@ class Renderer:
     def draw(self, state: Any) -> None:
         """Bring the scene objects up to date with ``state``."""
 
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        """What each colour this renderer draws means: (rgb, text) pairs."""
+        return []
+
     def nodes(self) -> list[Any]:
         """Every scene node this renderer made (for hiding and removal)."""
         return [self.handle] if self.handle is not None else []
@@ -116,6 +120,11 @@ class Renderer:
         """Current positions (m) of bodies (under the session lock)."""
         world = self.component.model.world
         return world.bodies.col("pos")[world.bodies.rows(body_ids)].copy()
+
+    def drawn_positions_of(self, body_ids: np.ndarray) -> np.ndarray:
+        """Where bodies were in the last frame drawn (m): what the user sees and grabs.
+        Renderers that do not keep their frame give the current positions."""
+        return self.positions_of(body_ids)
 
 
 class BatchedBoxes:
@@ -185,12 +194,16 @@ class BodyMarks(Renderer):
         self.boxes = BatchedBoxes(scene, scene_name(component, "/bodies"), size)
         self.boxes.on_create.append(self._created)
         self._ids = np.zeros(0, dtype=np.int64)
+        self._drawn = np.zeros((0, 3))
 
     def _created(self, handle: Any) -> None:
         self.handle = handle
 
     def body_ids(self) -> np.ndarray:
         raise NotImplementedError(f"{type(self).__name__} must implement body_ids")
+
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        return [(PARTICLE, "free"), (FIXED_COLOR, "fixed"), (HELD_COLOR, "held (dragged)")]
 
     def read(self) -> Any:
         ids = self.body_ids()
@@ -200,8 +213,16 @@ class BodyMarks(Renderer):
 
     def draw(self, state: Any) -> None:
         ids, pos, flags = state
-        self._ids = ids
+        self._ids, self._drawn = ids, pos
         self.boxes.draw(pos, flag_colors(flags), visible=self.visible)
+
+    def drawn_positions_of(self, body_ids: np.ndarray) -> np.ndarray:
+        order = np.argsort(self._ids)
+        at = np.searchsorted(self._ids, body_ids, sorter=order)
+        at = np.minimum(at, max(len(order) - 1, 0))
+        if len(order) == 0 or not np.array_equal(self._ids[order[at]], body_ids):
+            return self.positions_of(body_ids)  # not all drawn: where they are now
+        return self._drawn[order[at]].copy()
 
     def drag_bodies(self, instance: int | None) -> np.ndarray | None:
         if instance is None or not 0 <= instance < len(self._ids):
@@ -243,6 +264,10 @@ class Lines(Renderer):
 
     color: ClassVar[tuple[int, int, int]] = LINE
     static: ClassVar[bool] = False  # lines that never move are read and sent once
+    meaning: ClassVar[str] = "relations (springs, magnets)"
+
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        return [(self.color, self.meaning)]
 
     def segments(self) -> np.ndarray:
         raise NotImplementedError(f"{type(self).__name__} must implement segments")
@@ -267,6 +292,8 @@ class Lines(Renderer):
 class SpringsRenderer(Lines):
     """A ``SpringGroup``: every spring a line between its two particles."""
 
+    meaning = "springs"
+
     def segments(self) -> np.ndarray:
         group = self.component
         if not isinstance(group.nodes, ParticleGroup) or not len(group):
@@ -287,6 +314,9 @@ class RigidBodyRenderer(Renderer):
     """A ``Block`` as a box, a ``Plane`` as a thin quad; position and rotation follow."""
 
     draggable = True
+
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        return [(SOLID, "rigid body")]
 
     def read(self) -> Any:
         body = self.component

@@ -68,7 +68,9 @@ class Session:
         self.lock = threading.RLock()
         self.model = model
         self.initial = to_bytes(model)
-        self.edits: dict[tuple[str, str], Any] = {}  # (path, property) -> value, in order
+        # (uid, property) -> (path, value), in order; uids are saved, so they name the same
+        # component after a restart even where names repeat (163 columns called "column")
+        self.edits: dict[tuple[int, str], tuple[str, Any]] = {}
         self.steps_per_frame = max(1, int(steps_per_frame))
         self.metrics_every = metrics_every
         self.history = History()
@@ -79,6 +81,7 @@ class Session:
         self._listeners: list[Listener] = []
         self._held: dict[int, np.ndarray] = {}
         self._last_metrics = 0.0
+        self._undo: tuple[str, bytes] | None = None  # what the last undoable action was
         self._thread: threading.Thread | None = None
         if not paused:
             self._playing.set()
@@ -87,7 +90,8 @@ class Session:
     # -- listeners ----------------------------------------------------------------------------
 
     def listen(self, listener: Listener) -> None:
-        """Call ``listener(event)`` on "reset", "paused", "playing", "error" and "step"."""
+        """Call ``listener(event)`` on "reset", "replaced" (an undo), "paused", "playing",
+        "error" and "step"."""
         self._listeners.append(listener)
 
     def _emit(self, event: str) -> None:
@@ -179,9 +183,9 @@ class Session:
         with self.lock:
             self.model = loads(self.initial, "<initial state>")
             if keep_edits:
-                by_path = {c.path: c for c in self.model.walk()}
-                for (path, name), value in self.edits.items():
-                    target = by_path.get(path)
+                by_uid = {c.uid: c for c in self.model.walk()}
+                for (uid, name), (path, value) in self.edits.items():
+                    target = by_uid.get(uid)
                     try:
                         if target is None:
                             raise ValueError(f"{path} is not in the model at the start")
@@ -191,6 +195,7 @@ class Session:
             else:
                 self.edits.clear()
             self._held.clear()
+            self._undo = None
             self.error = "; ".join(refused) if refused else None
             self.history.clear()
             self.record_metrics()
@@ -213,9 +218,40 @@ class Session:
             # index may name another body by then)
             if component is self.model or (component.model is self.model
                                            and not isinstance(component.parent, Bulk)):
-                self.edits.pop((component.path, name), None)
-                self.edits[(component.path, name)] = component.get_property(name)
+                key = (component.uid, name)
+                self.edits.pop(key, None)
+                self.edits[key] = (component.path, component.get_property(name))
         return None
+
+    def checkpoint(self, action: str) -> None:
+        """Keep the model's whole state before ``action`` (a drag, a pin), for one undo."""
+        with self.lock:
+            self._undo = (action, to_bytes(self.model))
+
+    @property
+    def undoable(self) -> str | None:
+        """The action ``undo`` would take back, or None."""
+        return None if self._undo is None else self._undo[0]
+
+    def undo(self) -> str | None:
+        """Put the model back as it was before the last drag or pin (exactly: the state
+        is reloaded); returns what was undone, or None if there is nothing to undo. The
+        run goes on (or stays paused) as it was."""
+        with self.lock:
+            if self._undo is None:
+                return None
+            action, data = self._undo
+            self._undo = None
+            self.model = loads(data, f"<before {action}>")
+            self._held.clear()
+        self._emit("replaced")
+        return action
+
+    def pin(self, body_ids: Any) -> None:
+        """Fix bodies where they are now (a drag dropped with shift held)."""
+        ids = np.atleast_1d(np.asarray(body_ids, dtype=np.int64))
+        with self.lock:
+            self.model.world.fix(ids)
 
     def hold(self, body_ids: Any, positions: Any) -> None:
         """Hold bodies at ``positions`` (m) until ``release`` (dragging)."""

@@ -15,11 +15,24 @@ from typing import Any
 import numpy as np
 
 from zora.core.component import Component
+from zora.view import camera
 from zora.view import renderers as rnd
-from zora.view.panels import FilePanel, PlotPanel, PropertyPanel, RunPanel, TreePanel
+from zora.view.names import tree_name
+from zora.view.panels import (
+    FilePanel,
+    PlotPanel,
+    PropertyPanel,
+    RunPanel,
+    ViewPanel,
+    page_title,
+)
 from zora.view.session import Session
+from zora.view.tree import TreePanel
 
 LIGHTING = ("studio", "plain")
+#: seconds after the viewer moved a camera in which the camera the browser reports back is
+#: taken as the viewer's own move, not the user's
+CAMERA_GRACE = 1.5
 
 
 class Viewer:
@@ -55,8 +68,9 @@ class Viewer:
         self.server.gui.configure_theme(control_width="large", dark_mode=False,
                                         show_logo=False)
         self.server.scene.set_up_direction("+z")
-        # viser serves a fixed page title; the panel's label names the model
-        self.server.gui.set_panel_label(f"ZORA · {session.model.name or 'model'}")
+        title = f"ZORA · {session.model.name or 'model'}"
+        self.server.gui.set_panel_label(title)
+        self.server.gui.add_html(page_title(title))  # the browser tab names the model too
         if lighting == "plain":
             # image-based lighting costs a software renderer most of each frame
             self.server.scene.configure_environment_map(hdri=None)
@@ -71,17 +85,29 @@ class Viewer:
         self._wired: dict[int, Any] = {}
         self._drags: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]] = {}
         self._highlight: Any = None
+        self._held_marks: Any = None
+        self._grid: Any = None
+        self._grid_label: Any = None
+        # the camera: framed on load, on reset and as the model grows, until a user moves it
+        self.view = "perspective"
+        self.follow = True
+        self.framed: camera.Framing | None = None
+        # client id -> when the viewer last moved its camera, and to where
+        self._moved_camera: dict[int, tuple[float, camera.Framing | None]] = {}
+        self._last_fit_check = 0.0
         self.frames = 0
         self.frame_seconds = 0.0
         gui = self.server.gui
         self.run_panel = RunPanel(gui, session)
+        self.view_panel = ViewPanel(gui, self.look, self._set_follow)
         self.properties = PropertyPanel(gui, session)
-        self.tree = TreePanel(gui, session, self.select)
+        self.tree = TreePanel(gui, session, lambda c: self.select(c, reveal=False))
         self.plots = PlotPanel(gui, session)
         self.files = FilePanel(gui, session, self.notify)
         self.layers = gui.add_folder("Layers", expand_by_default=False)
         self._layer_boxes: list[Any] = []
         session.listen(self._session_event)
+        self.server.on_client_connect(self._connected)
         self._build_scene()
         self.tree.refresh(force=True)
         self._stop = threading.Event()
@@ -107,11 +133,11 @@ class Viewer:
 
     # -- scene --------------------------------------------------------------------------------
 
-    def _build_scene(self) -> None:
+    def _build_scene(self, frame: bool = True) -> None:
         with self._scene_lock:
-            self._rebuild()
+            self._rebuild(frame)
 
-    def _rebuild(self) -> None:
+    def _rebuild(self, frame: bool = True) -> None:
         for r in self.renderers:
             r.remove()
         for box in self._layer_boxes:
@@ -122,25 +148,118 @@ class Viewer:
         with self.session.lock:
             size = rnd.mark_size(model)
             self.renderers = rnd.build(model, self.server.scene, size)
-            self._frame_camera(model)
+            box = self._bounds()
         with self.layers:
             for r in self.renderers:
-                box = self.server.gui.add_checkbox(r.label, r.visible)
-                box.on_update(lambda _, r=r, b=box: r.set_visible(b.value))
-                self._layer_boxes.append(box)
+                box_ = self.server.gui.add_checkbox(r.label, r.visible)
+                box_.on_update(lambda _, r=r, b=box_: r.set_visible(b.value))
+                self._layer_boxes.append(box_)
+        self.view_panel.legend(self.renderers)
         self.size = size
+        if frame:  # a new model (not an undo): the camera frames it and follows again
+            self._set_follow(True)
+            if box is not None:
+                self._fit(*box)
         self.frame()
 
-    def _frame_camera(self, model: Any) -> None:
-        pos = model.world.bodies.col("pos")
-        if len(pos) == 0:
+    # -- camera and ground --------------------------------------------------------------------
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The box (m) around every body (under the session lock)."""
+        return camera.bounds(self.session.model.world.bodies.col("pos"))
+
+    def look(self, view: str, client: Any = None) -> None:
+        """Frame the whole model from ``view`` ("fit" keeps the current direction) in one
+        client's browser, or in all of them; the camera follows the model again."""
+        if view != "fit":
+            self.view = view
+        self._set_follow(True)
+        with self.session.lock:
+            box = self._bounds()
+        if box is not None:
+            self._fit(*box, clients=None if client is None else [client])
+
+    def _set_follow(self, follow: bool) -> None:
+        self.follow = follow
+        if self.view_panel.follow.value != follow:
+            self.view_panel.follow.value = follow
+
+    def _fit(self, lo: np.ndarray, hi: np.ndarray, clients: list[Any] | None = None) -> None:
+        """Point the cameras at the box ``lo``..``hi`` (m) and lay the ground grid under it."""
+        initial = self.server.initial_camera
+        pose = camera.framing(lo, hi, self.view, fov=initial.fov)
+        self.framed = pose
+        initial.up_direction = tuple(pose.up.tolist())
+        initial.position = tuple(pose.position.tolist())
+        initial.look_at = tuple(pose.look_at.tolist())
+        targets = self.server.get_clients().values() if clients is None else clients
+        for client in targets:
+            try:
+                fov = client.camera.fov
+            except AssertionError:  # not reported yet: the page opens at the initial camera
+                continue
+            self._place(client, camera.framing(lo, hi, self.view, fov=fov or initial.fov))
+        self._lay_grid(lo, hi)
+
+    def _place(self, client: Any, pose: camera.Framing) -> None:
+        self._moved_camera[client.client_id] = (time.monotonic(), pose)
+        with client.atomic():
+            client.camera.up_direction = tuple(pose.up.tolist())
+            client.camera.position = tuple(pose.position.tolist())
+            client.camera.look_at = tuple(pose.look_at.tolist())
+
+    def _connected(self, client: Any) -> None:
+        # a new page starts at the initial camera, which frames the model
+        self._moved_camera[client.client_id] = (time.monotonic(), self.framed)
+        client.camera.on_update(self._camera_moved)
+
+    def _camera_moved(self, cam: Any) -> None:
+        """A browser reported its camera: a move the viewer did not make is the user's, and
+        the camera stops following the model."""
+        if not self.follow or self.framed is None:
             return
-        lo, hi = pos.min(axis=0), pos.max(axis=0)
+        when, pose = self._moved_camera.get(cam.client.client_id, (0.0, None))
+        if pose is None or time.monotonic() - when < CAMERA_GRACE:
+            return
+        off = max(np.linalg.norm(np.asarray(cam.position) - pose.position),
+                  np.linalg.norm(np.asarray(cam.look_at) - pose.look_at))
+        if off > 0.02 * pose.radius:
+            self._set_follow(False)
+
+    def _follow(self) -> None:
+        """Frame the model again if it grew out of the view (or shrank well inside it)."""
+        now = time.monotonic()
+        if not self.follow or now - self._last_fit_check < 0.5:
+            return
+        self._last_fit_check = now
+        with self.session.lock:
+            box = self._bounds()
+        if box is not None and (self.framed is None or camera.outgrown(self.framed, *box)):
+            self._fit(*box)
+
+    def _lay_grid(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """A ground grid at z = 0 (or under the model if it reaches lower), cells of a round
+        size, with the cell size written at its corner and in the View panel."""
+        extent = float(max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-3))
+        cell = camera.grid_scale(extent)
+        cells = int(np.ceil(extent * 1.6 / cell / 2)) * 2 + 2
+        width = cells * cell
         centre = (lo + hi) / 2
-        extent = float(max(np.max(hi - lo), 1.0))
-        cam = self.server.initial_camera
-        cam.look_at = tuple(centre.tolist())
-        cam.position = tuple((centre + np.array([-0.45, -0.6, 0.45]) * extent).tolist())
+        z = min(0.0, float(lo[2]))
+        x0 = float(np.round(centre[0] / cell) * cell)
+        y0 = float(np.round(centre[1] / cell) * cell)
+        if self._grid is not None:
+            self._grid.remove()
+            self._grid_label.remove()
+        self._grid = self.server.scene.add_grid(
+            "/zora-ground", width=width, height=width, plane="xy", cell_size=cell,
+            section_size=cell * 5, cell_color=(215, 215, 215), section_color=(160, 160, 160),
+            position=(x0, y0, z), shadow_opacity=0.0)
+        text = camera.length_text(cell)
+        self._grid_label = self.server.scene.add_label(
+            "/zora-ground-scale", f"grid: {text} cells",
+            position=(x0 - width / 2, y0 - width / 2, z), anchor="bottom-left")
+        self.view_panel.scale(cell)
 
     def frame(self) -> None:
         """Copy the model's state and send one frame (drops nothing in the simulation)."""
@@ -157,6 +276,7 @@ class Viewer:
                 except Exception:  # a component removed by an agent since the last frame
                     states.append(None)
             selected = self._selected_position()
+            held = self._held_positions()
         with self.server.atomic():
             for r, state in zip(self.renderers, states, strict=True):
                 if state is not None:
@@ -164,6 +284,7 @@ class Viewer:
                     if r.handle is not None and self._wired.get(id(r)) is not r.handle:
                         self._wire(r)
             self._draw_highlight(selected)
+            self._draw_held(held)
         self.frames += 1
         self.frame_seconds += time.perf_counter() - start
 
@@ -173,6 +294,7 @@ class Viewer:
             start = time.perf_counter()
             try:
                 self.frame()
+                self._follow()
                 self.run_panel.refresh()
                 self.properties.refresh()
                 self.tree.refresh()
@@ -188,17 +310,27 @@ class Viewer:
         if event == "reset":
             self.selected = None
             self.properties.show(None)
+            self.tree.reveal(None)
             self._build_scene()
+            self.tree.refresh(force=True)
+        elif event == "replaced":  # an undo: the same model as it was, seen as it is seen
+            self.selected = None
+            self.properties.show(None)
+            self.tree.reveal(None)
+            self._build_scene(frame=False)
             self.tree.refresh(force=True)
         elif event == "error" and self.session.error:
             self.notify(self.session.error)
 
     # -- selection ----------------------------------------------------------------------------
 
-    def select(self, component: Component | None) -> None:
-        """Show ``component``'s properties and mark it in the 3D view."""
+    def select(self, component: Component | None, reveal: bool = True) -> None:
+        """Show ``component``'s properties, mark it in the 3D view and (``reveal``, for a
+        pick in the 3D view) show it in the tree."""
         self.selected = component
         self.properties.show(component)
+        if reveal:
+            self.tree.reveal(component)
 
     def _selected_position(self) -> np.ndarray | None:
         node = self.selected
@@ -208,6 +340,31 @@ class Viewer:
             return np.asarray(node.position, dtype=np.float64)
         except Exception:
             return None
+
+    def _held_positions(self) -> np.ndarray:
+        ids = np.array(self.session.held, dtype=np.int64)
+        if len(ids) == 0:
+            return np.zeros((0, 3))
+        bodies = self.session.model.world.bodies
+        ids = ids[bodies.alive(ids)]
+        return bodies.col("pos")[bodies.rows(ids)].copy()
+
+    def _draw_held(self, positions: np.ndarray) -> None:
+        """Mark what is being dragged: a ring of points at every held body."""
+        if len(positions) == 0:
+            if self._held_marks is not None:
+                self._held_marks.visible = False
+            return
+        pts = positions.astype(np.float32)
+        colors = np.tile(np.array(rnd.HELD_COLOR, dtype=np.uint8), (len(pts), 1))
+        if self._held_marks is None or len(self._held_marks.points) != len(pts):
+            if self._held_marks is not None:
+                self._held_marks.remove()
+            self._held_marks = self.server.scene.add_point_cloud(
+                "/zora-held", pts, colors, point_size=self.size * 5, point_shape="circle")
+        else:
+            self._held_marks.points = pts
+            self._held_marks.visible = True
 
     def _draw_highlight(self, position: np.ndarray | None) -> None:
         if position is None:
@@ -244,17 +401,29 @@ class Viewer:
             self.drag(r, event.phase, event.instance_index, event.start_position,
                       event.end_position, event.client.camera.position, event.client_id)
 
+        @handle.on_drag(modifier="shift")
+        async def pinned(event: Any, r: rnd.Renderer = r) -> None:
+            self.drag(r, event.phase, event.instance_index, event.start_position,
+                      event.end_position, event.client.camera.position, event.client_id,
+                      pin=True)
+
     def drag(self, r: rnd.Renderer, phase: str, instance: int | None, grab: Any,
-             pointer: Any, camera: Any, client: int = 0) -> None:
-        """One drag event: hold the picked bodies at the pointer; release them at the end."""
+             pointer: Any, camera: Any, client: int = 0, pin: bool = False) -> None:
+        """One drag event: hold the picked bodies at the pointer; at the end release them,
+        or with ``pin`` (shift held) fix them where they were dropped. The model as it was
+        before the drag is kept for one undo."""
         key = (client, id(r))
         if phase == "start":
             with self.session.lock:
                 ids = r.drag_bodies(instance)
                 if ids is None or len(ids) == 0:
                     return
-                offsets = r.positions_of(ids) - np.asarray(grab, dtype=np.float64)
+                # from where the bodies were drawn (what the user grabbed), not where a
+                # fast run has taken them since
+                offsets = r.drawn_positions_of(ids) - np.asarray(grab, dtype=np.float64)
                 picked = r.pick(instance)
+                name = tree_name(picked) if picked is not None else "bodies"
+                self.session.checkpoint(f"{'pin' if pin else 'drag'} {name}")
             self._drags[key] = (ids, offsets, float(grab[2]))
             if picked is not None:
                 self.select(picked)
@@ -263,6 +432,8 @@ class Viewer:
             return
         ids, offsets, z0 = drag
         if phase == "end":
+            if pin:
+                self.session.pin(ids)
             self.session.release(ids)
             del self._drags[key]
             return

@@ -47,6 +47,12 @@ class MeshQualityRenderer(Renderer):
         self.edges_renderer = SpringsRenderer(component.find("edges"), scene, size)
         self.label = f"{component.name} (quad mesh)"
 
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        bands = [(color, f"quad corners off 90 deg by {lo:g}-{hi:g} deg" if hi < 180 else
+                  f"quad corners off 90 deg by {lo:g} deg or more")
+                 for lo, hi, color in BANDS]
+        return [*bands, *self.nodes_renderer.legend(), *self.edges_renderer.legend()]
+
     def read(self) -> Any:
         pos, quads = self.component.mesh_geometry()
         return (np.asarray(pos, dtype=np.float32), np.asarray(quads),
@@ -97,6 +103,9 @@ class MeshQualityRenderer(Renderer):
     def drag_bodies(self, instance: int | None) -> np.ndarray | None:
         return self.nodes_renderer.drag_bodies(instance)
 
+    def drawn_positions_of(self, body_ids: np.ndarray) -> np.ndarray:
+        return self.nodes_renderer.drawn_positions_of(body_ids)
+
 
 class SceneRenderer(Lines):
     """The lines the mesh aligns with: the floor circle and every opening's sides, drawn
@@ -104,6 +113,7 @@ class SceneRenderer(Lines):
 
     color = (30, 90, 200)
     static = True
+    meaning = "the floor and openings the mesh follows"
 
     def segments(self) -> np.ndarray:
         from zora.apps.quadmesher.metrics import plane_curve

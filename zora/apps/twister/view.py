@@ -60,6 +60,10 @@ class SwarmRenderer(Renderer):
         self.circles: Any = None
         self._cols: list[Any] = []
 
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        return [(COLUMN, "column"), (TILTED, "column tilted beyond the limit"),
+                (CIRCLE, "bearing circle under the slab")]
+
     def read(self) -> Any:
         from zora.apps.twister.metrics import column_table
 
@@ -112,6 +116,7 @@ class HabitatRenderer(Lines):
 
     color = (90, 90, 110)
     static = True
+    meaning = "slab edge and openings, joints, paths (on the ground)"
 
     def segments(self) -> np.ndarray:
         plan = self.component.plan()
