@@ -271,6 +271,62 @@ def test_dragging_through_the_viewer_holds_and_releases():
         viewer.close()
 
 
+def test_a_moving_particle_is_held_where_it_was_grabbed_not_where_it_went_since():
+    from zora.view.viewer import Viewer
+
+    m = net()
+    session = Session(m, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        particles = viewer.renderers[0]
+        viewer.frame()  # what the page shows
+        group = m.find("net")
+        shown = group.positions[14].copy()
+        m.run(200)  # a fast run takes the net on before the next frame is drawn
+        assert np.linalg.norm(group.positions[14] - shown) > 0.2
+        grab = shown + np.array([0.01, 0.0, 0.0])  # the user presses on what is shown
+        viewer.drag(particles, "start", 14, grab, grab, (0, -5, 5))
+        viewer.drag(particles, "update", 14, grab, grab + np.array([0.3, 0.0, 0.0]),
+                    (0, -5, 5))
+        # at the pointer, as grabbed (not thrown by how far it fell since the frame)
+        np.testing.assert_allclose(group.positions[14], shown + np.array([0.3, 0.0, 0.0]))
+        viewer.drag(particles, "end", 14, grab, grab, (0, -5, 5))
+    finally:
+        viewer.close()
+
+
+def test_shift_drag_pins_and_one_undo_puts_the_model_back_exactly():
+    from zora.io import to_bytes
+    from zora.view.viewer import Viewer
+
+    m = net()
+    m.run(50)
+    session = Session(m, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        before = to_bytes(session.model)
+        assert session.undoable is None and session.undo() is None
+        particles = viewer.renderers[0]
+        viewer.frame()
+        group = m.find("net")
+        start = group.positions[20].copy()
+        drop = start + np.array([0.0, 0.0, 0.5])
+        viewer.drag(particles, "start", 20, start, start, (0, -5, 5), pin=True)
+        viewer.drag(particles, "update", 20, start, drop, (0, -5, 5), pin=True)
+        viewer.drag(particles, "end", 20, start, drop, (0, -5, 5), pin=True)
+        assert session.held == [] and group[20].fixed
+        session.step(100)
+        np.testing.assert_array_equal(group.positions[20], drop)  # pinned where dropped
+        assert session.undoable == "pin net[20]"
+        assert session.undo() == "pin net[20]"
+        assert to_bytes(session.model) == before  # exactly as before the drag
+        assert not session.model.find("net")[20].fixed
+        assert viewer.renderers[0].component is session.model.find("net")  # redrawn
+        assert session.undoable is None
+    finally:
+        viewer.close()
+
+
 def test_columns_are_dragged_on_the_ground():
     from zora.view.viewer import Viewer, _on_level
 
@@ -456,3 +512,77 @@ def test_plots_run_in_simulated_seconds_with_a_log_scale_over_decades_and_clear_
             time.sleep(0.01)
     finally:
         viewer.close()
+
+
+def test_two_metrics_plot_on_their_own_axes_with_the_targets_the_model_states():
+    from zora.view.viewer import Viewer
+
+    _, model = build_model("quadmesher")
+    session = Session(model, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        assert [str(t) for t in model.targets()][:2] == ["edge_length_cv <= 0.12",
+                                                         "angle_deviation_mean_deg <= 5.9"]
+        plots = viewer.plots
+        session.step(60)
+        plots._last = 0.0
+        plots.refresh()  # the metrics' names reach the menus
+        with plots._serial:  # the frame thread refreshes too: one refresh, ours, counts
+            plots.choice.value = "edge_length_cv"
+            plots.second.value = "angle_deviation_mean_deg"
+            session.step(60)
+            plots._last = 0.0
+            plots.refresh()
+            labels = [s["label"] for s in plots.plot.series]
+            assert labels == ["simulated time (s)", "edge_length_cv",
+                              "target: edge_length_cv <= 0.12", "angle_deviation_mean_deg",
+                              "target: angle_deviation_mean_deg <= 5.9"]
+            assert [s.get("scale") for s in plots.plot.series[1:]] == ["y", "y", "y2", "y2"]
+            np.testing.assert_array_equal(plots.plot.data[2], 0.12)
+            assert plots.plot.axes[2]["side"] == 1  # the second metric's axis on the right
+            # the first 120 steps of growth are far from the targets, and it says so
+            assert "| edge_length_cv <= 0.12 |" in plots.targets_text.content
+            assert "**not yet**" in plots.targets_text.content
+    finally:
+        viewer.close()
+
+
+@pytest.mark.parametrize("view", ["perspective", "top", "front", "side"])
+@pytest.mark.parametrize("aspect", [0.6, 1.0, 1.6, 2.5])
+def test_the_framing_shows_every_corner_of_the_box(view, aspect):
+    from zora.view import camera
+
+    lo, hi = np.array([-3.0, 1.0, 0.0]), np.array([5.0, 2.0, 4.0])
+    fov = np.radians(60.0)
+    pose = camera.framing(lo, hi, view, fov=fov, aspect=aspect)
+    forward = (pose.look_at - pose.position) / np.linalg.norm(pose.look_at - pose.position)
+    right = np.cross(forward, pose.up)
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    half_v = np.tan(fov / 2)
+    half_h = half_v * aspect
+    for corner in np.array(np.meshgrid(*zip(lo, hi, strict=True))).T.reshape(-1, 3):
+        d = corner - pose.position
+        depth = d @ forward
+        assert depth > 0
+        assert abs(d @ right) / depth < half_h and abs(d @ up) / depth < half_v
+    # and not from absurdly far: the box's sphere fills most of the narrower field
+    narrow = min(fov, 2 * np.arctan(half_h))
+    distance = np.linalg.norm(pose.position - pose.look_at)
+    assert np.linalg.norm(hi - lo) / 2 / distance > 0.8 * np.sin(narrow / 2)
+
+
+def test_the_grid_steps_in_ones_twos_and_fives_and_growth_is_noticed():
+    from zora.view import camera
+
+    assert [camera.grid_scale(e) for e in (0.3, 1.0, 4.0, 9.5, 30.0, 160.0)] == \
+        [0.05, 0.1, 0.5, 1.0, 5.0, 20.0]
+    assert [camera.length_text(x) for x in (0.005, 0.02, 0.5, 20.0)] == \
+        ["5 mm", "2 cm", "0.5 m", "20 m"]
+    pose = camera.framing(np.zeros(3), np.full(3, 4.0))
+    assert not camera.outgrown(pose, np.zeros(3), np.full(3, 4.0))
+    assert not camera.outgrown(pose, np.zeros(3), np.full(3, 4.2))  # within the margin
+    assert camera.outgrown(pose, np.zeros(3), np.full(3, 6.0))  # grew by half
+    assert camera.outgrown(pose, np.full(3, 3.0), np.full(3, 4.0))  # shrank to a corner
+    with pytest.raises(ValueError, match="choose one of perspective, top, front, side"):
+        camera.framing(np.zeros(3), np.ones(3), "bottom")

@@ -432,3 +432,63 @@ def test_a_rule_between_two_properties_refuses_in_the_gui_as_in_the_api(open_vie
     assert swarm.min_diameter == 0.25
     with pytest.raises(ValueError, match="must not exceed max_diameter"):
         swarm.min_diameter = 2.0  # the same words from the Python API
+
+
+def test_the_tree_keeps_its_folders_while_counts_change_and_reveals_a_pick(open_view):
+    _, model = build_model("twister")
+    session, viewer, page = open_view(model, paused=True, steps_per_frame=5)
+    swarm = model.find("swarm")
+    columns = swarm.find("columns")
+    wait_for(lambda: page.get_by_text(f"columns · Group · {len(columns)}").count() == 1,
+             "the columns' folder")
+    page.get_by_text("swarm · ColumnSwarm · 3").click()  # the user opens a folder
+    wait_for(lambda: page.get_by_role("button", name="select swarm").is_visible(),
+             "the open folder")
+    rebuilds, count = viewer.tree.rebuilds, len(columns)
+    session.play()
+    wait_for(lambda: len(columns) != count, "columns to split or die", timeout=180)
+    session.pause()
+    wait_for(lambda: page.get_by_text(f"columns · Group · {len(columns)}").count() == 1,
+             "the count to change in place")
+    assert viewer.tree.rebuilds == rebuilds  # the folders were not rebuilt ...
+    assert page.get_by_role("button", name="select swarm").is_visible()  # ... and stay open
+    # a column picked in the 3D view is shown in the tree, with its index
+    wait_frames(viewer)
+    cols = swarm.column_list()[0]
+    wait_for(lambda: ("instances", len(cols)) in scene_objects(page), "the columns")
+    initial = np.asarray(viewer.server.initial_camera.position)
+    wait_for(lambda: np.allclose(client_camera(viewer).position, initial, atol=1e-3),
+             "the client to report its camera")
+    wait_frames(viewer)
+    mids = [(np.asarray(c.foot.position) + np.asarray(c.top.position)) / 2 for c in cols]
+    screen = [project(viewer, p) for p in mids]
+    k = int(np.argmin([np.hypot(u - W / 3, v - H / 2) for u, v in screen]))
+    page.mouse.click(*screen[k])
+    wait_for(lambda: viewer.selected is cols[k], "the column to be selected")
+    index = list(columns.members).index(cols[k])
+    wait_for(lambda: page.get_by_text(f"twister / swarm / columns / column[{index}]").count()
+             >= 1, "its indexed path in the tree and the editor")
+    wait_for(lambda: page.get_by_role("button", name="select columns").is_visible(),
+             "the folders above it open")
+    assert viewer.tree.pickers[columns.uid].value == index
+    shoot(page, "view-tree")
+
+
+def test_the_plots_show_two_metrics_and_their_targets_in_the_page(open_view):
+    _, model = build_model("quadmesher")
+    model.run(600)
+    session, viewer, page = open_view(model, paused=True, steps_per_frame=10)
+    page.get_by_text("Metrics", exact=True).click()  # open the folder
+    wait_for(lambda: "edge_length_cv" in viewer.plots.choice.options, "the metrics' names")
+    viewer.plots.choice.value = "edge_length_cv"
+    viewer.plots.second.value = "angle_deviation_mean_deg"
+    session.play()
+    wait_for(lambda: viewer.plots.plot is not None and len(viewer.plots.plot.series) == 5,
+             "the two metrics and their targets", timeout=120)
+    wait_for(lambda: page.locator(".uplot canvas").count() >= 1, "the plot in the page")
+    wait_for(lambda: page.get_by_text("edge_length_cv <= 0.12").count() >= 1,
+             "the target in the targets' table")
+    session.pause()
+    page.set_viewport_size({"width": W, "height": 1400})  # the whole panel in the picture
+    page.evaluate("() => document.querySelector('.uplot').scrollIntoView({block: 'end'})")
+    shoot(page, "view-plots")

@@ -23,6 +23,7 @@ from zora.core import (
     ZoraError,
     bind,
 )
+from zora.core.hooks import Target
 from zora.core.registry import add_provider
 from zora.io import FileFormatError, load, save
 from zora.model import Model, RunResult
@@ -82,6 +83,7 @@ __all__ = [
     "SpringGroup",
     "StaleHandleError",
     "State",
+    "Target",
     "ViscousDrag",
     "World",
     "ZoraError",

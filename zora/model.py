@@ -24,7 +24,7 @@ import numpy as np
 from zora.core.component import Component
 from zora.core.errors import SimulationDiverged
 from zora.core.group import Group
-from zora.core.hooks import Advising, Agent, Measured, Phased, Settling
+from zora.core.hooks import Advising, Agent, Measured, Phased, Settling, Target, Targeted
 from zora.core.properties import Property
 from zora.physics.integrators import INTEGRATORS
 from zora.physics.step import advance
@@ -229,6 +229,11 @@ class Model(Group, type_name="zora.Model"):
         """Advice on the model as set up, one line each, from every component that has a
         ``notes()`` method (a scene whose openings are too small for its mesh, say)."""
         return [line for node in self._offering(Advising) for line in node.notes()]
+
+    def targets(self) -> list[Target]:
+        """The figures the model's components aim for (metrics at most or at least a
+        value), from every component that has a ``targets()`` method."""
+        return [t for node in self._offering(Targeted) for t in node.targets()]
 
     def phases(self) -> dict[str, str]:
         """The phase each component that reports one is in, by name."""

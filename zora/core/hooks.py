@@ -10,7 +10,7 @@ headless runs import nothing of the GUI; ``zora/view/renderers.py`` resolves it.
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -50,6 +50,33 @@ class Measured(Protocol):
     """Reports figures of its state (``Model.metrics``, sweeps' results, the GUI's plots)."""
 
     def metrics(self) -> dict[str, Any]: ...
+
+
+class Target(NamedTuple):
+    """A figure a model aims for: metric ``metric`` at most (``bound="max"``) or at least
+    (``"min"``) ``value``, in the metric's own unit."""
+
+    metric: str
+    bound: str
+    value: float
+
+    def met(self, metrics: dict[str, Any]) -> bool | None:
+        """Whether ``metrics`` meet the target (None if they do not report the metric)."""
+        x = metrics.get(self.metric)
+        if not isinstance(x, int | float) or isinstance(x, bool):
+            return None
+        return x <= self.value if self.bound == "max" else x >= self.value
+
+    def __str__(self) -> str:
+        return f"{self.metric} {'<=' if self.bound == 'max' else '>='} {self.value:g}"
+
+
+@runtime_checkable
+class Targeted(Protocol):
+    """States the figures it aims for (the GUI draws them into the plots; ``zora info``
+    and the quality benchmark say which are met)."""
+
+    def targets(self) -> list[Target]: ...
 
 
 @runtime_checkable

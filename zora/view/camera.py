@@ -45,13 +45,15 @@ def bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def framing(lo: np.ndarray, hi: np.ndarray, view: str = "perspective",
-            fov: float = math.radians(75.0), margin: float = 1.15) -> Framing:
+            fov: float = math.radians(75.0), aspect: float = 1.6,
+            margin: float = 1.15) -> Framing:
     """The pose that shows the whole box ``lo``..``hi`` (m) from direction ``view``.
 
     Args:
         lo, hi: the box's corners (m).
         view: one of ``VIEWS``.
         fov: the camera's vertical field of view (radians).
+        aspect: the page's width over its height (a tall page frames by its width).
         margin: the framed sphere's radius over the box's bounding sphere.
     """
     if view not in VIEWS:
@@ -62,23 +64,28 @@ def framing(lo: np.ndarray, hi: np.ndarray, view: str = "perspective",
     direction = np.array(VIEWS[view], dtype=np.float64)
     direction /= np.linalg.norm(direction)
     # the sphere fits the narrower of the two fields of view (a wide page: the vertical)
-    distance = radius / math.sin(min(max(fov, 0.1), 3.0) / 2)
+    fov = min(max(fov, 0.1), 3.0)
+    narrow = min(fov, 2 * math.atan(math.tan(fov / 2) * max(aspect, 0.1)))
+    distance = radius / math.sin(narrow / 2)
     return Framing(position=centre + direction * distance, look_at=centre, up=np.array(UP),
                    radius=radius, centre=centre)
 
 
-def outgrown(framed: Framing, lo: np.ndarray, hi: np.ndarray, tolerance: float = 0.1) -> bool:
+def outgrown(framed: Framing, lo: np.ndarray, hi: np.ndarray, tolerance: float = 0.1,
+             margin: float = 1.15) -> bool:
     """True if the box ``lo``..``hi`` no longer sits well in what ``framed`` shows: a part
-    of it reaches beyond the framed sphere, or it shrank to under half of it."""
+    of it reaches beyond the framed sphere, or its own framing would be under half as big
+    (it shrank)."""
     centre = (np.asarray(lo) + np.asarray(hi)) / 2
     radius = float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) / 2
     reach = float(np.linalg.norm(centre - framed.centre)) + radius
     return reach > framed.radius * (1 + tolerance) or \
-        max(reach, 0.5) < framed.radius * 0.5
+        max(radius, 0.5) * margin < framed.radius * 0.5
 
 
 def grid_scale(extent: float) -> float:
-    """A cell size (m) of 1, 2 or 5 times a power of ten, about a tenth of ``extent``."""
+    """A cell size (m) for a model ``extent`` metres across: the smallest of 1, 2 or 5
+    times a power of ten that is at least 0.7 of a tenth of the extent."""
     target = max(float(extent), 1e-3) / 10
     power = 10.0 ** math.floor(math.log10(target))
     for step in (1.0, 2.0, 5.0, 10.0):

@@ -347,9 +347,15 @@ def _equal(a: Any, b: Any) -> bool:
     return a == b
 
 
+NONE = "(none)"
+COLOURS = ("#3a7bd5", "#d5773a")  # the first and the second metric (their targets dashed)
+
+
 class PlotPanel:
-    """Live plots of the model's metrics: one chosen metric over simulated time (s), on a log
-    scale when its positive values span more than two decades; cleared on reset."""
+    """Live plots of the model's metrics over simulated time (s): one metric, or two on
+    axes of their own (left and right), each on a log scale when its positive values span
+    more than two decades, with the targets the model states for them drawn dashed;
+    cleared on reset."""
 
     def __init__(self, gui: Any, session: Session) -> None:
         self.gui = gui
@@ -358,11 +364,17 @@ class PlotPanel:
         with self.folder:
             self.choice = gui.add_dropdown("plot", ["kinetic_energy_J"],
                                            initial_value="kinetic_energy_J")
+            self.second = gui.add_dropdown("and", [NONE], initial_value=NONE)
             self.plot: Any = None
+            self.targets_text = gui.add_markdown("")
             self.table = gui.add_markdown("")
-        self._key = ""
-        self._log = False
+        self._shape: tuple = ()
         self._last = 0.0
+
+    @property
+    def _log(self) -> bool:
+        """Whether the first metric is drawn on a log scale now."""
+        return bool(self._shape and self._shape[1][0])
 
     @serialised
     def refresh(self) -> None:
@@ -374,41 +386,79 @@ class PlotPanel:
         with self.session.lock:
             keys = sorted(k for k in history.columns if k != "time_s")
             x = history.series("time_s")
-            key = self.choice.value
-            y = history.series(key)
+            chosen = [k for k in (self.choice.value, self.second.value) if k in keys]
+            ys = [history.series(k) for k in chosen]
             latest = {k: history.columns[k][-1] for k in keys if len(history.columns[k])}
-        if list(self.choice.options) != keys and keys:
+            targets = self.session.model.targets()
+        if keys and list(self.choice.options) != keys:
             self.choice.options = keys
-            if key not in keys:
-                self.choice.value = key = keys[0]
-                y = history.series(key)
-        if len(x) < 2:  # a new run (after a reset): no old curve stays
+            if self.choice.value not in keys:
+                self.choice.value = keys[0]
+            self.second.options = [NONE, *keys]
+        if len(x) < 2 or not chosen:  # a new run (after a reset): no old curve stays
             if self.plot is not None:
                 self.plot.remove()
                 self.plot = None
             return
-        finite = y[np.isfinite(y)]
-        log = bool(finite.size and finite.min() > 0 and finite.max() > 100 * finite.min())
-        data = (x, np.nan_to_num(y, nan=0.0))
-        if self.plot is None or key != self._key or log != self._log:
+        data: list[np.ndarray] = [x]
+        series: list[dict[str, Any]] = [{"label": "simulated time (s)"}]
+        scales: dict[str, dict[str, Any]] = {"x": {"time": False}}
+        axes: list[dict[str, Any]] = [{"label": "simulated time (s)"}]
+        logs = []
+        for k, (key, y) in enumerate(zip(chosen, ys, strict=True)):
+            scale, colour = ("y", "y2")[k], COLOURS[k]
+            finite = y[np.isfinite(y)]
+            log = bool(finite.size and finite.min() > 0 and finite.max() > 100 * finite.min())
+            logs.append(log)
+            scales[scale] = _scale(log)
+            axes.append({"scale": scale, "label": key, "stroke": colour,
+                         **({"side": 1, "grid": {"show": False}} if k else {})})
+            data.append(np.nan_to_num(y, nan=0.0))
+            series.append({"label": key, "stroke": colour, "scale": scale})
+            for t in targets:
+                if t.metric == key:
+                    data.append(np.full(len(x), float(t.value)))
+                    series.append({"label": f"target: {t}", "stroke": colour,
+                                   "dash": [6, 4], "width": 1, "scale": scale})
+        shape = (tuple(s["label"] for s in series), tuple(logs))
+        if self.plot is None or shape != self._shape:
             if self.plot is not None:
                 self.plot.remove()
             with self.folder:
+                # no uPlot legend: it takes the narrow panel's width; the axes name the
+                # metrics and the table below gives the figures and the targets
                 self.plot = self.gui.add_uplot(
-                    data, ({"label": "simulated time (s)"},
-                           {"label": key, "stroke": "#3a7bd5"}),
-                    scales=plot_scales(log), aspect=1.6, order=1.5)
-            self._key, self._log = key, log
+                    tuple(data), tuple(series), scales=scales, axes=tuple(axes),
+                    legend={"show": False}, aspect=1.4, order=1.5)
+            self._shape = shape
         else:
-            self.plot.data = data
+            self.plot.data = tuple(data)
+        self.targets_text.content = targets_table(targets, latest)
         rows = "\n".join(f"| {k} | {_fmt(v)} |" for k, v in latest.items())
         self.table.content = f"| metric | now |\n|---|---|\n{rows}"
+
+
+def targets_table(targets: list[Any], latest: dict[str, float]) -> str:
+    """The model's targets and whether the latest figures meet them, as markdown."""
+    if not targets:
+        return ""
+    rows = []
+    for t in targets:
+        met = t.met(latest)
+        mark = "-" if met is None else ("met" if met else "**not yet**")
+        now = latest.get(t.metric)
+        rows.append(f"| {t} | {'' if now is None else _fmt(now)} | {mark} |")
+    return "| target | now | |\n|---|---|---|\n" + "\n".join(rows)
+
+
+def _scale(log: bool) -> dict[str, Any]:
+    return {"distr": 3, "log": 10} if log else {"distr": 1}
 
 
 def plot_scales(log: bool) -> dict[str, dict[str, Any]]:
     """uPlot scales: x is simulated seconds (not a date, uPlot's default), y linear or
     logarithmic."""
-    return {"x": {"time": False}, "y": {"distr": 3, "log": 10} if log else {"distr": 1}}
+    return {"x": {"time": False}, "y": _scale(log)}
 
 
 class FilePanel:

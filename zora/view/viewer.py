@@ -195,10 +195,12 @@ class Viewer:
         targets = self.server.get_clients().values() if clients is None else clients
         for client in targets:
             try:
-                fov = client.camera.fov
+                cam = client.camera
+                fov, aspect = cam.fov, cam.image_width / max(cam.image_height, 1)
             except AssertionError:  # not reported yet: the page opens at the initial camera
                 continue
-            self._place(client, camera.framing(lo, hi, self.view, fov=fov or initial.fov))
+            self._place(client, camera.framing(lo, hi, self.view, fov=fov or initial.fov,
+                                               aspect=aspect or 1.6))
         self._lay_grid(lo, hi)
 
     def _place(self, client: Any, pose: camera.Framing) -> None:

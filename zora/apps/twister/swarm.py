@@ -317,6 +317,13 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
         return measure(self.model)
 
+    def targets(self) -> list[zora.Target]:
+        """The slab carried (99 %), no rule broken, at most 1.2 times the columns of the
+        covering bound."""
+        return [zora.Target("carried_share", "min", 0.99),
+                zora.Target("violations", "max", 0),
+                zora.Target("economy", "max", 1.2)]
+
     def preview(self, ax: Any) -> None:
         """Draw the plan: slab, openings, joints, paths, bearing circles and columns."""
         from matplotlib.collections import PatchCollection
