@@ -586,3 +586,38 @@ def test_the_grid_steps_in_ones_twos_and_fives_and_growth_is_noticed():
     assert camera.outgrown(pose, np.full(3, 3.0), np.full(3, 4.0))  # shrank to a corner
     with pytest.raises(ValueError, match="choose one of perspective, top, front, side"):
         camera.framing(np.zeros(3), np.ones(3), "bottom")
+
+
+def test_variants_are_kept_compared_and_restored_exactly():
+    from zora.io import to_bytes
+    from zora.view.viewer import Viewer
+
+    _, model = build_model("quadmesher")
+    session = Session(model, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        panel = viewer.variants
+        assert panel.act("Restore", "(none)") == "keep a state first"
+        session.step(200)
+        a = panel.keep("split 1.15")
+        kept_a = to_bytes(session.model)
+        assert session.edit(session.model.find("mesher"), "split_ratio", 1.3) is None
+        session.reset()  # regrow with 1.3
+        session.step(250)
+        assert panel.keep("") == "variant 2"
+        table = panel.table.content
+        assert table.splitlines()[0] == "| | split 1.15 | variant 2 |"
+        assert "| edge_length_cv <= 0.12 |" in table and "✗" in table
+        assert a == "split 1.15"
+        assert panel.act("Restore", "split 1.15") == "restored split 1.15"
+        assert to_bytes(session.model) == kept_a  # exactly the kept state
+        assert session.model.find("mesher").split_ratio == 1.15
+        assert session.edits == {}  # and its edits: a restart regrows this variant
+        assert viewer.renderers[0].component.model is session.model  # redrawn
+        session.restore("variant 2")
+        assert session.model.find("mesher").split_ratio == 1.3
+        assert session.model.step_count == 250
+        with pytest.raises(KeyError, match="no variant called 'c'"):
+            session.restore("c")
+    finally:
+        viewer.close()

@@ -492,3 +492,39 @@ def test_the_plots_show_two_metrics_and_their_targets_in_the_page(open_view):
     page.set_viewport_size({"width": W, "height": 1400})  # the whole panel in the picture
     page.evaluate("() => document.querySelector('.uplot').scrollIntoView({block: 'end'})")
     shoot(page, "view-plots")
+
+
+def test_saves_exports_and_variants_download_with_one_click(open_view, tmp_path):
+    import trimesh
+
+    from zora.io import load, to_bytes
+
+    _, model = build_model("hanging-net")
+    model.run(100)
+    session, viewer, page = open_view(model, paused=True)
+    viewer.files.path.value = str(tmp_path / "hanging-net-state.xml")
+    page.get_by_text("Save and export", exact=True).click()
+    with page.expect_download(timeout=120_000) as download:
+        page.get_by_role("button", name="Save state").click()
+    assert download.value.suggested_filename == "hanging-net-state.xml"
+    got = tmp_path / "downloaded.xml"
+    download.value.save_as(got)
+    assert to_bytes(load(got)) == to_bytes(session.model)  # the whole state, exactly
+    viewer.files.format.value = "obj"
+    wait_for(lambda: viewer.files.out.value == "hanging-net.obj", "the file's ending")
+    viewer.files.out.value = str(tmp_path / "hanging-net.obj")
+    with page.expect_download(timeout=120_000) as download:
+        page.get_by_role("button", name="Export").click()
+    assert download.value.suggested_filename == "hanging-net.obj"
+    download.value.save_as(tmp_path / "got.obj")
+    lines = trimesh.load(tmp_path / "got.obj", process=False)  # the springs, as a path
+    assert len(lines.vertices) == len(model.find("net"))
+    page.get_by_text("Variants", exact=True).click()
+    page.get_by_role("button", name="Keep this state").click()
+    wait_for(lambda: "variant 1" in session.snapshots, "the variant to be kept")
+    wait_for(lambda: page.get_by_text("variant 1").count() >= 1, "its column in the table")
+    with page.expect_download(timeout=120_000) as download:
+        page.get_by_role("button", name="Download").click()
+    assert download.value.suggested_filename == "variant-1.xml"
+    download.value.save_as(tmp_path / "variant.xml")
+    assert to_bytes(load(tmp_path / "variant.xml")) == session.snapshots["variant 1"].data

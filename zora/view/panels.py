@@ -461,6 +461,84 @@ def plot_scales(log: bool) -> dict[str, dict[str, Any]]:
     return {"x": {"time": False}, "y": _scale(log)}
 
 
+class VariantsPanel:
+    """Keep named states of the run, compare their metrics side by side, and restore or
+    download any of them with one click."""
+
+    def __init__(self, gui: Any, session: Session, notify: Callable[[str], None]) -> None:
+        self.session = session
+        self.notify = notify
+        with gui.add_folder("Variants", expand_by_default=False):
+            self.name = gui.add_text("name", "", hint="empty: variant 1, variant 2, ...")
+            keep = gui.add_button("Keep this state")
+            self.table = gui.add_markdown("No variant kept yet.")
+            self.choice = gui.add_dropdown("variant", ["(none)"], initial_value="(none)")
+            self.actions = gui.add_button_group("", ("Restore", "Download"))
+        keep.on_click(lambda _: self.keep(self.name.value))
+        self.actions.on_click(lambda event: self.act(event.target.value, self.choice.value,
+                                                     event.client))
+
+    @serialised
+    def keep(self, name: str) -> str:
+        """Keep the state now; returns the variant's name."""
+        shot = self.session.keep(name)
+        names = list(self.session.snapshots)
+        self.choice.options = names
+        self.choice.value = shot.name
+        self.name.value = ""
+        self.table.content = compare(list(self.session.snapshots.values()),
+                                     self.session.model.targets())
+        self.notify(f"kept {shot.name} (step {shot.metrics.get('steps', '?')})")
+        return shot.name
+
+    @serialised
+    def act(self, action: str, name: str, client: Any = None) -> str:
+        """``Restore`` or ``Download`` the variant ``name``; returns what was done."""
+        shot = self.session.snapshots.get(name)
+        if shot is None:
+            message = "keep a state first" if not self.session.snapshots else \
+                f"no variant called {name!r}"
+        elif action == "Restore":
+            self.session.restore(name)
+            message = f"restored {name}"
+        else:
+            if client is not None:
+                client.send_file_download(f"{_file_stem(name)}.xml", shot.data,
+                                          save_immediately=True)
+            message = f"{name}: {_file_stem(name)}.xml"
+        self.notify(message)
+        return message
+
+
+def _file_stem(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "-" for c in name).strip("-") or \
+        "variant"
+
+
+def compare(shots: list[Any], targets: list[Any]) -> str:
+    """The variants' metrics side by side, as markdown: every metric a target names (with
+    the target), then the simulated time and the model's counts."""
+    if not shots:
+        return "No variant kept yet."
+    wanted = {t.metric: str(t) for t in targets}
+    keys = list(wanted)
+    keys += [k for k in ("time_s", "steps", "faces", "columns") if k in shots[0].metrics
+             and k not in wanted]
+    head = "| | " + " | ".join(s.name for s in shots) + " |"
+    rule = "|---" * (len(shots) + 1) + "|"
+    rows = []
+    for k in keys:
+        label = " / ".join(str(t) for t in targets if t.metric == k) or k
+        cells = []
+        for s in shots:
+            value = s.metrics.get(k)
+            met = [t.met(s.metrics) for t in targets if t.metric == k]
+            flag = "" if not met or None in met else (" ✓" if all(met) else " ✗")
+            cells.append(f"{_fmt(value)}{flag}" if value is not None else "-")
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join([head, rule, *rows])
+
+
 class FilePanel:
     """Save the state (XML) and export to the formats ``zora export`` knows."""
 
@@ -508,7 +586,7 @@ class FilePanel:
         else:
             message = f"saved {path} (step {self.session.model.step_count})"
             if client is not None:
-                client.send_file_download(Path(path).name, data)
+                client.send_file_download(Path(path).name, data, save_immediately=True)
         self.notify(message)
         return message
 
@@ -523,6 +601,7 @@ class FilePanel:
         else:
             message = f"exported {path} ({fmt})"
             if client is not None:
-                client.send_file_download(Path(path).name, Path(path).read_bytes())
+                client.send_file_download(Path(path).name, Path(path).read_bytes(),
+                                          save_immediately=True)
         self.notify(message)
         return message

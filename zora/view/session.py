@@ -13,6 +13,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,17 @@ class History:
         self.columns.clear()
 
 
+@dataclass(frozen=True)
+class Snapshot:
+    """A kept state: the model's file (bytes), its metrics then and the parameter edits
+    that made it (so a restart after restoring it regrows this variant)."""
+
+    name: str
+    data: bytes
+    metrics: dict[str, Any]
+    edits: dict[tuple[int, str], tuple[str, Any]]
+
+
 class Session:
     """Runs ``model`` in a background thread and serialises every access to it.
 
@@ -82,6 +94,7 @@ class Session:
         self._held: dict[int, np.ndarray] = {}
         self._last_metrics = 0.0
         self._undo: tuple[str, bytes] | None = None  # what the last undoable action was
+        self.snapshots: dict[str, Snapshot] = {}  # kept variants, by name, in order
         self._thread: threading.Thread | None = None
         if not paused:
             self._playing.set()
@@ -246,6 +259,30 @@ class Session:
             self._held.clear()
         self._emit("replaced")
         return action
+
+    def keep(self, name: str = "") -> Snapshot:
+        """Keep the model's state now as a named variant (``variant 1``, ... if no name;
+        the same name replaces it)."""
+        name = name.strip() or f"variant {len(self.snapshots) + 1}"
+        with self.lock:
+            shot = Snapshot(name, to_bytes(self.model), dict(self.model.metrics()),
+                            dict(self.edits))
+        self.snapshots.pop(name, None)
+        self.snapshots[name] = shot
+        return shot
+
+    def restore(self, name: str) -> None:
+        """Go back to the variant kept as ``name`` (its state exactly, and its edits for a
+        restart); the run stays paused or playing as it was."""
+        shot = self.snapshots.get(name)
+        if shot is None:
+            raise KeyError(f"no variant called {name!r}: kept are {', '.join(self.snapshots)}")
+        with self.lock:
+            self.model = loads(shot.data, f"<variant {name}>")
+            self.edits = dict(shot.edits)
+            self._held.clear()
+            self._undo = None
+        self._emit("replaced")
 
     def pin(self, body_ids: Any) -> None:
         """Fix bodies where they are now (a drag dropped with shift held)."""

@@ -23,6 +23,7 @@ from zora.view.panels import (
     PlotPanel,
     PropertyPanel,
     RunPanel,
+    VariantsPanel,
     ViewPanel,
     page_title,
 )
@@ -104,6 +105,7 @@ class Viewer:
         self.tree = TreePanel(gui, session, lambda c: self.select(c, reveal=False))
         self.plots = PlotPanel(gui, session)
         self.files = FilePanel(gui, session, self.notify)
+        self.variants = VariantsPanel(gui, session, self.notify)
         self.layers = gui.add_folder("Layers", expand_by_default=False)
         self._layer_boxes: list[Any] = []
         session.listen(self._session_event)
