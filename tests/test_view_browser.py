@@ -528,3 +528,42 @@ def test_saves_exports_and_variants_download_with_one_click(open_view, tmp_path)
     assert download.value.suggested_filename == "variant-1.xml"
     download.value.save_as(tmp_path / "variant.xml")
     assert to_bytes(load(tmp_path / "variant.xml")) == session.snapshots["variant 1"].data
+
+
+def test_shift_drag_pins_a_particle_and_undo_takes_it_back(open_view):
+    _, model = build_model("hanging-net")
+    model.run(400)  # the net has sagged: what is drawn has left where it started
+    session, viewer, page = open_view(model, paused=True)
+    net = model.find("net")
+    wait_for(lambda: ("instances", len(net)) in scene_objects(page), "the particles")
+    cam = client_camera(viewer)
+    wait_for(lambda: cam._state.update_timestamp and np.allclose(
+        cam.position, viewer.framed.position, atol=1e-3), "the client to report its camera")
+    wait_frames(viewer)
+    i = 10 * 20 + 10
+    start = net.positions[i].copy()
+    u, v = project(viewer, start)
+    page.keyboard.down("Shift")
+    page.mouse.move(u, v)
+    page.mouse.down()
+    for k in range(1, 9):
+        page.mouse.move(u, v - 8 * k, steps=2)
+        time.sleep(0.05)
+    wait_for(lambda: session.held == [net[i].id], "the particle to be held")
+    wait_for(lambda: any(o[0] == "points" for o in page.evaluate(
+        "() => { const out = []; for (const s of window.__zoraScenes) s.traverse(o => {"
+        " if (o.visible && o.isPoints) out.push(['points']); }); return out; }")),
+        "the held particle to be marked")
+    page.mouse.up()
+    page.keyboard.up("Shift")
+    wait_for(lambda: session.held == [] and net[i].fixed, "the particle to be pinned")
+    dropped = net.positions[i].copy()
+    assert dropped[2] > start[2] + 0.2  # lifted, and left there
+    session.step(50)
+    np.testing.assert_array_equal(net.positions[i], dropped)
+    undo = page.get_by_role("button", name=f"Undo pin {net[i].name}")
+    wait_for(lambda: undo.count() == 1, "the undo button to name the pin")
+    undo.click()
+    wait_for(lambda: not session.model.find("net")[i].fixed, "the undo")
+    assert session.model.step_count == 400
+    np.testing.assert_array_equal(session.model.find("net").positions[i], start)
