@@ -12,13 +12,19 @@ printing steps per second, the ratio to the baseline, frames sent per second and
 browser, updates applied per second in the page (how often the drawn bodies' positions
 change in the client's three.js scene, polled every 5 ms).
 
-    python benchmarks/view.py [--seconds 10] [--browser] [--small] [--cases pavilion-fine]
+Each case alternates headless and attached measurements (``--repeats``) and prints the
+medians, with the spread of the per-round ratios.
+
+    python benchmarks/view.py [--seconds 5] [--repeats 3] [--browser] [--small]
+                              [--cases pavilion-fine]
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
+from typing import Any
 
 from zora.apps.catalog import build_model
 from zora.view.session import Session
@@ -65,52 +71,63 @@ def speed(session: Session, seconds: float) -> float:
     return rate
 
 
-def measure(spec: str, overrides: dict[str, str], warm: int, seconds: float,
-            browser: bool, steps_per_frame: int) -> None:
+def attached_round(session: Session, seconds: float, browser: Any) -> dict[str, float]:
+    """One measurement with a viewer (and, with ``browser``, a page) attached."""
     from zora.view.viewer import Viewer
 
-    _, model = build_model(spec, overrides)
-    model.run(warm)  # compile the kernels and get past the start
-    session = Session(model, paused=True, steps_per_frame=steps_per_frame)
-    session.start()
-    headless = speed(session, seconds)
     viewer = Viewer(session, port=0)
-    received = [0]
-    pw = page = chrome = None
+    page = None
     try:
-        if browser:
-            from playwright.sync_api import sync_playwright
-
-            pw = sync_playwright().start()
-            chrome = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
-            page = chrome.new_page(viewport={"width": VIEW[0], "height": VIEW[1]})
+        if browser is not None:
+            page = browser.new_page(viewport={"width": VIEW[0], "height": VIEW[1]})
             page.add_init_script(COUNTER)
             page.goto(viewer.url)
             page.wait_for_selector("canvas", timeout=60_000)
             time.sleep(3)
-        received[0] = page.evaluate("window.__zoraUpdates") if page else 0
+        updates = page.evaluate("window.__zoraUpdates") if page else 0
         paints = page.evaluate("window.__zoraPaints") if page else 0
         f0, t0 = viewer.frames, time.perf_counter()
-        attached = speed(session, seconds)
+        rate = speed(session, seconds)
         wall = time.perf_counter() - t0
-        fps = (viewer.frames - f0) / wall
-        ws = (page.evaluate("window.__zoraUpdates") - received[0]) / wall if page else 0.0
-        paints = (page.evaluate("window.__zoraPaints") - paints) / wall if page else 0.0
-        cost = viewer.frame_seconds / max(viewer.frames, 1) * 1000
+        out = {"rate": rate, "fps": (viewer.frames - f0) / wall,
+               "ms": viewer.frame_seconds / max(viewer.frames, 1) * 1000,
+               "updates": (page.evaluate("window.__zoraUpdates") - updates) / wall
+               if page else 0.0,
+               "paints": (page.evaluate("window.__zoraPaints") - paints) / wall
+               if page else 0.0}
     finally:
-        if chrome is not None:
-            chrome.close()
-        if pw is not None:
-            pw.stop()
-        session.close()
+        if page is not None:
+            page.close()
         viewer.close()
+    return out
+
+
+def measure(spec: str, overrides: dict[str, str], warm: int, seconds: float,
+            browser: Any, steps_per_frame: int, repeats: int) -> None:
+    """Alternate headless and attached runs ``repeats`` times; print the medians (a
+    2-core machine's speed drifts by a third between two runs of the same thing)."""
+    _, model = build_model(spec, overrides)
+    model.run(warm)  # compile the kernels and get past the start
+    session = Session(model, paused=True, steps_per_frame=steps_per_frame)
+    session.start()
+    headless, attached = [], []
+    try:
+        for _ in range(repeats):
+            headless.append(speed(session, seconds))
+            attached.append(attached_round(session, seconds, browser))
+    finally:
+        session.close()
+    h = statistics.median(headless)
+    a = statistics.median(r["rate"] for r in attached)
+    med = {k: statistics.median(r[k] for r in attached) for k in attached[0]}
     bodies = model.world.bodies.n
-    extra = (f", browser applied {ws:5.1f} updates/s and painted {paints:5.1f} frames/s"
-             if browser else "")
-    print(f"{spec} {overrides or ''} ({bodies} bodies): headless {headless:7.1f} steps/s, "
-          f"GUI attached {attached:7.1f} steps/s, ratio {attached / headless:.2f} "
-          f"(cost {100 * (1 - attached / headless):4.1f} %); frames sent {fps:5.1f}/s, "
-          f"{cost:5.1f} ms each{extra}", flush=True)
+    extra = (f", browser applied {med['updates']:5.1f} updates/s and painted "
+             f"{med['paints']:5.1f} frames/s" if browser is not None else "")
+    ratios = sorted(r["rate"] / x for r, x in zip(attached, headless, strict=True))
+    print(f"{spec} {overrides or ''} ({bodies} bodies), median of {repeats}: headless "
+          f"{h:7.1f} steps/s, GUI attached {a:7.1f} steps/s, ratio {a / h:.2f} "
+          f"(cost {100 * (1 - a / h):4.1f} %; rounds {ratios[0]:.2f}-{ratios[-1]:.2f}); "
+          f"frames sent {med['fps']:5.1f}/s, {med['ms']:5.1f} ms each{extra}", flush=True)
 
 
 # name: (model, parameters, steps run first, steps per frame)
@@ -127,7 +144,9 @@ CASES = {
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--seconds", type=float, default=5.0, help="per measurement")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="headless and attached measurements, alternated")
     parser.add_argument("--browser", action="store_true",
                         help="connect a headless chromium (software WebGL) as the client")
     parser.add_argument("--small", action="store_true",
@@ -138,11 +157,26 @@ def main() -> None:
     global VIEW
     if args.small:
         VIEW = (400, 300)
-    for name in args.cases.split(","):
+    names = args.cases.split(",")
+    for name in names:
         if name not in CASES:
             parser.error(f"--cases: unknown case {name!r}; expected some of {', '.join(CASES)}")
-        spec, overrides, warm, per_frame = CASES[name]
-        measure(spec, overrides, warm, args.seconds, args.browser, steps_per_frame=per_frame)
+    pw = chrome = None
+    try:
+        if args.browser:
+            from playwright.sync_api import sync_playwright
+
+            pw = sync_playwright().start()
+            chrome = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+        for name in names:
+            spec, overrides, warm, per_frame = CASES[name]
+            measure(spec, overrides, warm, args.seconds, chrome, per_frame,
+                    max(1, args.repeats))
+    finally:
+        if chrome is not None:
+            chrome.close()
+        if pw is not None:
+            pw.stop()
 
 if __name__ == "__main__":
     main()

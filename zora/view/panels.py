@@ -183,7 +183,8 @@ class ViewPanel:
                 f"<span style='display:inline-block;width:12px;height:12px;"
                 f"background:rgb{tuple(int(c) for c in rgb)}'></span>{escape(text)}</div>"
                 for rgb, text in entries)
-        self.legend_html.content = f"<div style='font-size:0.8em'>{''.join(rows)}</div>"
+        self.legend_html.content = (f"<div style='font-size:0.8em;padding:0 0.75em'>"
+                                    f"{''.join(rows)}</div>")
 
 
 def page_title(title: str) -> str:
@@ -224,7 +225,8 @@ class PropertyPanel:
         if component is None:
             self.title.content = "Select a component in the tree or in the 3D view."
             return
-        count = f" · {len(component)} members" if isinstance(component, Group) else ""
+        n = len(component) if isinstance(component, Group) else -1
+        count = "" if n < 0 else f" · {n} member{'' if n == 1 else 's'}"
         with self.session.lock:
             where = tree_path(component)
         self.title.content = f"**{where}** ({type(component).__name__}{count})"
