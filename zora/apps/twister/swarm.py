@@ -45,13 +45,13 @@ class Column(zora.Group, type_name="twister.Column"):
                              doc="column diameter")
     fixed = zora.Property("bool", False, doc="held in place by the user: it neither moves, "
                                              "grows, splits nor dies")
-    waiting = zora.Property("float", 0.0, unit="s", min=0.0,
+    waiting = zora.Property("float", 0.0, unit="s", min=0.0, readonly=True,
                             doc="how long the split or die condition has held")
-    uncovered = zora.Property("float", 0.0, unit="m^2", min=0.0,
+    uncovered = zora.Property("float", 0.0, unit="m^2", min=0.0, readonly=True,
                               doc="slab nearest to this column that no circle carries")
-    sole_load = zora.Property("float", 1e9, unit="m^2", min=0.0,
+    sole_load = zora.Property("float", 1e9, unit="m^2", min=0.0, readonly=True,
                               doc="slab nearest to this column that only it carries")
-    hole = zora.Property("vec3", (0.0, 0.0, 0.0), unit="m",
+    hole = zora.Property("vec3", (0.0, 0.0, 0.0), unit="m", readonly=True,
                          doc="centre of the uncovered part of its cell (plan x, y)")
 
     def __init__(self, top: zora.Particle | None = None, foot: zora.Particle | None = None,
