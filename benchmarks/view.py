@@ -71,11 +71,14 @@ def speed(session: Session, seconds: float) -> float:
     return rate
 
 
+LIGHTING = "studio"  # the viewer's lighting (--lighting)
+
+
 def attached_round(session: Session, seconds: float, browser: Any) -> dict[str, float]:
     """One measurement with a viewer (and, with ``browser``, a page) attached."""
     from zora.view.viewer import Viewer
 
-    viewer = Viewer(session, port=0)
+    viewer = Viewer(session, port=0, lighting=LIGHTING)
     page = None
     try:
         if browser is not None:
@@ -151,10 +154,13 @@ def main() -> None:
                         help="connect a headless chromium (software WebGL) as the client")
     parser.add_argument("--small", action="store_true",
                         help="a 400 x 300 viewport, so software WebGL paints faster")
+    parser.add_argument("--lighting", default="studio", choices=("studio", "plain"),
+                        help="the viewer's lighting (plain: for software WebGL)")
     parser.add_argument("--cases", default=",".join(CASES),
                         help="comma-separated, of: " + ", ".join(CASES))
     args = parser.parse_args()
-    global VIEW
+    global VIEW, LIGHTING
+    LIGHTING = args.lighting
     if args.small:
         VIEW = (400, 300)
     names = args.cases.split(",")
