@@ -81,7 +81,8 @@ def mesh_row(name: str, scene: str) -> dict | None:
     target = model.find("mesher").edge_length
     row = {"cv": m["edge_length_cv"], "dev": m["angle_deviation_mean_deg"],
            "edge": m["edge_length_mean_m"] / target - 1.0, "floor": m["floor_alignment"],
-           "opening": m["opening_alignment_min"], "s": time.perf_counter() - start}
+           "opening": m["opening_alignment_min"], "s": time.perf_counter() - start,
+           "met": all(t.met(m) for t in model.targets())}
     ok = m["closed_manifold"] and m["all_quads"] and m["euler_characteristic"] == 2
     print(f"{name:>22}: {'closed quads' if ok else 'BROKEN MESH':12} {m['faces']:5d} faces  "
           f"edge {row['edge']:+6.1%}  CV {row['cv']:.3f}  angle {row['dev']:5.2f} deg  "
@@ -108,8 +109,7 @@ def main() -> None:
             values = [r[key] for r in rows]
             print(f"{'spread':>22}: {label} {min(values):.3f}..{max(values):.3f} "
                   f"(median {statistics.median(values):.3f})")
-        meets = sum(r["cv"] <= 0.12 and r["dev"] <= 5.9 and abs(r["edge"]) <= 0.05
-                    and r["floor"] >= 1.0 and r["opening"] >= 1.0 for r in rows)
+        meets = sum(r["met"] for r in rows)  # the targets the mesher states
         print(f"{'targets met':>22}: {meets} of {len(scenes)} scenes")
     print("Twister (targets: >= 99 % carried, no violations, <= 1.2 x the covering bound)")
     for name, habitat in (("built-in plan", ""),
@@ -118,9 +118,11 @@ def main() -> None:
         start = time.perf_counter()
         result = model.run(until_stable=True, max_steps=20_000)
         m = model.metrics()
+        met = all(t.met(m) for t in model.targets())
         print(f"{name:>22}: {m['columns']:4d} columns  carried {m['carried_share']:6.1%}  "
               f"violations {m['violations']}  {m['economy']:.2f} x the covering bound  "
-              f"{time.perf_counter() - start:5.1f} s{'' if result.stable else '  NOT SETTLED'}")
+              f"{time.perf_counter() - start:5.1f} s{'' if result.stable else '  NOT SETTLED'}"
+              f"  targets {'met' if met else 'not met'}")
 
 
 if __name__ == "__main__":

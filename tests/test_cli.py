@@ -97,3 +97,23 @@ def test_info_on_a_saved_file(tmp_path, capsys):
     assert code == 0 and data["bodies"] == 12 and data["springs"] == 17
     code, _, err = run(capsys, "info", str(tmp_path / "none.xml"))
     assert code == 2 and "no such file" in err
+
+
+def test_info_says_which_of_the_models_targets_are_met(tmp_path, capsys):
+    import zora
+    from zora.apps.catalog import build_model
+
+    _, model = build_model("twister")
+    model.run(60)  # far from carried: the first columns have hardly grown
+    path = tmp_path / "t.xml"
+    zora.save(model, path)
+    code, out, _ = run(capsys, "info", str(path))
+    assert code == 0
+    assert "  carried_share >= 0.99" in out and "NOT MET" in out
+    assert out.index("targets:") < out.index("components")
+    code, out, _ = run(capsys, "info", str(path), "--json")
+    targets = {t["target"]: t["met"] for t in json.loads(out)["targets"]}
+    assert targets == {"carried_share >= 0.99": False, "violations <= 0": True,
+                       "economy <= 1.2": True}
+    code, out, _ = run(capsys, "info", "hanging-net")  # no targets stated: none printed
+    assert code == 0 and "targets:" not in out

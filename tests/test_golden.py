@@ -31,7 +31,8 @@ GOLDEN = {
     # model: (steps, digest of the state after them)
     "hanging-net": (400, "5636da483831f223"),
     "quadmesher": (700, "384924c70fc79bbb"),
-    "twister": (400, "4b2a940373b0fdc0"),
+    # past the first calm, so the thinning out is in it (recorded when it came in)
+    "twister": (1500, "fe459835562d506c"),
 }
 
 

@@ -282,10 +282,11 @@ def test_a_moving_particle_is_held_where_it_was_grabbed_not_where_it_went_since(
         viewer.frame()  # what the page shows
         group = m.find("net")
         shown = group.positions[14].copy()
-        m.run(200)  # a fast run takes the net on before the next frame is drawn
-        assert np.linalg.norm(group.positions[14] - shown) > 0.2
-        grab = shown + np.array([0.01, 0.0, 0.0])  # the user presses on what is shown
-        viewer.drag(particles, "start", 14, grab, grab, (0, -5, 5))
+        with session.lock:  # (the frame thread must not draw the new state meanwhile)
+            m.run(200)  # a fast run takes the net on before the next frame is drawn
+            assert np.linalg.norm(group.positions[14] - shown) > 0.2
+            grab = shown + np.array([0.01, 0.0, 0.0])  # the user presses on what is shown
+            viewer.drag(particles, "start", 14, grab, grab, (0, -5, 5))
         viewer.drag(particles, "update", 14, grab, grab + np.array([0.3, 0.0, 0.0]),
                     (0, -5, 5))
         # at the pointer, as grabbed (not thrown by how far it fell since the frame)

@@ -292,14 +292,22 @@ def cmd_info(args: argparse.Namespace) -> int:
 
         name, model = _build(args)
         metrics = model.metrics()
+        targets = model.targets()
         tree = describe_component(model)
         if args.json:
             key = "file" if args.model.endswith(".xml") else "spec"
             print(json.dumps({key: args.model, "model": model.name,
                               **{k: _json_safe(v) for k, v in metrics.items()},
+                              "targets": [{"target": str(t), "met": t.met(metrics)}
+                                          for t in targets],
                               "components": tree}))
         else:
             _print_summary(f"{name}: {model.name}", metrics)
+            if targets:
+                print("targets:")
+                for t in targets:
+                    met = t.met(metrics)
+                    print(f"  {t!s:34} {'-' if met is None else 'met' if met else 'NOT MET'}")
             print("components (name = value  (kind, unit, range)  doc):")
             print("\n".join(format_component(tree, 1)))
         return 0

@@ -23,6 +23,20 @@ held in place:
 * at the minimum diameter and still over-supported (or pushed harder than ``die_above``)
   for ``patience`` seconds: it dies and leaves the habitat; of two neighbours that could
   both go, only one goes at a time.
+
+A column with some of its cell bare, but no more than the tolerance, keeps its size: it
+neither grows nor shrinks, so it does not dither at the edge of coping.
+
+Those rules alone leave more columns than the slab needs: a crowded forest squeezes every
+column to a middle size, and none reaches the smallest size at which it would die (163
+columns, 1.37 times the covering bound, on the built-in plan). So once the forest is calm
+and every column copes (``thin_out``), it thins out: every ``patience`` seconds the
+columns whose cell their neighbours could carry, were they grown to the largest size
+where they stand (its ``loss`` at most ``thin_loss``), are removed, least loss first and
+one per neighbourhood, while at least ``thin_carried`` of the slab is carried. The
+neighbours, short of cover, grow into the gap. Near a column that had to split since the
+thinning began the forest is as thin as it can be, and nothing there is removed; when no
+column could go, the thinning is done.
 """
 
 from __future__ import annotations
@@ -53,6 +67,11 @@ class Column(zora.Group, type_name="twister.Column"):
                               doc="slab nearest to this column that only it carries")
     hole = zora.Property("vec3", (0.0, 0.0, 0.0), unit="m", readonly=True,
                          doc="centre of the uncovered part of its cell (plan x, y)")
+    born = zora.Property("float", 0.0, unit="s", readonly=True,
+                         doc="simulated time the column appeared (at the start or a split)")
+    loss = zora.Property("float", 1e9, unit="m^2", min=0.0, readonly=True,
+                         doc="slab nearest to this column that its neighbours could not "
+                             "carry without it, even grown to the largest size")
 
     def __init__(self, top: zora.Particle | None = None, foot: zora.Particle | None = None,
                  diameter: float = 0.25, fixed: bool = False, name: str | None = None,
@@ -127,6 +146,29 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    doc="grid spacing of the load measurement")
     last_sense = zora.Property("float", -1e9, unit="s", readonly=True,
                                doc="simulated time of the last load measurement")
+    thin_out = zora.Property("bool", True,
+                             doc="once the forest is calm, remove the columns whose "
+                                 "neighbours could carry their slab at the largest size")
+    thin_reach = zora.Property("float", 1.0, min=0.5, max=1.0,
+                               doc="share of the largest bearing radius a neighbour is "
+                                   "counted on to reach when judging a removal")
+    thinning = zora.Property("choice", "waiting", choices=("waiting", "on", "done"),
+                             readonly=True,
+                             doc="the thinning out: waiting for the first calm in which "
+                                 "every column copes, on, or done (no column left that "
+                                 "could go)")
+    thin_started = zora.Property("float", -1.0, unit="s", readonly=True,
+                                 doc="when the thinning out began (-1: not yet)")
+    carried = zora.Property("float", 0.0, min=0.0, max=1.0, readonly=True,
+                            doc="share of the slab samples some bearing circle carries, at "
+                                "the last measurement")
+    thin_carried = zora.Property("float", 0.99, min=0.0, max=1.0,
+                                 doc="columns are removed only while at least this share of "
+                                     "the slab is carried")
+    thin_loss = zora.Property("float", 6.0, unit="m^2", min=0.0,
+                              doc="a column may be removed if its neighbours, grown to the "
+                                  "largest size where they stand, would leave at most this "
+                                  "much of its slab uncarried (they move in to close it)")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "swarm", **props)
@@ -171,6 +213,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         foot = self.feet.add(zora.Particle(position=(fx, fy, 0.0), radius=diameter / 2,
                                            name="foot"))
         column = self.columns.add(Column(top, foot, diameter=diameter))
+        if self.model is not None and self.model.time:
+            column.set_property("born", self.model.time)
         column.add(AxisSpring(top, foot, stiffness=2.0, max_angle_deg=self.max_tilt_deg,
                               limit_stiffness=50.0, axis=(0, 0, -1), name="axis"))
         return column
@@ -199,7 +243,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         spare = np.array([c._values["sole_load"] for c in cols]) <= v["tolerance"]
         dmin, dmax = v["min_diameter"], v["max_diameter"]
         grow = (lacking | (pressure < v["grow_below"])) & (d < dmax) & ~held
-        shrink = (pressure > v["shrink_above"]) & ~lacking & (d > dmin) & ~held
+        # a column shrinks only while its cell is wholly carried: one with a little of it
+        # bare (up to the tolerance) keeps its size, so it does not dither at the edge
+        bare = np.array([c._values["uncovered"] for c in cols]) > 0.0
+        shrink = (pressure > v["shrink_above"]) & ~bare & (d > dmin) & ~held
         d_new = np.clip(d + dt * (v["grow_rate"] * grow - v["shrink_rate"] * shrink), dmin, dmax)
         d_new = np.where(held | (grow == shrink), d, d_new)
         changed = np.flatnonzero(d_new != d)
@@ -232,6 +279,43 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             else:
                 gone.append(tops[k])
                 self.remove_column(col)
+        if v["thin_out"] and not gone and model.time == v["last_sense"] and (
+                (v["thinning"] == "waiting" and self._calm() and not lacking.any())
+                or (v["thinning"] == "on" and model.time - v["last_event"] >= v["patience"])):
+            if v["carried"] >= v["thin_carried"]:
+                self._thin(cols, tops, held)
+            elif v["thinning"] == "waiting":  # short of cover already: nothing to spare
+                self.set_property("thinning", "done")
+
+    def _thin(self, cols: list[Column], tops: np.ndarray, held: np.ndarray) -> None:
+        """Remove the columns whose slab their neighbours could carry at the largest size
+        (least loss first, one per neighbourhood), so the forest does not keep more columns
+        than it needs; the neighbours, now short of cover, grow into the gap. Where a
+        column had to split since the thinning began, the forest is as thin as it can be:
+        nothing near it is removed."""
+        v = self._values
+        model = self.model
+        if v["thinning"] == "waiting":
+            self.set_property("thinning", "on")
+            self.set_property("thin_started", model.time)
+        reach = 2 * v["bearing_radius_per_diameter"] * v["max_diameter"]
+        loss = np.array([c._values["loss"] for c in cols])
+        young = np.array([c._values["born"] > v["thin_started"] for c in cols])
+        ok = (loss <= v["thin_loss"]) & ~held & ~young
+        if young.any() and ok.any():
+            near = np.hypot(*(tops[ok][:, None, :] - tops[young][None]).transpose(2, 0, 1))
+            ok[np.flatnonzero(ok)[np.any(near < reach, axis=1)]] = False
+        candidates = np.flatnonzero(ok)
+        if not candidates.size:
+            self.set_property("thinning", "done")
+            return
+        gone: list[np.ndarray] = []
+        for k in candidates[np.argsort(loss[candidates], kind="stable")].tolist():
+            if any(np.hypot(*(tops[k] - g)) < reach for g in gone):
+                continue
+            gone.append(tops[k])
+            self.remove_column(cols[k])
+        self.set_property("last_event", model.time)
 
     def slab_samples(self) -> np.ndarray:
         """Grid points (m) on the slab, ``sample_spacing`` apart (derived from the habitat)."""
@@ -252,13 +336,21 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         bare = ~inside[:, 0] & ~by_others
         sole = inside[:, 0] & ~by_others
         cell = self._values["sample_spacing"] ** 2
+        self.set_property("carried", 1.0 - float(bare.mean()) if len(bare) else 0.0)
         owner = idx[:, 0]
         count = np.bincount(owner[bare], minlength=len(cols))
         uncovered = count * cell
         sole_load = np.bincount(owner[sole], minlength=len(cols)) * cell
         hx = np.bincount(owner[bare], weights=samples[bare, 0], minlength=len(cols))
         hy = np.bincount(owner[bare], weights=samples[bare, 1], minlength=len(cols))
+        # the slab each column carries that no neighbour could, grown to its largest
+        r_max = self._values["bearing_radius_per_diameter"] * self._values["max_diameter"]
+        near = np.hypot(*(samples[:, None, :] - tops[idx]).transpose(2, 0, 1))
+        orphan = ~np.any(near[:, 1:] <= self._values["thin_reach"] * r_max, axis=1)
+        loss = np.bincount(owner[orphan], minlength=len(cols)) * cell
         for k, col in enumerate(cols):
+            if col._values["loss"] != loss[k]:
+                col.set_property("loss", float(loss[k]))
             if col._values["uncovered"] != uncovered[k]:
                 col.set_property("uncovered", float(uncovered[k]))
             if col._values["sole_load"] != sole_load[k]:
@@ -302,11 +394,19 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             vel[feet, :2] -= outward[:, None] * unit
 
     def phase(self) -> str:
-        """settling (columns still split, die or change size) or settled."""
-        return "settled" if self.settled() else "settling"
+        """settling (columns still split, die or change size), thinning (removing the
+        columns the slab does not need) or settled."""
+        if self.settled():
+            return "settled"
+        return "thinning" if self._values["thinning"] == "on" else "settling"
 
     def settled(self) -> bool:
-        """Nobody split or died for ``calm_time`` and hardly anyone still changes size."""
+        """Nobody split or died for ``calm_time``, hardly anyone still changes size, and
+        the thinning out (if on) is done."""
+        v = self._values
+        return self._calm() and (not v["thin_out"] or v["thinning"] != "waiting")
+
+    def _calm(self) -> bool:
         model = self.model
         count = len(self.column_list()[0])
         restless = self._resized <= math.floor(self._values["restless_share"] * count)
