@@ -68,3 +68,31 @@ def test_the_bits_do_not_depend_on_the_blas_kernels():
     other = subprocess.run([sys.executable, "-c", script, os.path.dirname(__file__)],
                            env=env, capture_output=True, text=True, check=True, timeout=900)
     assert other.stdout.strip() == here
+
+
+RIGID = """
+import sys
+sys.path.insert(0, sys.argv[1])
+import zora
+from test_golden import state_digest
+m = zora.Model(dt=2e-3, seed=1)
+a = m.add(zora.Block(position=(0, 0, 0), size=(1, 2, 3), mass=2.0,
+                     angular_velocity=(0.3, 1.0, -0.4), name="a"))
+b = m.add(zora.Block(position=(2.5, 0.3, 0.2), size=(0.5, 1, 1), mass=1.0, name="b"))
+m.add(zora.Spring(a, b, stiffness=40.0, damping=0.2, rest_length=1.0,
+                  anchor_a=(0.5, 1.0, 0.2), anchor_b=(-0.25, 0.1, 0.5)))
+m.add(zora.Gravity(b, acceleration=(0, 0, -9.81)))
+m.run(600)
+print(state_digest(m))
+"""
+
+
+def test_rigid_bodies_give_the_same_bits_with_other_blas_kernels():
+    """Turning anchors with the bodies' rotations sums 3 x 3 products in a fixed order
+    (numba's ``@`` would call BLAS): the run gives the same bits under OpenBLAS's generic
+    kernels as here."""
+    here_dir = os.path.dirname(__file__)
+    runs = [subprocess.run([sys.executable, "-c", RIGID, here_dir], env=env,
+                           capture_output=True, text=True, check=True, timeout=900)
+            for env in (dict(os.environ), {**os.environ, "OPENBLAS_CORETYPE": "Prescott"})]
+    assert runs[0].stdout.strip() and runs[0].stdout == runs[1].stdout

@@ -16,6 +16,7 @@ from numba import njit
 
 from zora.core.component import Component
 from zora.core.properties import Property
+from zora.physics.numerics import dot, norm
 from zora.physics.relations import LocalRelation
 from zora.physics.table import Table
 from zora.physics.world import State, World
@@ -64,7 +65,8 @@ class AxisSpring(LocalRelation, type_name="zora.AxisSpring"):
 
     def _prop_set(self, prop: Property, value: Any) -> None:
         if prop.name == "axis":
-            value = np.asarray(value) / max(float(np.linalg.norm(value)), 1e-300)
+            value = np.asarray(value, dtype=np.float64)
+            value = value / max(float(norm(value)), 1e-300)
         super()._prop_set(prop, value)
         if prop.name == "max_angle_deg" and self._table is not None and self._row_ids.size:
             self._table.write("tan_max", self._table.rows(self._row_ids),
@@ -82,8 +84,8 @@ class AxisSpring(LocalRelation, type_name="zora.AxisSpring"):
         b = self._world.bodies
         d = b.col("pos")[b.row(int(t.col("b")[row]))] - b.col("pos")[b.row(int(t.col("a")[row]))]
         n = t.col("axis")[row]
-        along = float(d @ n)
-        return math.degrees(math.atan2(float(np.linalg.norm(d - along * n)), abs(along)))
+        along = float(dot(d, n))
+        return math.degrees(math.atan2(float(norm(d - along * n)), abs(along)))
 
     @classmethod
     def batch_forces(cls, world: World, table: Table, plan: tuple[np.ndarray, np.ndarray],

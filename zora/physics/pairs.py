@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from zora.physics.rotation import quat_to_matrix
+from zora.physics.rotation import rotate
 
 
 @njit(cache=True)
@@ -16,9 +16,9 @@ def anchored_pair(pos, vel, q, omega, rotates, i, j, anchor_a, anchor_b):  # pra
     ra = np.zeros(3)
     rb = np.zeros(3)
     if rotates[i]:
-        ra = quat_to_matrix(q[i]) @ anchor_a
+        ra = rotate(q[i], anchor_a)
     if rotates[j]:
-        rb = quat_to_matrix(q[j]) @ anchor_b
+        rb = rotate(q[j], anchor_b)
     d = (pos[j] + rb) - (pos[i] + ra)
     va = vel[i] + np.cross(omega[i], ra)
     vb = vel[j] + np.cross(omega[j], rb)

@@ -28,25 +28,43 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     return r
 
 
+@njit(cache=True, fastmath=False)
+def mat_vec(r: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``r v`` for a 3 x 3 matrix, summed in a fixed order (``@`` in numba calls BLAS,
+    whose kernels and rounding depend on the CPU)."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = r[i, 0] * v[0] + r[i, 1] * v[1] + r[i, 2] * v[2]
+    return out
+
+
+@njit(cache=True, fastmath=False)
+def mat_t_vec(r: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``r^T v`` for a 3 x 3 matrix, summed in a fixed order."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = r[0, i] * v[0] + r[1, i] * v[1] + r[2, i] * v[2]
+    return out
+
+
 @njit(cache=True)
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``v`` (body frame) rotated into the world frame by ``q``."""
-    return quat_to_matrix(q) @ v
+    return mat_vec(quat_to_matrix(q), v)
 
 
 @njit(cache=True)
 def omega_from_momentum(q: np.ndarray, inv_inertia: np.ndarray, L: np.ndarray) -> np.ndarray:
     """World angular velocity (rad/s) from world angular momentum and body inverse inertia."""
     r = quat_to_matrix(q)
-    local = r.T @ L
-    return r @ (local * inv_inertia)
+    return mat_vec(r, mat_t_vec(r, L) * inv_inertia)
 
 
 @njit(cache=True)
 def momentum_from_omega(q: np.ndarray, inertia: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """World angular momentum (kg m^2/s) from world angular velocity."""
     r = quat_to_matrix(q)
-    return r @ ((r.T @ omega) * inertia)
+    return mat_vec(r, mat_t_vec(r, omega) * inertia)
 
 
 @njit(cache=True)

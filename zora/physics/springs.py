@@ -29,7 +29,7 @@ from zora.core.component import Component
 from zora.core.properties import Property
 from zora.physics.bodies import Body, ParticleGroup, body_ids
 from zora.physics.csr import build_adjacency, gather_forces
-from zora.physics.numerics import HOT_MATH
+from zora.physics.numerics import HOT_MATH, norm
 from zora.physics.pairs import anchored_pair
 from zora.physics.relations import LocalRelation, Relation
 from zora.physics.table import Table
@@ -185,7 +185,7 @@ class Spring(LocalRelation, type_name="zora.Spring"):
         """Current distance between the anchor points (m), of the first pair."""
         rows = self._table.rows(self._row_ids[:1])
         pa, pb = self._endpoint_points(rows)
-        return float(np.linalg.norm(pb[0] - pa[0]))
+        return float(norm(pb[0] - pa[0]))
 
     @classmethod
     def compile_table(cls, world: World, table: Table) -> SpringPlan:
@@ -260,7 +260,7 @@ def _fill_rest_lengths(world: World, table: Table, rows: np.ndarray) -> None:
         owner = world.owners.get(int(table.col("owner")[r]))
         if isinstance(owner, LocalRelation):
             pa, pb = owner._endpoint_points(np.array([r]))
-            table.write("rest_length", r, float(np.linalg.norm(pb[0] - pa[0])))
+            table.write("rest_length", r, float(norm(pb[0] - pa[0])))
 
 
 class SpringGroup(Relation, type_name="zora.SpringGroup"):
