@@ -48,7 +48,11 @@ def test_shipped_habitats_settle_to_targets(plan):
     result = m.run(until_stable=True, max_steps=20_000)
     metrics = m.metrics()
     assert result.stable
-    assert_targets(metrics)
+    # thinned out: at most the top of eight runs' spread (4 seeds x 2 plans: 1.22-1.34x;
+    # the rules without the thinning stopped at 1.37x on both), and carried as required
+    assert m.find("swarm").thinning == "done"
+    assert_targets(metrics, economy=1.35)
+    assert metrics["carried_share"] >= 0.99, metrics
     if plan == "builtin":
         assert 120 <= metrics["columns"] <= 180  # "roughly 150"
 

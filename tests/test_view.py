@@ -484,6 +484,8 @@ def test_models_say_which_phase_they_are_in(pavilion_state):
     assert load(pavilion_state).phases() == {"mesher": "settled"}
     _, twister = build_model("twister")
     assert twister.phases() == {"swarm": "settling"}
+    twister.find("swarm").set_property("thinning", "on")  # removing what it does not need
+    assert twister.phases() == {"swarm": "thinning"}
 
 
 def test_plots_run_in_simulated_seconds_with_a_log_scale_over_decades_and_clear_on_reset():
