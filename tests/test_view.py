@@ -624,3 +624,15 @@ def test_variants_are_kept_compared_and_restored_exactly():
             session.restore("c")
     finally:
         viewer.close()
+
+
+def test_fit_frames_from_where_the_user_looks_and_views_from_their_own_side():
+    from zora.view import camera
+
+    lo, hi = np.zeros(3), np.full(3, 2.0)
+    mine = np.array([0.0, -1.0, 1.0])
+    pose = camera.framing(lo, hi, "top", direction=mine)
+    seen_from = pose.position - pose.look_at
+    np.testing.assert_allclose(seen_from / np.linalg.norm(seen_from), mine / np.sqrt(2))
+    top = camera.framing(lo, hi, "top")
+    assert (top.position - top.look_at)[2] > 0.99 * np.linalg.norm(top.position - top.look_at)

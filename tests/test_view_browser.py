@@ -359,6 +359,14 @@ def test_the_camera_frames_the_growing_model_until_the_user_moves_it(open_view):
     wait_for(lambda: model.find("mesher").radius > 1.5, "more growth", timeout=180)
     assert viewer.framed is framed  # nothing was framed again
     assert np.allclose(cam.position, held, atol=1e-6)
+    # Fit: the whole model again, seen from where the user looks now
+    mine = held - np.asarray(cam.look_at)
+    page.get_by_role("button", name="Fit").click()
+    wait_for(lambda: viewer.follow and viewer.framed is not framed, "the fit")
+    wait_for(lambda: np.allclose(cam.position, viewer.framed.position, atol=1e-3),
+             "the camera to take the fit")
+    now = np.asarray(cam.position) - np.asarray(cam.look_at)
+    assert np.dot(now, mine) / np.linalg.norm(now) / np.linalg.norm(mine) > 0.999
     # Top: from above the middle of the model, following again
     page.get_by_role("button", name="Top").click()
     wait_for(lambda: viewer.view == "top" and viewer.follow, "the top view")

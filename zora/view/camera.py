@@ -46,7 +46,7 @@ def bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 
 def framing(lo: np.ndarray, hi: np.ndarray, view: str = "perspective",
             fov: float = math.radians(75.0), aspect: float = 1.6,
-            margin: float = 1.15) -> Framing:
+            margin: float = 1.15, direction: np.ndarray | None = None) -> Framing:
     """The pose that shows the whole box ``lo``..``hi`` (m) from direction ``view``.
 
     Args:
@@ -55,14 +55,18 @@ def framing(lo: np.ndarray, hi: np.ndarray, view: str = "perspective",
         fov: the camera's vertical field of view (radians).
         aspect: the page's width over its height (a tall page frames by its width).
         margin: the framed sphere's radius over the box's bounding sphere.
+        direction: look from this direction instead of the view's (towards the model;
+            a "fit" keeps the direction the user looks from).
     """
     if view not in VIEWS:
         raise ValueError(f"view {view!r}: choose one of {', '.join(VIEWS)}")
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     centre = (lo + hi) / 2
     radius = max(float(np.linalg.norm(hi - lo)) / 2, 0.5) * margin
-    direction = np.array(VIEWS[view], dtype=np.float64)
-    direction /= np.linalg.norm(direction)
+    towards = np.array(VIEWS[view] if direction is None else direction, dtype=np.float64)
+    length = float(np.linalg.norm(towards))
+    direction = towards / length if length > 1e-12 else np.array(VIEWS[view]) / np.linalg.norm(
+        VIEWS[view])
     # the sphere fits the narrower of the two fields of view (a wide page: the vertical)
     fov = min(max(fov, 0.1), 3.0)
     narrow = min(fov, 2 * math.atan(math.tan(fov / 2) * max(aspect, 0.1)))

@@ -91,6 +91,7 @@ class Viewer:
         self._grid_label: Any = None
         # the camera: framed on load, on reset and as the model grows, until a user moves it
         self.view = "perspective"
+        self.direction: np.ndarray | None = None  # a fit's own direction, else the view's
         self.follow = True
         self.framed: camera.Framing | None = None
         # client id -> when the viewer last moved its camera, and to where
@@ -150,18 +151,18 @@ class Viewer:
         with self.session.lock:
             size = rnd.mark_size(model)
             self.renderers = rnd.build(model, self.server.scene, size)
-            box = self._bounds()
+            bounds = self._bounds()
         with self.layers:
             for r in self.renderers:
-                box_ = self.server.gui.add_checkbox(r.label, r.visible)
-                box_.on_update(lambda _, r=r, b=box_: r.set_visible(b.value))
-                self._layer_boxes.append(box_)
+                box = self.server.gui.add_checkbox(r.label, r.visible)
+                box.on_update(lambda _, r=r, b=box: r.set_visible(b.value))
+                self._layer_boxes.append(box)
         self.view_panel.legend(self.renderers)
         self.size = size
         if frame:  # a new model (not an undo): the camera frames it and follows again
             self._set_follow(True)
-            if box is not None:
-                self._fit(*box)
+            if bounds is not None:
+                self._fit(*bounds)
         self.frame()
 
     # -- camera and ground --------------------------------------------------------------------
@@ -171,15 +172,22 @@ class Viewer:
         return camera.bounds(self.session.model.world.bodies.col("pos"))
 
     def look(self, view: str, client: Any = None) -> None:
-        """Frame the whole model from ``view`` ("fit" keeps the current direction) in one
-        client's browser, or in all of them; the camera follows the model again."""
-        if view != "fit":
-            self.view = view
+        """Frame the whole model from ``view`` in one client's browser, or in all of them
+        ("fit": from where that client looks now); the camera follows the model again."""
+        if view == "fit":
+            try:
+                if client is not None:
+                    self.direction = np.asarray(client.camera.position) - np.asarray(
+                        client.camera.look_at)
+            except AssertionError:  # the page has not reported its camera yet
+                pass
+        else:
+            self.view, self.direction = view, None
         self._set_follow(True)
         with self.session.lock:
-            box = self._bounds()
-        if box is not None:
-            self._fit(*box, clients=None if client is None else [client])
+            bounds = self._bounds()
+        if bounds is not None:
+            self._fit(*bounds, clients=None if client is None else [client])
 
     def _set_follow(self, follow: bool) -> None:
         self.follow = follow
@@ -187,9 +195,11 @@ class Viewer:
             self.view_panel.follow.value = follow
 
     def _fit(self, lo: np.ndarray, hi: np.ndarray, clients: list[Any] | None = None) -> None:
-        """Point the cameras at the box ``lo``..``hi`` (m) and lay the ground grid under it."""
+        """Point the cameras at the box ``lo``..``hi`` (m), from the named view or from the
+        direction of the last fit, and lay the ground grid under it."""
         initial = self.server.initial_camera
-        pose = camera.framing(lo, hi, self.view, fov=initial.fov)
+        direction = self.direction
+        pose = camera.framing(lo, hi, self.view, fov=initial.fov, direction=direction)
         self.framed = pose
         initial.up_direction = tuple(pose.up.tolist())
         initial.position = tuple(pose.position.tolist())
@@ -202,7 +212,7 @@ class Viewer:
             except AssertionError:  # not reported yet: the page opens at the initial camera
                 continue
             self._place(client, camera.framing(lo, hi, self.view, fov=fov or initial.fov,
-                                               aspect=aspect or 1.6))
+                                               aspect=aspect or 1.6, direction=direction))
         self._lay_grid(lo, hi)
 
     def _place(self, client: Any, pose: camera.Framing) -> None:
