@@ -36,7 +36,7 @@ where they stand (its ``loss`` at most ``thin_loss``), are removed, least loss f
 one per neighbourhood, while at least ``thin_carried`` of the slab is carried. The
 neighbours, short of cover, grow into the gap. Near a column that had to split since the
 thinning began the forest is as thin as it can be, and nothing there is removed; when no
-column could go, the thinning is done.
+column could go and the forest is calm, the thinning is done.
 """
 
 from __future__ import annotations
@@ -155,8 +155,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     thinning = zora.Property("choice", "waiting", choices=("waiting", "on", "done"),
                              readonly=True,
                              doc="the thinning out: waiting for the first calm in which "
-                                 "every column copes, on, or done (no column left that "
-                                 "could go)")
+                                 "every column copes, on, or done (calm, and no column "
+                                 "left that could go)")
     thin_started = zora.Property("float", -1.0, unit="s", readonly=True,
                                  doc="when the thinning out began (-1: not yet)")
     carried = zora.Property("float", 0.0, min=0.0, max=1.0, readonly=True,
@@ -307,7 +307,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             ok[np.flatnonzero(ok)[np.any(near < reach, axis=1)]] = False
         candidates = np.flatnonzero(ok)
         if not candidates.size:
-            self.set_property("thinning", "done")
+            if self._calm():  # the neighbours have grown into the last gaps: no more
+                self.set_property("thinning", "done")
             return
         gone: list[np.ndarray] = []
         for k in candidates[np.argsort(loss[candidates], kind="stable")].tolist():
