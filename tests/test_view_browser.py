@@ -325,6 +325,14 @@ def client_camera(viewer: Viewer):
     return next(iter(viewer.server.get_clients().values())).camera
 
 
+def camera_at(cam, pose) -> bool:
+    """True once the page reports a camera at ``pose`` (position and target: the two
+    arrive as separate messages)."""
+    return bool(cam._state.update_timestamp) and np.allclose(
+        cam.position, pose.position, atol=1e-3) and np.allclose(
+        cam.look_at, pose.look_at, atol=1e-3)
+
+
 def test_the_camera_frames_the_growing_model_until_the_user_moves_it(open_view):
     _, model = build_model("quadmesher")
     session, viewer, page = open_view(model, paused=True, steps_per_frame=10)
@@ -341,8 +349,8 @@ def test_the_camera_frames_the_growing_model_until_the_user_moves_it(open_view):
     # the sphere grows out of the first view: the camera steps back with it
     wait_for(lambda: viewer.framed.radius > 1.3 * first, "the view to follow the growth",
              timeout=180)
-    wait_for(lambda: np.allclose(cam.position, viewer.framed.position, atol=1e-3),
-             "the page's camera to move with it", timeout=60)
+    wait_for(lambda: camera_at(cam, viewer.framed), "the page's camera to move with it",
+             timeout=60)
     assert viewer.follow
     # the user orbits: the camera stops following
     wait_for(lambda: time.monotonic() - viewer._moved_camera[next(iter(
@@ -360,18 +368,17 @@ def test_the_camera_frames_the_growing_model_until_the_user_moves_it(open_view):
     assert viewer.framed is framed  # nothing was framed again
     assert np.allclose(cam.position, held, atol=1e-6)
     # Fit: the whole model again, seen from where the user looks now
+    session.pause()
     mine = held - np.asarray(cam.look_at)
     page.get_by_role("button", name="Fit").click()
     wait_for(lambda: viewer.follow and viewer.framed is not framed, "the fit")
-    wait_for(lambda: np.allclose(cam.position, viewer.framed.position, atol=1e-3),
-             "the camera to take the fit")
+    wait_for(lambda: camera_at(cam, viewer.framed), "the camera to take the fit")
     now = np.asarray(cam.position) - np.asarray(cam.look_at)
     assert np.dot(now, mine) / np.linalg.norm(now) / np.linalg.norm(mine) > 0.999
     # Top: from above the middle of the model, following again
     page.get_by_role("button", name="Top").click()
     wait_for(lambda: viewer.view == "top" and viewer.follow, "the top view")
-    wait_for(lambda: np.allclose(cam.position, viewer.framed.position, atol=1e-3),
-             "the camera above the model")
+    wait_for(lambda: camera_at(cam, viewer.framed), "the camera above the model")
     look = np.asarray(cam.position) - np.asarray(cam.look_at)
     assert look[2] > 0.99 * np.linalg.norm(look)
     wait_for(lambda: page.get_by_label("frame as it grows").is_checked(), "the checkbox")
