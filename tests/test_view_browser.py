@@ -325,6 +325,20 @@ def client_camera(viewer: Viewer):
     return next(iter(viewer.server.get_clients().values())).camera
 
 
+def camera_at_rest(cam, still: float = 1.0) -> np.ndarray:
+    """The page's camera position once it has not changed for ``still`` seconds."""
+    seen = [np.asarray(cam.position).copy(), time.monotonic()]
+
+    def rested() -> bool:
+        now = np.asarray(cam.position)
+        if not np.array_equal(now, seen[0]):
+            seen[:] = [now.copy(), time.monotonic()]
+        return time.monotonic() - seen[1] >= still
+
+    wait_for(rested, "the camera to come to rest")
+    return seen[0]
+
+
 def camera_at(cam, pose) -> bool:
     """True once the page reports a camera at ``pose`` (position and target: the two
     arrive as separate messages)."""
@@ -362,14 +376,14 @@ def test_the_camera_frames_the_growing_model_until_the_user_moves_it(open_view):
     wait_for(lambda: not viewer.follow, "the camera to stop following the model")
     wait_for(lambda: not page.get_by_label("frame as it grows").is_checked(),
              "the checkbox to say so")
-    held = np.asarray(cam.position).copy()
+    held = camera_at_rest(cam)  # the orbit glides on a moment after the mouse is up
     framed = viewer.framed
     wait_for(lambda: model.find("mesher").radius > 1.5, "more growth", timeout=180)
     assert viewer.framed is framed  # nothing was framed again
     assert np.allclose(cam.position, held, atol=1e-6)
     # Fit: the whole model again, seen from where the user looks now
     session.pause()
-    mine = held - np.asarray(cam.look_at)
+    mine = camera_at_rest(cam) - np.asarray(cam.look_at)
     page.get_by_role("button", name="Fit").click()
     wait_for(lambda: viewer.follow and viewer.framed is not framed, "the fit")
     wait_for(lambda: camera_at(cam, viewer.framed), "the camera to take the fit")
