@@ -3,9 +3,12 @@ picking and dragging through the viewer's own handlers."""
 
 from __future__ import annotations
 
+import contextlib
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -30,6 +33,19 @@ class Louvre(zora.Component, type_name="tests.Louvre"):
     load = zora.Property("float", 0.0, unit="N", readonly=True, saved=False)
     stiffness = zora.Property("float", 2e5, unit="N/m", min=0.0, doc="open above")
     span = zora.Property("float", 0.4, unit="m", min=0.01, max=100.0, doc="four decades")
+
+
+@contextlib.contextmanager
+def viewing(model: zora.Model) -> Iterator[tuple[Session, Any]]:
+    """A paused session of ``model`` with a viewer on any free port, closed afterwards."""
+    from zora.view.viewer import Viewer
+
+    session = Session(model, paused=True)
+    viewer = Viewer(session, port=0)
+    try:
+        yield session, viewer
+    finally:
+        viewer.close()
 
 
 def net(rows: int = 6) -> zora.Model:
@@ -249,12 +265,9 @@ def test_quad_quality_bands_measure_corner_angles():
 
 
 def test_dragging_through_the_viewer_holds_and_releases():
-    from zora.view.viewer import Viewer
 
     m = net()
-    session = Session(m, paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(m) as (session, viewer):
         particles = viewer.renderers[0]
         viewer.frame()
         group = m.find("net")
@@ -267,17 +280,12 @@ def test_dragging_through_the_viewer_holds_and_releases():
         assert session.held == [group[20].id]
         viewer.drag(particles, "end", 20, grab, grab, (0, -5, 5))
         assert session.held == []
-    finally:
-        viewer.close()
 
 
 def test_a_moving_particle_is_held_where_it_was_grabbed_not_where_it_went_since():
-    from zora.view.viewer import Viewer
 
     m = net()
-    session = Session(m, paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(m) as (session, viewer):
         particles = viewer.renderers[0]
         viewer.frame()  # what the page shows
         group = m.find("net")
@@ -292,19 +300,14 @@ def test_a_moving_particle_is_held_where_it_was_grabbed_not_where_it_went_since(
         # at the pointer, as grabbed (not thrown by how far it fell since the frame)
         np.testing.assert_allclose(group.positions[14], shown + np.array([0.3, 0.0, 0.0]))
         viewer.drag(particles, "end", 14, grab, grab, (0, -5, 5))
-    finally:
-        viewer.close()
 
 
 def test_shift_drag_pins_and_one_undo_puts_the_model_back_exactly():
     from zora.io import to_bytes
-    from zora.view.viewer import Viewer
 
     m = net()
     m.run(50)
-    session = Session(m, paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(m) as (session, viewer):
         before = to_bytes(session.model)
         assert session.undoable is None and session.undo() is None
         particles = viewer.renderers[0]
@@ -324,19 +327,15 @@ def test_shift_drag_pins_and_one_undo_puts_the_model_back_exactly():
         assert not session.model.find("net")[20].fixed
         assert viewer.renderers[0].component is session.model.find("net")  # redrawn
         assert session.undoable is None
-    finally:
-        viewer.close()
 
 
 def test_columns_are_dragged_on_the_ground():
-    from zora.view.viewer import Viewer, _on_level
+    from zora.view.viewer import _on_level
 
     np.testing.assert_allclose(_on_level(np.array([0.0, 0, 10]), np.array([1.0, 0, 5]), 0.0),
                                [2.0, 0.0, 0.0])
     _, m = build_model("twister")
-    session = Session(m, paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(m) as (session, viewer):
         swarm = next(r for r in viewer.renderers if type(r).__name__ == "SwarmRenderer")
         col = swarm.pick(0)
         foot = np.asarray(col.foot.position)
@@ -352,8 +351,6 @@ def test_columns_are_dragged_on_the_ground():
                                    atol=1e-9)
         viewer.drag(swarm, "end", 0, foot, pointer, camera)
         assert session.held == []
-    finally:
-        viewer.close()
 
 
 def test_headless_runs_never_import_the_gui():
@@ -375,12 +372,9 @@ def test_view_command_rejects_bad_input_in_one_line():
 
 
 def test_the_panels_follow_the_running_model_and_save_and_export(tmp_path):
-    from zora.view.viewer import Viewer
 
     m = net()
-    session = Session(m, paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(m) as (session, viewer):
         particle = m.find("net")[14]
         viewer.select(particle)
         assert set(viewer.properties.widgets) == set(particle.properties())
@@ -400,8 +394,6 @@ def test_the_panels_follow_the_running_model_and_save_and_export(tmp_path):
         assert text.count("\nl ") == len(m.find("edges"))
         bad = viewer.files.export("obj", str(tmp_path / "missing" / "net.obj"))
         assert bad.startswith("could not export") and not (tmp_path / "missing").exists()
-    finally:
-        viewer.close()
 
 
 @pytest.mark.parametrize(("name", "fits", "misfits"),
@@ -410,12 +402,9 @@ def test_the_panels_follow_the_running_model_and_save_and_export(tmp_path):
 def test_the_export_menu_offers_what_applies_with_the_files_ending(name, fits, misfits):
     """frames-dxf was offered for the Twister, where it fails, and named the file
     ``twister.frames``."""
-    from zora.view.viewer import Viewer
 
     _, m = build_model(name)
-    session = Session(m, paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(m) as (session, viewer):
         offered = set(viewer.files.format.options)
         assert fits <= offered and not misfits & offered
         first = viewer.files.format.value
@@ -423,8 +412,6 @@ def test_the_export_menu_offers_what_applies_with_the_files_ending(name, fits, m
         if name == "quadmesher":
             assert viewer.files.file_name("pavilion.obj", "frames-dxf") == "pavilion.dxf"
             assert viewer.files.file_name("pavilion.dxf", "compas") == "pavilion.json"
-    finally:
-        viewer.close()
         session.close()
 
 
@@ -490,13 +477,10 @@ def test_models_say_which_phase_they_are_in(pavilion_state):
 
 def test_plots_run_in_simulated_seconds_with_a_log_scale_over_decades_and_clear_on_reset():
     from zora.view.panels import plot_scales
-    from zora.view.viewer import Viewer
 
     assert plot_scales(False)["x"] == {"time": False}  # seconds, not a 1970 date
     assert plot_scales(True)["y"]["distr"] == 3
-    session = Session(net(), paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(net()) as (session, viewer):
         plots = viewer.plots
         plots.choice.value = "kinetic_energy_J"
         for _ in range(3):
@@ -513,17 +497,12 @@ def test_plots_run_in_simulated_seconds_with_a_log_scale_over_decades_and_clear_
             plots._last = 0.0
             plots.refresh()
             time.sleep(0.01)
-    finally:
-        viewer.close()
 
 
 def test_two_metrics_plot_on_their_own_axes_with_the_targets_the_model_states():
-    from zora.view.viewer import Viewer
 
     _, model = build_model("quadmesher")
-    session = Session(model, paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(model) as (session, viewer):
         assert [str(t) for t in model.targets()][:2] == ["edge_length_cv <= 0.12",
                                                          "angle_deviation_mean_deg <= 5.9"]
         plots = viewer.plots
@@ -546,8 +525,6 @@ def test_two_metrics_plot_on_their_own_axes_with_the_targets_the_model_states():
             # the first 120 steps of growth are far from the targets, and it says so
             assert "| edge_length_cv <= 0.12 |" in plots.targets_text.content
             assert "**not yet**" in plots.targets_text.content
-    finally:
-        viewer.close()
 
 
 @pytest.mark.parametrize("view", ["perspective", "top", "front", "side"])
@@ -593,12 +570,9 @@ def test_the_grid_steps_in_ones_twos_and_fives_and_growth_is_noticed():
 
 def test_variants_are_kept_compared_and_restored_exactly():
     from zora.io import to_bytes
-    from zora.view.viewer import Viewer
 
     _, model = build_model("quadmesher")
-    session = Session(model, paused=True)
-    viewer = Viewer(session, port=0)
-    try:
+    with viewing(model) as (session, viewer):
         panel = viewer.variants
         assert panel.act("Restore", "(none)") == "keep a state first"
         session.step(200)
@@ -622,8 +596,6 @@ def test_variants_are_kept_compared_and_restored_exactly():
         assert session.model.step_count == 250
         with pytest.raises(KeyError, match="no variant called 'c'"):
             session.restore("c")
-    finally:
-        viewer.close()
 
 
 def test_fit_frames_from_where_the_user_looks_and_views_from_their_own_side():

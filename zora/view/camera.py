@@ -62,11 +62,11 @@ def framing(lo: np.ndarray, hi: np.ndarray, view: str = "perspective",
         raise ValueError(f"view {view!r}: choose one of {', '.join(VIEWS)}")
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     centre = (lo + hi) / 2
-    radius = max(float(np.linalg.norm(hi - lo)) / 2, 0.5) * margin
-    towards = np.array(VIEWS[view] if direction is None else direction, dtype=np.float64)
-    length = float(np.linalg.norm(towards))
-    direction = towards / length if length > 1e-12 else np.array(VIEWS[view]) / np.linalg.norm(
-        VIEWS[view])
+    radius = _framed_radius(lo, hi, margin)
+    towards = np.array(VIEWS[view], dtype=np.float64)
+    if direction is not None and np.linalg.norm(direction) > 1e-12:
+        towards = np.asarray(direction, dtype=np.float64)
+    direction = towards / np.linalg.norm(towards)
     # the sphere fits the narrower of the two fields of view (a wide page: the vertical)
     fov = min(max(fov, 0.1), 3.0)
     narrow = min(fov, 2 * math.atan(math.tan(fov / 2) * max(aspect, 0.1)))
@@ -84,7 +84,13 @@ def outgrown(framed: Framing, lo: np.ndarray, hi: np.ndarray, tolerance: float =
     radius = float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) / 2
     reach = float(np.linalg.norm(centre - framed.centre)) + radius
     return reach > framed.radius * (1 + tolerance) or \
-        max(radius, 0.5) * margin < framed.radius * 0.5
+        _framed_radius(lo, hi, margin) < framed.radius * 0.5
+
+
+def _framed_radius(lo: np.ndarray, hi: np.ndarray, margin: float) -> float:
+    """The radius (m) a framing of the box ``lo``..``hi`` shows: its bounding sphere's
+    (0.5 m at least), times the margin."""
+    return max(float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) / 2, 0.5) * margin
 
 
 def grid_scale(extent: float) -> float:

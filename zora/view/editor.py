@@ -66,6 +66,11 @@ def _step(prop: Property, value: Any) -> float | None:
     else:
         arr = np.abs(np.atleast_1d(np.asarray(value, dtype=float))) if value is not None else []
         span = float(np.max(arr)) * 10 if len(arr) and np.max(arr) > 0 else 1.0
+    return _thousandth(span)
+
+
+def _thousandth(span: float) -> float:
+    """A power of ten about a thousandth of ``span`` (a widget's step)."""
     return 10.0 ** math.floor(math.log10(span / 1000))
 
 
@@ -86,7 +91,7 @@ def slider_step(prop: Property, value: Any) -> float | int | None:
         return None
     if prop.kind == "int":
         return 1 if hi - lo <= SLIDER_POSITIONS else None
-    step = 10.0 ** math.floor(math.log10((hi - lo) / 1000))
+    step = _thousandth(hi - lo)
     if v != 0:  # three significant digits of the value
         step = min(step, 10.0 ** (math.floor(math.log10(abs(v))) - 2))
     return step if (hi - lo) / step <= SLIDER_POSITIONS * (1 + 1e-9) else None

@@ -43,6 +43,39 @@ def serialised(method: Callable[..., Any]) -> Callable[..., Any]:
 TYPING_PAUSE = 0.6  # seconds a typed number must rest before it is set
 
 
+class Typing:
+    """Numbers typed key by key ("1", "1e", "1e9") into text boxes: each is set only once
+    it has rested ``TYPING_PAUSE`` seconds (or when the editor moves on)."""
+
+    def __init__(self) -> None:
+        self.pending: dict[str, tuple[Any, float]] = {}  # box -> (what it says, when)
+
+    def typed(self, box: str, value: Any) -> None:
+        self.pending[box] = (value, time.perf_counter())
+
+    def __contains__(self, box: str) -> bool:
+        return box in self.pending
+
+    def rested(self, everything: bool = False) -> list[tuple[str, Any]]:
+        """The boxes whose text has rested (all of them with ``everything``), taken out."""
+        now = time.perf_counter()
+        done = [(box, value) for box, (value, at) in self.pending.items()
+                if everything or now - at >= TYPING_PAUSE]
+        for box, _ in done:
+            del self.pending[box]
+        return done
+
+
+def edit_shown(session: Session, component: Component, name: str, shown: Any) -> str | None:
+    """Set what a widget shows (parsed for the property) on ``component`` through the
+    session; the reason it was refused, or None."""
+    try:
+        return session.edit(component, name, editor.parse(component.property_meta(name),
+                                                           shown))
+    except ValueError as exc:
+        return str(exc)
+
+
 def _fmt(x: Any) -> str:
     if isinstance(x, float):
         return f"{x:.4g}"
@@ -79,7 +112,7 @@ class RunPanel:
         self.spf.on_update(self._steps_per_frame)
         self.dt.on_update(self._dt)
         self._last = (time.perf_counter(), session.steps_taken)
-        self._typed: tuple[str, float] | None = None  # dt being typed, and when
+        self._typing = Typing()  # dt as it is typed
         self.rate = 0.0
 
     def _toggle(self) -> None:
@@ -94,15 +127,10 @@ class RunPanel:
 
     def _dt(self, event: Any) -> None:
         if event.client is not None:
-            self._typed = (self.dt.value, time.perf_counter())
+            self._typing.typed("dt", self.dt.value)
 
     def _apply_dt(self, shown: str) -> None:
-        model = self.session.model
-        try:
-            value = editor.parse(model.property_meta("dt"), shown)
-            error = self.session.edit(model, "dt", value)
-        except ValueError as exc:
-            error = str(exc)
+        error = edit_shown(self.session, self.session.model, "dt", shown)
         if error:
             self.session.error = f"dt not changed: {error}"
         elif self.session.error and self.session.error.startswith("dt not changed"):
@@ -125,10 +153,9 @@ class RunPanel:
             self.undo.label = undo
             self.undo.disabled = action is None
         m = s.model
-        if self._typed is not None and now - self._typed[1] >= TYPING_PAUSE:
-            shown, self._typed = self._typed[0], None
+        for _, shown in self._typing.rested():
             self._apply_dt(shown)
-        if self._typed is None and self.dt.value != editor.number_text(float(m.dt)):
+        if "dt" not in self._typing and self.dt.value != editor.number_text(float(m.dt)):
             self.dt.value = editor.number_text(float(m.dt))
         text = (f"**t** = {m.time:.3f} s · **step** {m.step_count} · "
                 f"{self.rate:.0f} steps/s")
@@ -208,18 +235,17 @@ class PropertyPanel:
         self.widgets: dict[str, Any] = {}
         self.kinds: dict[str, str] = {}  # property name -> Field.widget
         self._touched: dict[str, float] = {}
-        self._pending: dict[str, tuple[Component, Any, float]] = {}  # typed, not yet set
+        self._typing = Typing()  # property name -> (component, text), typed, not yet set
 
     @serialised
     def show(self, component: Component | None) -> None:
         """Rebuild the editor for ``component`` (numbers still being typed are set first)."""
-        for name, (owner, shown, _) in list(self._pending.items()):
+        for name, (owner, shown) in self._typing.rested(everything=True):
             self._apply(owner, name, shown)
         for handle in self.widgets.values():
             handle.remove()
         self.widgets = {}
         self.kinds = {}
-        self._pending = {}
         self.component = component
         self.message.content = ""
         if component is None:
@@ -274,8 +300,7 @@ class PropertyPanel:
             self._touched[name] = time.perf_counter()
             if self.kinds.get(name) in ("number", "integer"):
                 # a number typed key by key ("1", "1e", "1e9"): applied once it rests
-                self._pending[name] = (self.component, self.widgets[name].value,
-                                       time.perf_counter())
+                self._typing.typed(name, (self.component, self.widgets[name].value))
                 return
             self._apply(self.component, name, self.widgets[name].value)
         return edited
@@ -287,11 +312,7 @@ class PropertyPanel:
             return  # the editor moved on to another component meanwhile
         prop = component.property_meta(name)
         handle = self.widgets[name]
-        try:
-            value = editor.parse(prop, shown)
-            error = self.session.edit(component, name, value)
-        except ValueError as exc:
-            error = str(exc)
+        error = edit_shown(self.session, component, name, shown)
         self._touched[name] = time.perf_counter()
         if error:
             self.message.content = f"**Not changed:** {error}"
@@ -312,10 +333,8 @@ class PropertyPanel:
             self.show(None)
             return
         now = time.perf_counter()
-        for name, (owner, shown, at) in list(self._pending.items()):
-            if now - at >= TYPING_PAUSE:
-                del self._pending[name]
-                self._apply(owner, name, shown)
+        for name, (owner, shown) in self._typing.rested():
+            self._apply(owner, name, shown)
         with self.session.lock:
             try:
                 props = {n: component.property_meta(n) for n in self.widgets}
@@ -325,7 +344,7 @@ class PropertyPanel:
             except Exception:  # the component died between two frames
                 return
         for name, value in current.items():
-            if name in self._pending or now - self._touched.get(name, 0.0) < 1.0:
+            if name in self._typing or now - self._touched.get(name, 0.0) < 1.0:
                 continue
             handle = self.widgets[name]
             if not _equal(handle.value, value):
@@ -404,15 +423,13 @@ class PlotPanel:
             return
         data: list[np.ndarray] = [x]
         series: list[dict[str, Any]] = [{"label": "simulated time (s)"}]
-        scales: dict[str, dict[str, Any]] = {"x": {"time": False}}
         axes: list[dict[str, Any]] = [{"label": "simulated time (s)"}]
-        logs = []
+        logs = [_spans_decades(y) for y in ys]
+        scales = plot_scales(logs[0])
+        if len(logs) > 1:
+            scales["y2"] = plot_scales(logs[1])["y"]
         for k, (key, y) in enumerate(zip(chosen, ys, strict=True)):
             scale, colour = ("y", "y2")[k], COLOURS[k]
-            finite = y[np.isfinite(y)]
-            log = bool(finite.size and finite.min() > 0 and finite.max() > 100 * finite.min())
-            logs.append(log)
-            scales[scale] = _scale(log)
             axes.append({"scale": scale, "label": key, "stroke": colour,
                          **({"side": 1, "grid": {"show": False}} if k else {})})
             data.append(np.nan_to_num(y, nan=0.0))
@@ -453,14 +470,16 @@ def targets_table(targets: list[Any], latest: dict[str, float]) -> str:
     return "| target | now | |\n|---|---|---|\n" + "\n".join(rows)
 
 
-def _scale(log: bool) -> dict[str, Any]:
-    return {"distr": 3, "log": 10} if log else {"distr": 1}
+def _spans_decades(y: np.ndarray) -> bool:
+    """Whether a series' positive values span more than two decades (a log scale)."""
+    finite = y[np.isfinite(y)]
+    return bool(finite.size and finite.min() > 0 and finite.max() > 100 * finite.min())
 
 
 def plot_scales(log: bool) -> dict[str, dict[str, Any]]:
     """uPlot scales: x is simulated seconds (not a date, uPlot's default), y linear or
     logarithmic."""
-    return {"x": {"time": False}, "y": _scale(log)}
+    return {"x": {"time": False}, "y": {"distr": 3, "log": 10} if log else {"distr": 1}}
 
 
 class VariantsPanel:
@@ -474,7 +493,7 @@ class VariantsPanel:
             self.name = gui.add_text("name", "", hint="empty: variant 1, variant 2, ...")
             keep = gui.add_button("Keep this state")
             self.table = gui.add_markdown("No variant kept yet.")
-            self.choice = gui.add_dropdown("variant", ["(none)"], initial_value="(none)")
+            self.choice = gui.add_dropdown("variant", [NONE], initial_value=NONE)
             self.actions = gui.add_button_group("", ("Restore", "Download"))
         keep.on_click(lambda _: self.keep(self.name.value))
         self.actions.on_click(lambda event: self.act(event.target.value, self.choice.value,

@@ -194,7 +194,7 @@ class Session:
         self.pause()
         refused = []
         with self.lock:
-            self.model = loads(self.initial, "<initial state>")
+            self._load(self.initial, "<initial state>")
             if keep_edits:
                 by_uid = {c.uid: c for c in self.model.walk()}
                 for (uid, name), (path, value) in self.edits.items():
@@ -207,8 +207,6 @@ class Session:
                         refused.append(f"{path}.{name}: {exc}")
             else:
                 self.edits.clear()
-            self._held.clear()
-            self._undo = None
             self.error = "; ".join(refused) if refused else None
             self.history.clear()
             self.record_metrics()
@@ -236,6 +234,13 @@ class Session:
                 self.edits[key] = (component.path, component.get_property(name))
         return None
 
+    def _load(self, data: bytes, source: str) -> None:
+        """Put the model a saved state describes in place of the running one (under the
+        lock): nothing is held any more, and nothing is left to undo."""
+        self.model = loads(data, source)
+        self._held.clear()
+        self._undo = None
+
     def checkpoint(self, action: str) -> None:
         """Keep the model's whole state before ``action`` (a drag, a pin), for one undo."""
         with self.lock:
@@ -254,9 +259,7 @@ class Session:
             if self._undo is None:
                 return None
             action, data = self._undo
-            self._undo = None
-            self.model = loads(data, f"<before {action}>")
-            self._held.clear()
+            self._load(data, f"<before {action}>")
         self._emit("replaced")
         return action
 
@@ -278,10 +281,8 @@ class Session:
         if shot is None:
             raise KeyError(f"no variant called {name!r}: kept are {', '.join(self.snapshots)}")
         with self.lock:
-            self.model = loads(shot.data, f"<variant {name}>")
+            self._load(shot.data, f"<variant {name}>")
             self.edits = dict(shot.edits)
-            self._held.clear()
-            self._undo = None
         self._emit("replaced")
 
     def pin(self, body_ids: Any) -> None:

@@ -15,8 +15,8 @@ from typing import Any
 
 from zora.core.component import Component
 from zora.core.group import Group
-from zora.physics.bodies import ParticleGroup
-from zora.view.names import index_in_parent, members_of, tree_name, tree_path
+from zora.core.hooks import Bulk
+from zora.view.names import index_in_parent, member_at, tree_name, tree_path
 from zora.view.panels import serialised
 from zora.view.session import Session
 
@@ -25,8 +25,7 @@ BIG_GROUP = 12  # groups with more members are shown as counts; pick members by 
 
 def is_big(node: Component) -> bool:
     """True for groups the tree shows as a count and an index picker."""
-    return isinstance(node, ParticleGroup) or (isinstance(node, Group)
-                                               and len(node) > BIG_GROUP)
+    return isinstance(node, Bulk) or (isinstance(node, Group) and len(node) > BIG_GROUP)
 
 
 class TreePanel:
@@ -101,12 +100,18 @@ class TreePanel:
         with self.session.lock:
             self._reveal(component)
 
-    def _reveal(self, component: Component | None) -> None:
+    def _show_selected(self, component: Component | None) -> bool:
+        """Write which component is selected at the top; false if none (or it is gone)."""
         self.selected = component
         if component is None or component.removed:
             self.selected_text.content = "Nothing selected."
-            return
+            return False
         self.selected_text.content = f"Selected: **{tree_path(component)}**"
+        return True
+
+    def _reveal(self, component: Component | None) -> None:
+        if not self._show_selected(component):
+            return
         above = set()
         node = component.parent
         while node is not None:
@@ -154,9 +159,7 @@ class TreePanel:
 
                 def pick_member(_: Any, group: Group = node, box: Any = index) -> None:
                     with self.session.lock:
-                        members = members_of(group)
-                        i = int(box.value)
-                        chosen = members[i] if 0 <= i < len(members) else None
+                        chosen = member_at(group, int(box.value))
                     if chosen is not None:
                         self._pick(chosen)
 
@@ -169,6 +172,4 @@ class TreePanel:
         """A click in the tree: select the node (the tree shows it already)."""
         self.select(node)
         with self.session.lock:
-            if not node.removed:
-                self.selected = node
-                self.selected_text.content = f"Selected: **{tree_path(node)}**"
+            self._show_selected(node)

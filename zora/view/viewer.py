@@ -89,6 +89,7 @@ class Viewer:
         self._held_marks: Any = None
         self._grid: Any = None
         self._grid_label: Any = None
+        self._grid_laid: tuple = ()  # cell, width, x, y, z (m) of the grid sent
         # the camera: framed on load, on reset and as the model grows, until a user moves it
         self.view = "perspective"
         self.direction: np.ndarray | None = None  # a fit's own direction, else the view's
@@ -175,12 +176,9 @@ class Viewer:
         """Frame the whole model from ``view`` in one client's browser, or in all of them
         ("fit": from where that client looks now); the camera follows the model again."""
         if view == "fit":
-            try:
-                if client is not None:
-                    self.direction = np.asarray(client.camera.position) - np.asarray(
-                        client.camera.look_at)
-            except AssertionError:  # the page has not reported its camera yet
-                pass
+            cam = None if client is None else reported_camera(client)
+            if cam is not None:
+                self.direction = np.asarray(cam.position) - np.asarray(cam.look_at)
         else:
             self.view, self.direction = view, None
         self._set_follow(True)
@@ -206,12 +204,11 @@ class Viewer:
         initial.look_at = tuple(pose.look_at.tolist())
         targets = self.server.get_clients().values() if clients is None else clients
         for client in targets:
-            try:
-                cam = client.camera
-                fov, aspect = cam.fov, cam.image_width / max(cam.image_height, 1)
-            except AssertionError:  # not reported yet: the page opens at the initial camera
+            cam = reported_camera(client)
+            if cam is None:  # the page opens at the initial camera
                 continue
-            self._place(client, camera.framing(lo, hi, self.view, fov=fov or initial.fov,
+            aspect = cam.image_width / max(cam.image_height, 1)
+            self._place(client, camera.framing(lo, hi, self.view, fov=cam.fov or initial.fov,
                                                aspect=aspect or 1.6, direction=direction))
         self._lay_grid(lo, hi)
 
@@ -262,6 +259,10 @@ class Viewer:
         z = min(0.0, float(lo[2]))
         x0 = float(np.round(centre[0] / cell) * cell)
         y0 = float(np.round(centre[1] / cell) * cell)
+        laid = (cell, width, x0, y0, z)
+        if laid == self._grid_laid:
+            return  # the same grid: the model grew within it
+        self._grid_laid = laid
         if self._grid is not None:
             self._grid.remove()
             self._grid_label.remove()
@@ -321,17 +322,11 @@ class Viewer:
             self._stop.wait(max(period - took, took * (1.0 / self.frame_share - 1.0)))
 
     def _session_event(self, event: str) -> None:
-        if event == "reset":
-            self.selected = None
+        if event in ("reset", "replaced"):  # a new model; an undo or a variant is seen
+            self.selected = None             # from where the user looks now
             self.properties.show(None)
             self.tree.reveal(None)
-            self._build_scene()
-            self.tree.refresh(force=True)
-        elif event == "replaced":  # an undo: the same model as it was, seen as it is seen
-            self.selected = None
-            self.properties.show(None)
-            self.tree.reveal(None)
-            self._build_scene(frame=False)
+            self._build_scene(frame=event == "reset")
             self.tree.refresh(force=True)
         elif event == "error" and self.session.error:
             self.notify(self.session.error)
@@ -410,16 +405,12 @@ class Viewer:
         if not r.draggable:
             return
 
-        @handle.on_drag
-        async def dragged(event: Any, r: rnd.Renderer = r) -> None:
-            self.drag(r, event.phase, event.instance_index, event.start_position,
-                      event.end_position, event.client.camera.position, event.client_id)
-
-        @handle.on_drag(modifier="shift")
-        async def pinned(event: Any, r: rnd.Renderer = r) -> None:
-            self.drag(r, event.phase, event.instance_index, event.start_position,
-                      event.end_position, event.client.camera.position, event.client_id,
-                      pin=True)
+        for modifier, pin in ((None, False), ("shift", True)):  # shift-drag pins
+            @handle.on_drag(modifier=modifier)
+            async def dragged(event: Any, r: rnd.Renderer = r, pin: bool = pin) -> None:
+                self.drag(r, event.phase, event.instance_index, event.start_position,
+                          event.end_position, event.client.camera.position,
+                          event.client_id, pin=pin)
 
     def drag(self, r: rnd.Renderer, phase: str, instance: int | None, grab: Any,
              pointer: Any, camera: Any, client: int = 0, pin: bool = False) -> None:
@@ -455,6 +446,17 @@ class Viewer:
         if r.drag_plane == "horizontal":
             target = _on_level(np.asarray(camera, dtype=np.float64), target, z0)
         self.session.hold(ids, target + offsets)
+
+
+def reported_camera(client: Any) -> Any | None:
+    """The client's camera once its page has reported one (viser's camera handle asserts
+    until then), else None."""
+    cam = client.camera
+    try:
+        cam.position  # noqa: B018 (asserts until the page reported its camera)
+    except AssertionError:
+        return None
+    return cam
 
 
 def _on_level(camera: np.ndarray, through: np.ndarray, z: float) -> np.ndarray:

@@ -239,14 +239,14 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         held = np.array([c._values["fixed"] for c in cols])
         if model.time - v["last_sense"] >= v["sense_every"] - 1e-9:
             self._sense(cols, bodies.col("pos")[top_rows, :2], d)
-        lacking = np.array([c._values["uncovered"] for c in cols]) > v["tolerance"]
+        uncovered = np.array([c._values["uncovered"] for c in cols])
+        lacking = uncovered > v["tolerance"]
         spare = np.array([c._values["sole_load"] for c in cols]) <= v["tolerance"]
         dmin, dmax = v["min_diameter"], v["max_diameter"]
         grow = (lacking | (pressure < v["grow_below"])) & (d < dmax) & ~held
         # a column shrinks only while its cell is wholly carried: one with a little of it
         # bare (up to the tolerance) keeps its size, so it does not dither at the edge
-        bare = np.array([c._values["uncovered"] for c in cols]) > 0.0
-        shrink = (pressure > v["shrink_above"]) & ~bare & (d > dmin) & ~held
+        shrink = (pressure > v["shrink_above"]) & (uncovered <= 0.0) & (d > dmin) & ~held
         d_new = np.clip(d + dt * (v["grow_rate"] * grow - v["shrink_rate"] * shrink), dmin, dmax)
         d_new = np.where(held | (grow == shrink), d, d_new)
         changed = np.flatnonzero(d_new != d)
@@ -260,7 +260,6 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         split = (d_new >= dmax) & lacking & ~held
         die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
         gone: list[np.ndarray] = []
-        reach = 2 * v["bearing_radius_per_diameter"] * dmax
         tops = bodies.col("pos")[top_rows, :2]
         for k, col in enumerate(cols):
             wait = col._values["waiting"]
@@ -270,7 +269,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 if new_wait != wait:
                     col.set_property("waiting", new_wait)
                 continue
-            if die[k] and any(np.hypot(*(tops[k] - g)) < reach for g in gone):
+            if die[k] and self._near(tops[k], gone):
                 continue  # a neighbour goes this step; wait and look again
             col.set_property("waiting", 0.0)
             self.set_property("last_event", model.time)
@@ -298,13 +297,11 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         if v["thinning"] == "waiting":
             self.set_property("thinning", "on")
             self.set_property("thin_started", model.time)
-        reach = 2 * v["bearing_radius_per_diameter"] * v["max_diameter"]
         loss = np.array([c._values["loss"] for c in cols])
         young = np.array([c._values["born"] > v["thin_started"] for c in cols])
         ok = (loss <= v["thin_loss"]) & ~held & ~young
-        if young.any() and ok.any():
-            near = np.hypot(*(tops[ok][:, None, :] - tops[young][None]).transpose(2, 0, 1))
-            ok[np.flatnonzero(ok)[np.any(near < reach, axis=1)]] = False
+        for k in np.flatnonzero(ok) if young.any() else ():
+            ok[k] = not self._near(tops[k], tops[young])
         candidates = np.flatnonzero(ok)
         if not candidates.size:
             if self._calm():  # the neighbours have grown into the last gaps: no more
@@ -312,11 +309,21 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             return
         gone: list[np.ndarray] = []
         for k in candidates[np.argsort(loss[candidates], kind="stable")].tolist():
-            if any(np.hypot(*(tops[k] - g)) < reach for g in gone):
+            if self._near(tops[k], gone):
                 continue
             gone.append(tops[k])
             self.remove_column(cols[k])
         self.set_property("last_event", model.time)
+
+    def _largest_radius(self) -> float:
+        """The bearing radius (m) of a column of the largest diameter."""
+        return self._values["bearing_radius_per_diameter"] * self._values["max_diameter"]
+
+    def _near(self, point: np.ndarray, others: Any) -> bool:
+        """Whether plan ``point`` lies within one neighbourhood (two of the largest bearing
+        radii) of any of ``others``: there, only one column goes at a time."""
+        reach = 2 * self._largest_radius()
+        return any(math.hypot(*(point - other)) < reach for other in others)
 
     def slab_samples(self) -> np.ndarray:
         """Grid points (m) on the slab, ``sample_spacing`` apart (derived from the habitat)."""
@@ -327,12 +334,13 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def _sense(self, cols: list[Column], tops: np.ndarray, d: np.ndarray) -> None:
         """Measure every column's uncovered load (m^2) from the slab samples."""
-        from zora.apps.twister.metrics import circles_over
+        from zora.apps.twister.metrics import nearest_centres
 
         self.set_property("last_sense", self.model.time)
         samples = self.slab_samples()
         radius = self._values["bearing_radius_per_diameter"] * d
-        idx, inside = circles_over(samples, tops, radius, 8)
+        dist, idx = nearest_centres(samples, tops, 8)
+        inside = dist <= radius[idx]
         by_others = np.any(inside[:, 1:], axis=1)
         bare = ~inside[:, 0] & ~by_others
         sole = inside[:, 0] & ~by_others
@@ -345,9 +353,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         hx = np.bincount(owner[bare], weights=samples[bare, 0], minlength=len(cols))
         hy = np.bincount(owner[bare], weights=samples[bare, 1], minlength=len(cols))
         # the slab each column carries that no neighbour could, grown to its largest
-        r_max = self._values["bearing_radius_per_diameter"] * self._values["max_diameter"]
-        near = np.hypot(*(samples[:, None, :] - tops[idx]).transpose(2, 0, 1))
-        orphan = ~np.any(near[:, 1:] <= self._values["thin_reach"] * r_max, axis=1)
+        reach = self._values["thin_reach"] * self._largest_radius()
+        orphan = ~np.any(dist[:, 1:] <= reach, axis=1)
         loss = np.bincount(owner[orphan], minlength=len(cols)) * cell
         for k, col in enumerate(cols):
             if col._values["loss"] != loss[k]:
