@@ -238,9 +238,10 @@ class Viewer:
             self._set_follow(False)
 
     def _follow(self) -> None:
-        """Frame the model again if it grew out of the view (or shrank well inside it)."""
+        """Frame the model again if it grew out of the view (or shrank well inside it),
+        but never while the user drags something: the pointer works in the view it sees."""
         now = time.monotonic()
-        if not self.follow or now - self._last_fit_check < 0.5:
+        if not self.follow or self._drags or now - self._last_fit_check < 0.5:
             return
         self._last_fit_check = now
         with self.session.lock:
