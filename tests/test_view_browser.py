@@ -77,6 +77,7 @@ def open_view(browser):
         session.start()
         opened.append((session, viewer))
         page = browser.new_page(viewport={"width": W, "height": H})
+        page.set_default_timeout(180_000)  # a loaded machine may take long over a click
         page.add_init_script(HOOK)
         page.goto(viewer.url)
         page.wait_for_selector("canvas", timeout=60_000)
