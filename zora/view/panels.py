@@ -76,6 +76,14 @@ def edit_shown(session: Session, component: Component, name: str, shown: Any) ->
         return str(exc)
 
 
+def _same(shown: Any, value: Any) -> bool:
+    """Whether a widget shows exactly the value it was given (numbers as numbers)."""
+    try:
+        return bool(np.array_equal(np.asarray(shown), np.asarray(value)))
+    except (TypeError, ValueError):
+        return False
+
+
 def _fmt(x: Any) -> str:
     if isinstance(x, float):
         return f"{x:.4g}"
@@ -312,13 +320,17 @@ class PropertyPanel:
             return  # the editor moved on to another component meanwhile
         prop = component.property_meta(name)
         handle = self.widgets[name]
+        kind = self.kinds.get(name, "")
+        with self.session.lock:
+            now = editor.display(prop, component.get_property(prop.name), kind)
+        if _same(shown, now):
+            return  # the widget echoes the model's value (after a refusal): not an edit
         error = edit_shown(self.session, component, name, shown)
         self._touched[name] = time.perf_counter()
         if error:
             self.message.content = f"**Not changed:** {error}"
             with self.session.lock:
-                handle.value = editor.display(prop, component.get_property(prop.name),
-                                              self.kinds.get(name, ""))
+                handle.value = editor.display(prop, component.get_property(prop.name), kind)
         else:
             self.message.content = ""
 
