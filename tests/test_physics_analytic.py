@@ -34,9 +34,9 @@ def test_undamped_period(oscillator, integrator):
 
 @pytest.mark.slow
 def test_velocity_verlet_energy_drift(oscillator):
-    """Verlet's energy error oscillates with amplitude ~ (w dt)^2 / 8 (1.25e-5 here) and
+    """Verlet's energy error oscillates between 0 and (w dt)^2 / 4 (1e-4 here) and
     does not grow: the last ten of a hundred periods are no worse than the first ten."""
-    m, b = oscillator(integrator="velocity-verlet", dt=2e-3)
+    m, b = oscillator(integrator="velocity-verlet", dt=4e-3)
     k, mass = 50.0, 2.0
 
     def energy():
@@ -50,7 +50,7 @@ def test_velocity_verlet_energy_drift(oscillator):
     for _ in range(800):  # 100 periods, eight samples each
         m.run(steps=eighth)
         errors.append(abs(energy() - e0) / e0)
-    assert max(errors) < 3e-5
+    assert max(errors) < 1.2e-4
     assert max(errors[-80:]) < 1.05 * max(errors[:80])
 
 
