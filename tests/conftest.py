@@ -11,6 +11,22 @@ import pytest
 import zora
 
 
+def _long_first(item: pytest.Item) -> int:
+    """Rank for the run order: the longest units (the browser group, the fine mesh, the
+    exported frames) start first, so with two workers none is left for last (the suite
+    then takes about half the sum, not a long unit after everything else)."""
+    group = item.get_closest_marker("xdist_group")
+    if group is not None and group.args == ("browser",):
+        return 0
+    if item.module.__name__.endswith("quadmesher_fine"):
+        return 1
+    return 2 if group is not None else 3
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    items.sort(key=_long_first)  # stable: the files' order within each rank
+
+
 @pytest.fixture
 def oscillator():
     """A factory: a fixed anchor and a mass on a spring along x, no gravity."""
