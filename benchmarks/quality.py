@@ -29,16 +29,10 @@ import numpy as np
 
 from zora.apps.catalog import build_model
 from zora.apps.quadmesher import quadmesher
-from zora.apps.quadmesher.scene import from_dict, window
+from zora.apps.quadmesher.scene import from_dict, windows_spec
 from zora.core.errors import ModelDegenerate
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def scene_spec(radius: float, centre: np.ndarray, edge: float, openings: list[tuple]) -> dict:
-    """A scene file's content: windows given as (azimuth, elevation, width, height) deg."""
-    return {"radius": radius, "centre": centre.tolist(), "floor_z": 0.0, "edge_length": edge,
-            "openings": [window(centre, *o, radius) for o in openings]}
 
 
 def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
@@ -50,7 +44,7 @@ def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
         centre = np.array([0.0, 0.0, rng.uniform(0.3, 0.5) * radius])
         edge = rng.uniform(0.35, 0.5)
         wanted = int(rng.integers(3, 7))
-        spec = functools.partial(scene_spec, radius, centre, edge)
+        spec = functools.partial(windows_spec, radius, centre, edge)
 
         openings: list[tuple] = []
         for _ in range(200):

@@ -195,14 +195,19 @@ def window(centre: np.ndarray, azimuth: float, elevation: float, width: float,
     return out
 
 
+def windows_spec(radius: float, centre: np.ndarray, edge_length: float,
+                 windows: list[tuple[float, float, float, float]],
+                 floor_z: float = 0.0) -> dict:
+    """A scene file's content (metres) with windows given as (azimuth, elevation, width,
+    height) in degrees seen from the centre (see ``window``)."""
+    return {"radius": radius, "centre": np.asarray(centre, dtype=float).tolist(),
+            "floor_z": floor_z, "edge_length": edge_length,
+            "openings": [window(centre, *w, radius) for w in windows]}
+
+
 def pavilion() -> Scene:
     """The built-in trade-fair pavilion: a 2 m sphere 3 m high (centre 1 m above the
     floor), one large opening and four smaller ones, placed asymmetrically."""
-    c = np.array([0.0, 0.0, 1.0])
-    openings = [window(c, -90, 3, 46, 40, 2.0),       # the large one, 0.4 m above the floor
-                window(c, 20, 20, 22, 20, 2.0),
-                window(c, 75, 5, 18, 24, 2.0),
-                window(c, 150, 30, 24, 18, 2.0),
-                window(c, 215, 0, 20, 20, 2.0)]
-    return from_dict({"radius": 2.0, "centre": c.tolist(), "floor_z": 0.0, "edge_length": 0.4,
-                      "openings": openings}, "pavilion")
+    windows = [(-90, 3, 46, 40),  # the large one, 0.4 m above the floor
+               (20, 20, 22, 20), (75, 5, 18, 24), (150, 30, 24, 18), (215, 0, 20, 20)]
+    return from_dict(windows_spec(2.0, np.array([0.0, 0.0, 1.0]), 0.4, windows), "pavilion")
