@@ -613,3 +613,25 @@ def test_magnetic_planes_pull_nodes_on_and_push_face_centres_off():
         np.testing.assert_allclose(force[5], 0.0)  # beyond the reach
         np.testing.assert_allclose(force[6], [0, 0, 0 if has_arc[0] else -law(0.05)])
         np.testing.assert_allclose(force[:4], [[0, 0, law(0.1)]] * 4)  # the centre pushed
+
+
+def test_a_folded_quad_is_counted_and_its_frame_refused():
+    """A dart (one corner pushed in past the diagonal) cannot be framed with true mitres:
+    its boards would cross (a settled mesh gave boards with a 98-degree mitre and a
+    negative volume). The metric counts it and the board maker refuses it by name."""
+    from zora.apps.quadmesher.boards import all_boards, folded_corners
+
+    centre = np.zeros(3)
+
+    def on_sphere(yz):  # (y, z) offsets seen from +x, on the 2 m sphere
+        yz = np.asarray(yz, dtype=float)
+        return np.column_stack([np.sqrt(4.0 - (yz ** 2).sum(axis=1)), yz])
+
+    square = on_sphere([[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]])
+    dart = on_sphere([[-0.2, -0.2], [0.2, -0.2], [-0.1, -0.1], [-0.2, 0.2]])
+    folded = folded_corners(np.stack([square, dart]), centre)
+    assert folded.tolist() == [[False] * 4, [False, False, True, False]]
+    positions = np.vstack([square, dart])
+    assert len(all_boards(positions, np.array([[0, 1, 2, 3]]), centre, 0.12, 0.02)) == 4
+    with pytest.raises(ValueError, match="frame F2: its quad is folded"):
+        all_boards(positions, np.array([[0, 1, 2, 3], [4, 5, 6, 7]]), centre, 0.12, 0.02)

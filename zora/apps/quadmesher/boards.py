@@ -174,13 +174,32 @@ def _outward(v: np.ndarray, face: tuple[int, ...]) -> tuple[int, ...]:
     return face if n @ (q.mean(axis=0) - v.mean(axis=0)) > 0 else tuple(reversed(face))
 
 
+def folded_corners(quads: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """For quads (F, 4, 3) in metres, counter-clockwise seen from outside the sphere about
+    ``centre``: which corners (F, 4) turn inwards (a folded quad, a dart), where no
+    frame can have true mitres."""
+    q = np.asarray(quads, dtype=float)
+    out = q.mean(axis=1) - centre
+    turns = [np.einsum("ij,ij->i", np.cross(q[:, (k + 1) % 4] - q[:, k], q[:, k - 1] - q[:, k]),
+                       out) for k in range(4)]
+    return np.stack(turns, axis=1) <= 0
+
+
 def all_boards(positions: np.ndarray, faces: np.ndarray, centre: np.ndarray, depth: float,
                thickness: float) -> list[Board]:
     """Every board of every frame (faces (F, 4) index ``positions`` (N, 3), metres); the
-    frames are numbered in face order and the ids read ``F<frame>-<side>``."""
+    frames are numbered in face order and the ids read ``F<frame>-<side>``. A folded
+    quad is refused (ValueError naming its frame): its boards would cross."""
+    faces = np.asarray(faces)
     width = len(str(max(len(faces), 1)))
+    folded = folded_corners(positions[faces], centre) if len(faces) else np.zeros((0, 4))
     out = []
-    for f, face in enumerate(np.asarray(faces)):
-        out.extend(frame_boards(positions[face], centre, depth, thickness, f,
-                                f"F{f + 1:0{width}d}"))
+    for f, face in enumerate(faces):
+        frame_id = f"F{f + 1:0{width}d}"
+        if folded[f].any():
+            k = int(np.argmax(folded[f]))
+            raise ValueError(f"frame {frame_id}: its quad is folded (corner {k + 1} turns "
+                             f"inwards), so its boards would cross; let the mesh settle or "
+                             f"regrow it (zora info shows folded_quads)")
+        out.extend(frame_boards(positions[face], centre, depth, thickness, f, frame_id))
     return out

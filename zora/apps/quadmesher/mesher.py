@@ -349,14 +349,15 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     def targets(self) -> list[zora.Target]:
         """Even, square quads along every line: edge CV <= 0.12, corners 5.9 deg off
         square at most on average, the mean edge within 5 % of the target, the floor and
-        every opening followed."""
+        every opening followed, no folded quad (its frame could not be built)."""
         h = self._values["edge_length"]
         return [zora.Target("edge_length_cv", "max", 0.12),
                 zora.Target("angle_deviation_mean_deg", "max", 5.9),
                 zora.Target("edge_length_mean_m", "min", 0.95 * h),
                 zora.Target("edge_length_mean_m", "max", 1.05 * h),
                 zora.Target("floor_alignment", "min", 1.0),
-                zora.Target("opening_alignment_min", "min", 1.0)]
+                zora.Target("opening_alignment_min", "min", 1.0),
+                zora.Target("folded_quads", "max", 0)]
 
     def preview(self, ax: Any) -> None:
         """Draw the mesh from outside, faces shaded by their corner-angle deviation."""

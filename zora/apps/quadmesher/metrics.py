@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from zora.apps.quadmesher.boards import folded_corners
 from zora.apps.quadmesher.frames import kept_faces
 from zora.physics.numerics import dot, norm
 
@@ -51,6 +52,7 @@ def measure(mesher: Any) -> dict[str, Any]:
     out["frame_angle_deviation_mean_deg"] = float(built.mean())
     out["frame_angle_deviation_max_deg"] = float(built.max())
     out["frame_corners_over_45_deg"] = int((built > 45.0).sum())
+    out["folded_quads"] = int(folded_corners(p, scene.centre).any(axis=1).sum())
     out.update(alignment(mesher, pos, index_edges))
     return out
 
