@@ -635,3 +635,27 @@ def test_a_folded_quad_is_counted_and_its_frame_refused():
     assert len(all_boards(positions, np.array([[0, 1, 2, 3]]), centre, 0.12, 0.02)) == 4
     with pytest.raises(ValueError, match="frame F2: its quad is folded"):
         all_boards(positions, np.array([[0, 1, 2, 3], [4, 5, 6, 7]]), centre, 0.12, 0.02)
+
+
+def test_frames_of_a_folded_mesh_are_refused_and_nothing_is_written(pavilion_state, tmp_path,
+                                                                    capsys):
+    """The settled pavilion with one frame's corner pushed in past its diagonal: every
+    board format exits 2 with the frame's id, and a file already there is left as it was."""
+    from zora.apps.quadmesher.frames import kept_faces
+
+    model = zora.load(pavilion_state)
+    mesher = model.find("mesher")
+    pos, faces = kept_faces(mesher)
+    quad = faces[0]
+    pos[quad[0]] = pos[quad[2]] + 0.3 * (pos[quad[0]] - pos[quad[2]])  # a dart
+    mesher.nodes.positions = pos
+    assert model.metrics()["folded_quads"] >= 1
+    folded = tmp_path / "folded.xml"
+    zora.save(model, folded)
+    for fmt in ("frames-obj", "frames-dxf", "frames-3dm", "cutlist", "sheets-dxf"):
+        out = tmp_path / f"out-{fmt}"
+        out.write_text("kept")
+        assert main(["export", str(folded), "--to", fmt, "-o", str(out)]) == 2, fmt
+        err = capsys.readouterr().err.strip()
+        assert "its quad is folded" in err and len(err.splitlines()) == 1, err
+        assert out.read_text() == "kept"
