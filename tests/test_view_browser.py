@@ -391,8 +391,11 @@ def test_the_camera_frames_the_growing_model_until_the_user_moves_it(open_view):
     now = np.asarray(cam.position) - np.asarray(cam.look_at)
     assert np.dot(now, mine) / np.linalg.norm(now) / np.linalg.norm(mine) > 0.999
     # Top: from above the middle of the model, following again
+    fitted = viewer.framed
     page.get_by_role("button", name="Top").click()
-    wait_for(lambda: viewer.view == "top" and viewer.follow, "the top view")
+    # (the view is named before its framing is made: wait for the new framing itself)
+    wait_for(lambda: viewer.view == "top" and viewer.follow and viewer.framed is not fitted,
+             "the top view")
     wait_for(lambda: camera_at(cam, viewer.framed), "the camera above the model")
     look = np.asarray(cam.position) - np.asarray(cam.look_at)
     assert look[2] > 0.99 * np.linalg.norm(look)
