@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -172,6 +174,10 @@ def test_divergence_stops_and_keeps_last_good_state(integrator, substeps):
     assert np.array_equal(m.world.bodies.col("pos"), last[0])
     assert m.step_count == last[1]
     assert np.isfinite(m.world.bodies.col("vel")).all()
+    # a run in another process (a pool, dask) sends it back as itself: it pickles
+    again = pickle.loads(pickle.dumps(info.value))
+    assert type(again) is zora.SimulationDiverged and str(again) == str(info.value)
+    assert (again.step, again.component) == (info.value.step, info.value.component)
 
 
 def test_run_until_stable_settles_the_net():

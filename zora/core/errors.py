@@ -16,23 +16,26 @@ class StaleHandleError(ZoraError, LookupError):
     """A handle to a component that was removed from its model was used."""
 
 
-class SimulationDiverged(ZoraError, FloatingPointError):
+class _AtStep(ZoraError):
+    """An error raised at one step of a run, by or about one component."""
+
+    def __init__(self, message: str, step: int, component: str) -> None:
+        super().__init__(message)
+        self.step = step
+        self.component = component
+
+    def __reduce__(self) -> tuple:
+        # picklable, so a run in another process (a pool, dask) reports it as itself
+        return type(self), (str(self), self.step, self.component)
+
+
+class SimulationDiverged(_AtStep, FloatingPointError):
     """A non-finite value appeared; the model keeps the last good state."""
 
-    def __init__(self, message: str, step: int, component: str) -> None:
-        super().__init__(message)
-        self.step = step
-        self.component = component
 
-
-class ModelDegenerate(ZoraError, RuntimeError):
+class ModelDegenerate(_AtStep, RuntimeError):
     """An agent found that the model can no longer become what it should (a mesh that
     collapsed): the run stops instead of reporting the wreck as settled."""
-
-    def __init__(self, message: str, step: int, component: str) -> None:
-        super().__init__(message)
-        self.step = step
-        self.component = component
 
 
 class UserCodeError(ZoraError):
