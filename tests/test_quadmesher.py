@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 import zora
 from zora.apps.quadmesher import quadmesher
 from zora.apps.quadmesher.dipoles import DipoleSearch
-from zora.apps.quadmesher.scene import SceneError, pavilion, read
+from zora.apps.quadmesher.scene import SceneError, pavilion, read, windows_spec
 from zora.apps.quadmesher.shape import plane_forces, quad_shape_forces
 from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
 from zora.cli import main
@@ -541,6 +541,22 @@ def test_a_degenerate_mesh_stops_the_run_instead_of_settling():
     assert len(mesh.faces) < 12
     with pytest.raises(ModelDegenerate, match="collapsed to"):
         m.run(until_stable=True, max_steps=100)
+
+
+def test_quads_folded_onto_one_another_stop_the_run_as_degenerate(tmp_path):
+    """Six windows on a 3 m sphere at 0.35 m edges with a weaker field: the small starting
+    sphere collapses (the field's bands of 24 sides overlap there, README) and two quads
+    came to share a diagonal. That was an internal error ("a pair is listed twice");
+    it is the degenerate mesh it is, with a hint."""
+    from zora.core.errors import ModelDegenerate
+
+    openings = [(60 * k + 10, 18 + 8 * (k % 2), 30, 28) for k in range(6)]
+    path = tmp_path / "six.json"
+    path.write_text(json.dumps(windows_spec(3.0, np.array([0.0, 0.0, 1.2]), 0.35, openings)))
+    m = quadmesher(scene=str(path))
+    m.find("shape").field_stiffness = 40.0
+    with pytest.raises(ModelDegenerate, match=r"share the diagonal.*shape\.field_stiffness"):
+        m.run(until_stable=True, max_steps=1000)
 
 
 def test_a_mesh_far_too_coarse_for_its_sphere_stops_the_run():

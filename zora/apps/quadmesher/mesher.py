@@ -220,6 +220,10 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         edges.rest_lengths = self.working_edge_length()
         faces = mesh.face_array()
         diag = np.concatenate([faces[:, [0, 2]], faces[:, [1, 3]]])
+        _, first, count = np.unique(diag, axis=0, return_index=True, return_counts=True)
+        if (count > 1).any():  # two quads folded onto one another share a diagonal
+            a, b = diag[first[np.argmax(count > 1)]]
+            self._degenerate(f"two quads share the diagonal between nodes {a} and {b}")
         diagonals.set_pairs(self.nodes.indices_of(diag),
                             rest_length=self.edge_length * math.sqrt(2))
         self._face_rows = None
@@ -272,10 +276,14 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             reason = (f"the mesh has {faces} faces where the sphere needs about "
                       f"{expected:.0f} at {v['edge_length']:g} m edges")
         if reason:
-            step = self.model.step_count
-            raise ModelDegenerate(f"step {step}: {self.path}: {reason}; the run stops "
-                                  "(try a longer edge, a slower growth_rate or a smaller "
-                                  "max_stretch)", step=step, component=self.path)
+            self._degenerate(reason)
+
+    def _degenerate(self, reason: str) -> None:
+        step = self.model.step_count
+        raise ModelDegenerate(f"step {step}: {self.path}: {reason}; the run stops (try a "
+                              "longer edge, a slower growth_rate, a smaller max_stretch or, "
+                              "with many openings, a smaller shape.field_stiffness)",
+                              step=step, component=self.path)
 
     def _check(self, name: str, value: Any) -> None:
         v = self._values
