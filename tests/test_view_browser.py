@@ -114,6 +114,20 @@ def wait_frames(viewer: Viewer, count: int = 5) -> None:
     wait_for(lambda: viewer.frames >= start + count, f"{count} frames")
 
 
+def type_until(field, text: str, condition: Callable[[], object], what: str,
+               enter: bool = True) -> None:
+    """Type ``text`` into ``field`` until ``condition`` holds: typing into an input the
+    browser is re-mounting is lost, so a busy machine may need it typed again (three
+    tries of 20 s, then the full limit)."""
+    for _attempt in range(3):
+        field.fill(text)
+        if enter:
+            field.press("Enter")
+        if wait_for(condition, what, timeout=20.0, fail=False):
+            return
+    wait_for(condition, what)
+
+
 def scene_objects(page) -> list[tuple]:
     """What the client's three.js scene holds: (kind, count[, vertices]) per object."""
     return [tuple(x) for x in page.evaluate(SCENE_OBJECTS)]
@@ -165,12 +179,7 @@ def test_a_property_changed_in_the_page_reaches_the_model(open_view):
     wait_frames(viewer)
     wait_for(lambda: field.count() == 1 and field.input_value() == f"{drag.coefficient:g}",
              "the field to show the model's value")
-    for _attempt in range(3):  # typing into an input being re-mounted is lost: type again
-        field.fill("2.5")
-        field.press("Enter")
-        if wait_for(lambda: drag.coefficient == 2.5, "the edit", timeout=20.0, fail=False):
-            break
-    wait_for(lambda: drag.coefficient == 2.5, "the edit to reach the model")  # full limit
+    type_until(field, "2.5", lambda: drag.coefficient == 2.5, "the edit to reach the model")
     field.fill("-4")  # below the minimum: refused with the reason, nothing changes
     field.press("Enter")
     wait_for(lambda: page.get_by_text("Not changed").count() == 1, "the refusal")
@@ -433,14 +442,13 @@ def test_ranged_numbers_slide_and_others_are_typed_exactly(open_view):
     thumb.focus()
     page.keyboard.press("ArrowRight")  # one step: a thousandth of the range 1-10
     wait_for(lambda: mesher.split_ratio == pytest.approx(1.151), "the slider's edit")
-    box.fill("1.2")  # or typed beside it
-    box.press("Enter")
-    wait_for(lambda: mesher.split_ratio == pytest.approx(1.2), "the typed slider edit")
+    type_until(box, "1.2", lambda: mesher.split_ratio == pytest.approx(1.2),
+               "the typed slider edit")  # or typed beside it
     # no upper bound: typed, and 1e9 is a billion (a number box reads it as 19)
     stiffness = field_of(page, "plane_stiffness [N/m]")
     wait_for(lambda: stiffness.input_value() == "40", "the typed number's field")
-    stiffness.fill("1e9")
-    wait_for(lambda: mesher.plane_stiffness == 1e9, "the typed edit")
+    type_until(stiffness, "1e9", lambda: mesher.plane_stiffness == 1e9, "the typed edit",
+               enter=False)  # set once the text rests
     stiffness.fill("1e")  # not a number (yet): refused once it rests, the field restored
     wait_for(lambda: page.get_by_text("'1e' is not a number").count() == 1, "the refusal")
     wait_for(lambda: stiffness.input_value() == "1000000000", "the model's value back")
@@ -458,10 +466,8 @@ def test_a_rule_between_two_properties_refuses_in_the_gui_as_in_the_api(open_vie
     wait_for(lambda: page.locator("label", has_text="min_diameter").count() == 1, "the editor")
     wait_frames(viewer)
     _thumb, box = slider_of(page, "min_diameter")
-    box.fill("2")
-    box.press("Enter")
-    wait_for(lambda: page.get_by_text("must not exceed max_diameter").count() == 1,
-             "the swarm's own refusal")
+    type_until(box, "2", lambda: page.get_by_text("must not exceed max_diameter").count() == 1,
+               "the swarm's own refusal")
     assert swarm.min_diameter == 0.25
     with pytest.raises(ValueError, match="must not exceed max_diameter"):
         swarm.min_diameter = 2.0  # the same words from the Python API
