@@ -329,8 +329,7 @@ class PropertyPanel:
         self._touched[name] = time.perf_counter()
         if error:
             self.message.content = f"**Not changed:** {error}"
-            with self.session.lock:
-                handle.value = editor.display(prop, component.get_property(prop.name), kind)
+            handle.value = now  # refused: the model kept the value it had
         else:
             self.message.content = ""
 

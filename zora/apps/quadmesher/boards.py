@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from zora.physics.numerics import dot
+
 # the six faces by corner number: outer, inner, top, bottom, start end, end end
 _FACES = ((0, 1, 2, 3), (4, 5, 6, 7), (0, 1, 5, 4), (3, 2, 6, 7), (0, 3, 7, 4), (1, 2, 6, 5))
 OUTER, INNER, TOP, BOTTOM, START, END = range(6)
@@ -180,8 +182,8 @@ def folded_corners(quads: np.ndarray, centre: np.ndarray) -> np.ndarray:
     frame can have true mitres."""
     q = np.asarray(quads, dtype=float)
     out = q.mean(axis=1) - centre
-    turns = [np.einsum("ij,ij->i", np.cross(q[:, (k + 1) % 4] - q[:, k], q[:, k - 1] - q[:, k]),
-                       out) for k in range(4)]
+    turns = [dot(np.cross(q[:, (k + 1) % 4] - q[:, k], q[:, k - 1] - q[:, k]), out)
+             for k in range(4)]
     return np.stack(turns, axis=1) <= 0
 
 
@@ -190,9 +192,9 @@ def all_boards(positions: np.ndarray, faces: np.ndarray, centre: np.ndarray, dep
     """Every board of every frame (faces (F, 4) index ``positions`` (N, 3), metres); the
     frames are numbered in face order and the ids read ``F<frame>-<side>``. A folded
     quad is refused (ValueError naming its frame): its boards would cross."""
-    faces = np.asarray(faces)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 4)
     width = len(str(max(len(faces), 1)))
-    folded = folded_corners(positions[faces], centre) if len(faces) else np.zeros((0, 4))
+    folded = folded_corners(positions[faces], centre)
     out = []
     for f, face in enumerate(faces):
         frame_id = f"F{f + 1:0{width}d}"

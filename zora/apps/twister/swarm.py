@@ -410,7 +410,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def settled(self) -> bool:
         """Nobody split or died for ``calm_time``, hardly anyone still changes size, and
-        the thinning out (if on) is done."""
+        the thinning out (if on) has begun: it removes columns every ``patience``
+        seconds, so a calm after it began means no column could go."""
         v = self._values
         return self._calm() and (not v["thin_out"] or v["thinning"] != "waiting")
 
