@@ -439,8 +439,11 @@ def test_ranged_numbers_slide_and_others_are_typed_exactly(open_view):
     wait_frames(viewer)
     thumb, box = slider_of(page, "split_ratio")
     assert thumb.get_attribute("aria-valuenow") == "1.15"
-    thumb.focus()
-    page.keyboard.press("ArrowRight")  # one step: a thousandth of the range 1-10
+    for _attempt in range(3):  # a key pressed on a slider being re-mounted is lost
+        thumb.press("ArrowRight")  # one step: a thousandth of the range 1-10
+        if wait_for(lambda: mesher.split_ratio != 1.15, "the slider's edit", timeout=20.0,
+                    fail=False):
+            break
     wait_for(lambda: mesher.split_ratio == pytest.approx(1.151), "the slider's edit")
     type_until(box, "1.2", lambda: mesher.split_ratio == pytest.approx(1.2),
                "the typed slider edit")  # or typed beside it
