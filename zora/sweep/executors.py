@@ -10,6 +10,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import socket
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol
 
@@ -69,6 +70,7 @@ class DaskExecutor:
             raise SetupError("--scheduler needs dask: pip install 'zora-toolbox[cluster]'") \
                 from None
         try:
+            _probe(address)
             self._client = Client(address, timeout="10s")
         except OSError as exc:
             raise SetupError(f"cannot reach the dask scheduler at {address}: {exc}") from None
@@ -87,6 +89,17 @@ class DaskExecutor:
 
     def close(self) -> None:
         self._client.close()
+
+
+def _probe(address: str, timeout: float = 10.0) -> None:
+    """Open and close a TCP connection to a ``tcp://host:port`` scheduler, so a refused
+    connection is reported at once (distributed retries it until its timeout)."""
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme != "tcp" or parts.hostname is None or parts.port is None:
+        return  # other transports (tls, inproc, ucx) are left to distributed
+    socket.create_connection((parts.hostname, parts.port), timeout=timeout).close()
 
 
 def executor_for(workers: int | None = None, scheduler: str | None = None) -> Executor:
