@@ -89,10 +89,11 @@ def attached_round(session: Session, seconds: float, browser: Any) -> dict[str, 
             time.sleep(3)
         updates = page.evaluate("window.__zoraUpdates") if page else 0
         paints = page.evaluate("window.__zoraPaints") if page else 0
-        f0, t0 = viewer.frames, time.perf_counter()
+        f0, c0, t0 = viewer.frames, viewer.frames_changed, time.perf_counter()
         rate = speed(session, seconds)
         wall = time.perf_counter() - t0
         out = {"rate": rate, "fps": (viewer.frames - f0) / wall,
+               "changed": (viewer.frames_changed - c0) / wall,
                "ms": viewer.frame_seconds / max(viewer.frames, 1) * 1000,
                "updates": (page.evaluate("window.__zoraUpdates") - updates) / wall
                if page else 0.0,
@@ -130,7 +131,8 @@ def measure(spec: str, overrides: dict[str, str], warm: int, seconds: float,
     print(f"{spec} {overrides or ''} ({bodies} bodies), median of {repeats}: headless "
           f"{h:7.1f} steps/s, GUI attached {a:7.1f} steps/s, ratio {a / h:.2f} "
           f"(cost {100 * (1 - a / h):4.1f} %; rounds {ratios[0]:.2f}-{ratios[-1]:.2f}); "
-          f"frames sent {med['fps']:5.1f}/s, {med['ms']:5.1f} ms each{extra}", flush=True)
+          f"frames {med['fps']:5.1f}/s ({med['changed']:4.1f}/s with a visible change "
+          f"sent), {med['ms']:5.1f} ms each{extra}", flush=True)
 
 
 # name: (model, parameters, steps run first, steps per frame)

@@ -148,6 +148,56 @@ def test_viewing_does_not_change_what_the_simulation_computes():
                                   headless.find("net").positions)
 
 
+def test_states_look_the_same_within_the_tolerance_and_by_kind():
+    from zora.view.stillness import looks_the_same
+
+    a = (np.zeros((3, 3)), np.arange(3), {"d": np.ones(2)}, [zora.Particle()], 0.5)
+    near = (np.full((3, 3), 1e-3), np.arange(3), {"d": np.ones(2)}, a[3], 0.5)
+    assert looks_the_same(a, near, 1e-3) and not looks_the_same(a, near, 9e-4)
+    assert not looks_the_same(a, (a[0], np.arange(3) + 1, *a[2:]), 1.0)  # ints exactly
+    assert not looks_the_same(a, (a[0], a[1], {"e": np.ones(2)}, *a[3:]), 1.0)
+    assert not looks_the_same(a, (*a[:3], [zora.Particle()], 0.5), 1.0)  # another body
+    assert not looks_the_same(np.zeros(2), np.zeros(3), 1.0)
+    assert not looks_the_same(np.zeros(2), np.zeros(2, dtype=np.float32), 1.0)
+    assert not looks_the_same(np.array([np.nan]), np.array([np.nan]), 1.0)
+    assert not looks_the_same(a, list(a), 1.0)
+
+
+def test_a_still_model_sends_nothing_and_a_visible_move_is_sent():
+    """Frames of a model that does not move send no change (a browser painting in
+    software stays idle); movement below a hundredth of a mark adds up until it is sent."""
+    from zora.view.viewer import STILL
+
+    m = net()
+    node = m.find("net")[7]
+
+    def frames_after(viewer: Any, count: int) -> None:
+        goal, end = viewer.frames + count, time.monotonic() + 120
+        while viewer.frames < goal:
+            assert time.monotonic() < end, "the viewer drew no frames"
+            time.sleep(0.01)
+
+    with viewing(m) as (session, viewer):
+        frames_after(viewer, 3)
+        sent = viewer.frames_changed
+        frames_after(viewer, 5)
+        assert viewer.frames_changed == sent  # nothing moved, nothing sent
+        particles = viewer.renderers[0]
+        step = np.array([viewer.size * STILL * 0.6, 0.0, 0.0])
+        start = node.position.copy()
+        with session.lock:
+            node.position = start + step
+        frames_after(viewer, 5)
+        assert viewer.frames_changed == sent  # under the threshold
+        np.testing.assert_allclose(particles.drawn_positions_of(node.body_ids()), [start])
+        with session.lock:
+            node.position = start + 2 * step  # 1.2 thresholds from what was sent
+        frames_after(viewer, 5)
+        assert viewer.frames_changed > sent
+        np.testing.assert_allclose(particles.drawn_positions_of(node.body_ids()),
+                                   [start + 2 * step])
+
+
 def test_held_bodies_stay_at_the_pointer_and_move_again_after_release(tmp_path):
     m = net()
     session = Session(m, paused=True)
@@ -232,8 +282,10 @@ def test_default_renderers_cover_the_toolbox_classes():
     np.testing.assert_array_equal(pos, m.find("net").positions)
     particles._ids = ids
     assert particles.drag_bodies(7).tolist() == [m.find("net")[7].id]
-    springs = rs[1].read()
-    assert springs.shape == (len(m.find("edges")), 2, 3)
+    springs = rs[1].segments()
+    edges = m.find("edges")
+    assert springs.shape == (len(edges), 2, 3)
+    np.testing.assert_array_equal(springs[:, 0], m.find("net").positions[edges.pairs[:, 0]])
     assert rs[5].read().shape == (1, 2, 3)
     assert rs[4].pick(1).position.tolist() == [4.0, 3.0, 3.0]
     assert r.triangles([(0, 1, 2, 3)]).tolist() == [[0, 1, 2], [0, 2, 3]]

@@ -93,9 +93,13 @@ def box_mesh(body: RigidBody) -> Mesh:
 
 def spring_segments(group: SpringGroup) -> np.ndarray:
     """(L, 2, 3) end points (m) of a spring group between particles of a ParticleGroup."""
-    pos = group.nodes.positions
-    pairs = group.pairs
-    return np.stack([pos[pairs[:, 0]], pos[pairs[:, 1]]], axis=1)
+    return segments_between(group.nodes.positions, group.pairs)
+
+
+def segments_between(positions: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(L, 2, 3) end points (m) of the segments joining rows ``pairs`` (L, 2) of
+    ``positions`` (N, 3)."""
+    return np.stack([positions[pairs[:, 0]], positions[pairs[:, 1]]], axis=1)
 
 
 def oblique_view() -> np.ndarray:

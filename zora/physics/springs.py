@@ -303,6 +303,7 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         self._ids = np.zeros(0, dtype=np.int64)
         self._table: Table | None = None
         self._handles: dict[int, Spring] = {}
+        self._pairs_cache: tuple[tuple[int, int], np.ndarray, np.ndarray] | None = None
         super().__init__(name, nodes=nodes, **props, **scalars)
 
     def _attach(self, model: Any) -> None:
@@ -438,12 +439,21 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         """(M, 2) indices into ``nodes`` of each spring's endpoints."""
         if self._table is None:
             return self._pending_pairs.copy()
+        # kept until the springs, the bodies or the group's order change (a view drawing
+        # the springs reads them every frame; the searches cost milliseconds on big nets)
+        key = (self._table.data_version, self._world.bodies.version)
+        cached = self._pairs_cache
+        if cached is not None and cached[0] == key and cached[1] is self._ids:
+            return cached[2]
         node_ids = body_ids(self._values["nodes"])
         rows = self._table.rows(self._ids)
         order = np.argsort(node_ids)
         a = order[np.searchsorted(node_ids, self._table.col("a")[rows], sorter=order)]
         b = order[np.searchsorted(node_ids, self._table.col("b")[rows], sorter=order)]
-        return np.stack([a, b], axis=1)
+        pairs = np.stack([a, b], axis=1)
+        pairs.flags.writeable = False
+        self._pairs_cache = (key, self._ids, pairs)
+        return pairs
 
     @property
     def stiffnesses(self) -> np.ndarray:

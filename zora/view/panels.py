@@ -41,6 +41,7 @@ def serialised(method: Callable[..., Any]) -> Callable[..., Any]:
     return run
 
 TYPING_PAUSE = 0.6  # seconds a typed number must rest before it is set
+STATUS_EVERY = 0.25  # seconds between two updates of the running figures in the status line
 
 
 class Typing:
@@ -120,6 +121,8 @@ class RunPanel:
         self.spf.on_update(self._steps_per_frame)
         self.dt.on_update(self._dt)
         self._last = (time.perf_counter(), session.steps_taken)
+        self._news: tuple[Any, ...] = ()  # the phases and error last shown
+        self._status_at = 0.0  # when the status text was last sent (perf_counter s)
         self._typing = Typing()  # dt as it is typed
         self.rate = 0.0
 
@@ -172,8 +175,14 @@ class RunPanel:
             text += " · " + ", ".join(f"**{name}**: {phase}" for name, phase in phases.items())
         if s.error:
             text += f"\n\n**Error:** {s.error}"
-        if self.status.content != text:
+        # a step while paused, a change of phase or an error is shown at once; the running
+        # figures (time, step, speed) at most every STATUS_EVERY: each new text is a page
+        # update a browser that renders in software pays for, and nobody reads 30 a second
+        news = (tuple(phases.items()), s.error)
+        if self.status.content != text and (not s.playing or news != self._news or
+                                            now - self._status_at >= STATUS_EVERY):
             self.status.content = text
+            self._news, self._status_at = news, now
 
 
 class ViewPanel:

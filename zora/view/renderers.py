@@ -25,7 +25,7 @@ import numpy as np
 from zora.core.component import Component
 from zora.core.group import Group
 from zora.core.hooks import MeshSource
-from zora.io.geometry import relation_segments, spring_segments
+from zora.io.geometry import relation_segments, segments_between
 from zora.physics.bodies import Block, Body, Particle, ParticleGroup, Plane
 from zora.physics.relations import LocalRelation
 from zora.physics.springs import SpringGroup
@@ -277,8 +277,12 @@ class Lines(Renderer):
             return None  # nothing to do: no state means no draw
         return self.segments()
 
+    def as_segments(self, state: Any) -> np.ndarray:
+        """The (L, 2, 3) segments (m) of a state ``read`` gave (built outside the lock)."""
+        return state
+
     def draw(self, state: Any) -> None:
-        seg = np.ascontiguousarray(state, dtype=np.float32).reshape(-1, 2, 3)
+        seg = np.ascontiguousarray(self.as_segments(state), dtype=np.float32).reshape(-1, 2, 3)
         if len(seg) == 0:
             seg = np.zeros((1, 2, 3), dtype=np.float32)  # viser needs at least one
         if self.handle is None:
@@ -295,10 +299,18 @@ class SpringsRenderer(Lines):
     meaning = "springs"
 
     def segments(self) -> np.ndarray:
+        return self.as_segments(self.read())
+
+    def read(self) -> Any:
+        # the nodes' positions and the (cached) pairs: the segments are gathered in draw,
+        # outside the session lock, and a still net is seen from half the numbers
         group = self.component
         if not isinstance(group.nodes, ParticleGroup) or not len(group):
-            return np.zeros((0, 2, 3))
-        return spring_segments(group)
+            return np.zeros((0, 3)), np.zeros((0, 2), dtype=np.int64)
+        return group.nodes.positions, group.pairs  # a copy, and a read-only cache
+
+    def as_segments(self, state: Any) -> np.ndarray:
+        return segments_between(*state)
 
 
 class MemberRelationsRenderer(Lines):

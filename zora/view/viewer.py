@@ -28,12 +28,18 @@ from zora.view.panels import (
     page_title,
 )
 from zora.view.session import Session
+from zora.view.stillness import looks_the_same
 from zora.view.tree import TreePanel
 
 LIGHTING = ("studio", "plain")
 #: seconds after the viewer moved a camera in which the camera the browser reports back is
 #: taken as the viewer's own move, not the user's
 CAMERA_GRACE = 1.5
+#: a body that moved less than this share of a mark's size since it was last sent is not
+#: sent again (drift adds up until it is)
+STILL = 0.01
+#: seconds between two frames while nothing visible changes
+STILL_PERIOD = 0.1
 
 
 class Viewer:
@@ -84,6 +90,7 @@ class Viewer:
         self.renderers: list[rnd.Renderer] = []
         self._scene_lock = threading.RLock()  # a frame never draws a scene being rebuilt
         self._wired: dict[int, Any] = {}
+        self._last_drawn: dict[int, tuple[rnd.Renderer, bool, Any]] = {}
         self._drags: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]] = {}
         self._highlight: Any = None
         self._held_marks: Any = None
@@ -99,6 +106,7 @@ class Viewer:
         self._moved_camera: dict[int, tuple[float, camera.Framing | None]] = {}
         self._last_fit_check = 0.0
         self.frames = 0
+        self.frames_changed = 0  # frames that sent a visible change
         self.frame_seconds = 0.0
         gui = self.server.gui
         self.run_panel = RunPanel(gui, session)
@@ -148,6 +156,7 @@ class Viewer:
             box.remove()
         self._layer_boxes = []
         self._wired.clear()
+        self._last_drawn.clear()
         model = self.session.model
         with self.session.lock:
             size = rnd.mark_size(model)
@@ -294,18 +303,32 @@ class Viewer:
             selected = self._selected_position()
             held = self._held_positions()
         with self.server.atomic():
+            changed = False
             for r, state in zip(self.renderers, states, strict=True):
-                if state is not None:
+                if state is not None and not self._still(r, state):
                     r.draw(state)
+                    changed = True
                     if r.handle is not None and self._wired.get(id(r)) is not r.handle:
                         self._wire(r)
             self._draw_highlight(selected)
             self._draw_held(held)
         self.frames += 1
+        self.frames_changed += changed
         self.frame_seconds += time.perf_counter() - start
+
+    def _still(self, r: rnd.Renderer, state: Any) -> bool:
+        """Whether ``r`` last drew a picture that ``state`` would not visibly change (a
+        hundredth of a mark, in metres); if not, ``state`` is taken as drawn."""
+        last = self._last_drawn.get(id(r))
+        if last is not None and last[0] is r and last[1] == r.visible and \
+                looks_the_same(last[2], state, self.size * STILL):
+            return True
+        self._last_drawn[id(r)] = (r, r.visible, state)
+        return False
 
     def _frames(self) -> None:
         period = 1.0 / self.fps
+        changed = -1
         while not self._stop.is_set():
             start = time.perf_counter()
             try:
@@ -320,7 +343,13 @@ class Viewer:
             # the frame's wall time: reading under the session's lock, drawing and sending
             # all keep the simulation from its cores or its lock
             took = time.perf_counter() - start
-            self._stop.wait(max(period - took, took * (1.0 / self.frame_share - 1.0)))
+            # a frame that found nothing moved is followed by a longer look away: a still
+            # model is read a few times a second, not thirty
+            wait = max(period - took, took * (1.0 / self.frame_share - 1.0))
+            if self.frames_changed == changed:
+                wait = max(wait, STILL_PERIOD - took)
+            changed = self.frames_changed
+            self._stop.wait(wait)
 
     def _session_event(self, event: str) -> None:
         if event in ("reset", "replaced"):  # a new model; an undo or a variant is seen
