@@ -101,6 +101,20 @@ def test_bind_keeps_target_in_step_with_transform():
     assert target.length == 5.0
 
 
+def test_the_clock_is_observed_and_bound_like_any_property():
+    """A step advances time and step_count with change events, so a binding to the
+    model's time follows the run (a component animated by time, say)."""
+    model = zora.Model(dt=0.01)
+    model.add(zora.Particle())
+    beam = model.add(Beam())
+    seen = []
+    model.observe("step_count", lambda c: seen.append((c.old, c.new)))
+    zora.bind(model, "time", beam, "length", transform=lambda t: 1.0 + t)
+    model.run(3)
+    assert seen == [(0, 1), (1, 2), (2, 3)]
+    assert beam.length == pytest.approx(1.03) and model.time == pytest.approx(0.03)
+
+
 def test_bind_cycle_terminates():
     a, b = Beam(), Beam()
     zora.bind(a, "length", b, "length")

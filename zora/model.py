@@ -23,6 +23,7 @@ import numpy as np
 
 from zora.core.component import Component
 from zora.core.errors import SimulationDiverged
+from zora.core.events import Change
 from zora.core.group import Group
 from zora.core.hooks import Advising, Agent, Measured, Phased, Settling, Target, Targeted
 from zora.core.properties import Property
@@ -143,8 +144,7 @@ class Model(Group, type_name="zora.Model"):
         self._threads.after()
         if bad.size:
             self._diverged(bad)
-        self.set_property("time", values["time"] + values["dt"])
-        self.set_property("step_count", values["step_count"] + 1)
+        self._tick(values["dt"])
         agents = self.agents()
         if agents:
             self._deferring = True
@@ -157,6 +157,18 @@ class Model(Group, type_name="zora.Model"):
                 self._apply_edits()  # 4. their structural edits, in the order made
         for observer in tuple(self._step_observers):  # 5. step observers
             observer(self)
+
+    def _tick(self, dt: float) -> None:
+        """The clock after a step: ``time`` + dt seconds, ``step_count`` + 1, observers
+        told as by ``set_property`` (the values are the engine's own, so not validated:
+        that was a fifth of a small model's step)."""
+        values = self._values
+        old = (values["time"], values["step_count"])
+        values["time"] = old[0] + dt
+        values["step_count"] = old[1] + 1
+        if self._observers:
+            self._observers.notify(Change(self, "time", old[0], values["time"]))
+            self._observers.notify(Change(self, "step_count", old[1], values["step_count"]))
 
     def _apply_edits(self) -> None:
         edits, self._edits = self._edits, []
