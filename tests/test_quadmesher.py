@@ -119,6 +119,7 @@ def test_mesh_grows_aligns_and_settles(scene, edge, settled):
     assert mesher.radius == mesher.target_radius
     metrics = m.metrics()
     assert_mesh_topology(metrics, mesher.edge_length)
+    assert metrics["folded_quads"] == 0  # the 0.45 m pavilion settled with 3 before
     assert metrics["faces"] > 12 * 10
     assert metrics["floor_alignment"] >= 0.9
     assert metrics["opening_alignment_mean"] >= 0.9
@@ -134,6 +135,52 @@ def test_mesh_grows_aligns_and_settles(scene, edge, settled):
     off = np.abs(((pos[rows] - points) * normals).sum(axis=1))
     assert np.quantile(off, 0.9) < 0.05 * mesher.edge_length
     assert off.max() < 0.1 * mesher.edge_length
+
+
+def test_the_fold_barrier_is_the_gradient_of_its_energy_and_unfolds_a_dart():
+    """A sound quad feels nothing; a dart (one corner pushed across the diagonal between
+    its neighbours) is pushed by minus the gradient of k/2 (gap - depth)^2, which sums to
+    zero, and relaxing under it alone leaves no corner folded."""
+    from zora.apps.quadmesher.boards import folded_corners
+    from zora.apps.quadmesher.shape import fold_forces
+
+    centre = np.array([0.0, 0.0, -1e6])  # a flat patch of a huge sphere: outside is +z
+    rows = np.array([[0, 1, 2, 3]])
+    k, gap = 1500.0, 0.04
+    square = np.array([[0.0, 0, 0], [0.4, 0, 0], [0.4, 0.4, 0], [0, 0.4, 0]])
+    force = np.zeros((4, 3))
+    fold_forces(square, rows, centre, k, gap, force)
+    assert not force.any()
+    dart = square.copy()
+    dart[1] = [0.25, 0.3, 0.0]  # across the diagonal 0-2: corner 1 turns inwards
+    assert folded_corners(dart[None], centre)[0, 1]
+
+    def energy(p: np.ndarray) -> float:
+        total = 0.0
+        for c in range(4):
+            prv, nxt = p[(c + 3) % 4], p[(c + 1) % 4]
+            e = (nxt - prv) / np.linalg.norm(nxt - prv)
+            depth = np.dot(p[c] - prv, np.cross(e, [0.0, 0.0, 1.0]))
+            total += 0.5 * k * max(gap - depth, 0.0) ** 2
+        return total
+
+    force = np.zeros((4, 3))
+    fold_forces(dart, rows, centre, k, gap, force)
+    numeric = np.zeros((4, 3))
+    for i in range(4):
+        for c in range(2):
+            step = np.zeros((4, 3))
+            step[i, c] = 1e-7
+            numeric[i, c] = -(energy(dart + step) - energy(dart - step)) / 2e-7
+    np.testing.assert_allclose(force, numeric, rtol=1e-5, atol=1e-4)
+    np.testing.assert_allclose(force.sum(axis=0), 0.0, atol=1e-9)
+    p, v = dart.copy(), np.zeros((4, 3))
+    for _ in range(2000):  # unit masses, damped, dt 0.01 s
+        f = np.zeros((4, 3))
+        fold_forces(p, rows, centre, k, gap, f)
+        v = (v + 0.01 * (f - 5.0 * v)) * [1, 1, 0]
+        p += 0.01 * v
+    assert not folded_corners(p[None], centre).any()
 
 
 @pytest.mark.slow

@@ -2,7 +2,8 @@
 
 Each step it adds the diagonal connections (a quad's diagonals' midpoints pulled
 together: convex and as planar as possible), the direction field's pull (``field.py``)
-while the grammar edits, the anchored chains' pull onto their planes, and the magnetic
+while the grammar edits, the anchored chains' pull onto their planes, once the grammar
+has stopped a barrier against folded corners (``shape.fold_forces``), and the magnetic
 planes (``shape.plane_forces``). It reads the mesh and the planes from its parent
 ``QuadMesher``.
 """
@@ -15,7 +16,7 @@ import numpy as np
 
 import zora
 from zora.apps.quadmesher.field import add_alignment_forces
-from zora.apps.quadmesher.shape import plane_forces, quad_shape_forces
+from zora.apps.quadmesher.shape import fold_forces, plane_forces, quad_shape_forces
 from zora.physics.world import State, World
 
 
@@ -39,6 +40,15 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                                     doc="pull turning each edge towards the directions "
                                         "along and across the floor line and the "
                                         "openings' sides (0: off)")
+
+    fold_stiffness = zora.Property("float", 1500.0, unit="N/m", min=0.0,
+                                   doc="once the grammar has stopped, push a corner that "
+                                       "comes within fold_gap_edges of the diagonal "
+                                       "between its neighbours back out, so no quad "
+                                       "settles folded (0: off)")
+    fold_gap_edges = zora.Property("float", 0.1, min=0.0, max=0.5,
+                                   doc="how close (in edge lengths) a corner may come to "
+                                       "that diagonal")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
@@ -65,6 +75,9 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
             radial /= np.linalg.norm(radial, axis=1, keepdims=True)
             pull -= (pull * radial).sum(axis=1)[:, None] * radial
             np.add.at(state.force, arows, pull)
+        if self._values["fold_stiffness"] > 0 and mesher.frozen():
+            fold_forces(pos, rows, mesher.scene().centre, self._values["fold_stiffness"],
+                        self._values["fold_gap_edges"] * mesher.edge_length, state.force)
         k = self._values["plane_stiffness"]
         if k <= 0:
             return

@@ -153,3 +153,53 @@ def diagonal_rest_lengths(pos: np.ndarray, rows: np.ndarray, out: np.ndarray) ->
         b = (e1 + e3) / 2
         out[f] = math.sqrt(a * a + b * b)
         out[nf + f] = out[f]
+
+
+@njit(cache=True)
+def fold_forces(pos: np.ndarray, rows: np.ndarray, centre: np.ndarray, stiffness: float,
+                gap: float, force: np.ndarray) -> None:
+    """Keep the corners of quads (body rows (F, 4), counter-clockwise seen from outside
+    the sphere about ``centre``) from folding. A corner of a sound quad lies outside the
+    diagonal that joins its two neighbours; where it comes closer to that diagonal than
+    ``gap`` (m), or crosses it (a fold), the energy stiffness / 2 x (gap - depth)^2
+    pushes it back out and the diagonal's ends the other way (the exact gradient of
+    that energy, as a spring's, so it adds no motion of its own)."""
+    nf = rows.shape[0]
+    for f in range(nf):
+        nx = ny = nz = 0.0
+        for k in range(4):
+            nx += pos[rows[f, k], 0] / 4
+            ny += pos[rows[f, k], 1] / 4
+            nz += pos[rows[f, k], 2] / 4
+        nx, ny, nz = nx - centre[0], ny - centre[1], nz - centre[2]
+        m = _norm(nx, ny, nz)
+        if m < 1e-12:
+            continue
+        nx, ny, nz = nx / m, ny / m, nz / m
+        for k in range(4):
+            v, nxt, prv = rows[f, k], rows[f, (k + 1) % 4], rows[f, (k + 3) % 4]
+            ex, ey, ez = pos[nxt, 0] - pos[prv, 0], pos[nxt, 1] - pos[prv, 1], \
+                pos[nxt, 2] - pos[prv, 2]
+            le = _norm(ex, ey, ez)
+            if le < 1e-12:
+                continue
+            ex, ey, ez = ex / le, ey / le, ez / le
+            # outwards from the diagonal, in the quad's plane: e x n
+            dx, dy, dz = ey * nz - ez * ny, ez * nx - ex * nz, ex * ny - ey * nx
+            rx, ry, rz = pos[v, 0] - pos[prv, 0], pos[v, 1] - pos[prv, 1], \
+                pos[v, 2] - pos[prv, 2]
+            depth = rx * dx + ry * dy + rz * dz
+            if depth >= gap:
+                continue
+            t = (rx * ex + ry * ey + rz * ez) / le  # where v stands along the diagonal
+            mag = stiffness * (gap - depth)
+            fx, fy, fz = mag * dx, mag * dy, mag * dz
+            force[v, 0] += fx
+            force[v, 1] += fy
+            force[v, 2] += fz
+            force[prv, 0] -= (1 - t) * fx
+            force[prv, 1] -= (1 - t) * fy
+            force[prv, 2] -= (1 - t) * fz
+            force[nxt, 0] -= t * fx
+            force[nxt, 1] -= t * fy
+            force[nxt, 2] -= t * fz
