@@ -30,9 +30,9 @@ RECORDED_WITH = {"numpy": "2.4.6", "numba": "0.68.1"}
 GOLDEN = {
     # model: (steps, digest of the state after them)
     "hanging-net": (400, "5636da483831f223"),
-    # re-recorded when the fold barrier came in: its two properties are in the state (the
-    # positions after 700 steps are the bits of before: the barrier acts once edits stop)
-    "quadmesher": (700, "b0c900b3b8b9d672"),
+    # re-recorded when the fold barrier and field_reach came in: their properties are in
+    # the state (the positions after 700 steps are the bits of before)
+    "quadmesher": (700, "8c890d4f18470d2f"),
     # past the first calm, so the thinning out is in it (recorded when it came in)
     "twister": (1500, "fe459835562d506c"),
 }

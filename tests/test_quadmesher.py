@@ -635,6 +635,30 @@ def test_the_start_is_made_at_the_targets_scale_and_a_fine_mesh_grows(edge, chec
     assert np.abs(off).mean() < 0.05, np.abs(off).mean()
 
 
+def test_six_openings_grow_with_bands_that_keep_their_angle(tmp_path):
+    """Six windows on a 3 m sphere at 0.4 m edges (the same sphere without them grows
+    well) collapse by step 352 with the field's bands two edge lengths wide: on the small
+    starting sphere (1 m) the 24 sides' bands lie over one another and their crossing
+    directions shear every quad. With shape.field_reach=angle each band keeps the angle
+    it has on the full sphere, and the mesh grows, closed, to a settled mesh."""
+    from zora.core.errors import ModelDegenerate
+
+    centre = np.array([0.0, 0.0, 1.2])
+    openings = [(60 * k + 10, 18 + 8 * (k % 2), 30, 28) for k in range(6)]
+    path = tmp_path / "six.json"
+    path.write_text(json.dumps(windows_spec(3.0, centre, 0.4, openings)))
+    fixed = quadmesher(scene=str(path))
+    with pytest.raises(ModelDegenerate, match=r"shape\.field_reach=angle"):
+        fixed.run(steps=600)
+    m = quadmesher(scene=str(path))
+    m.find("shape").field_reach = "angle"
+    assert m.run(until_stable=True, max_steps=8000).stable
+    metrics = m.metrics()
+    assert_mesh_topology(metrics, m.find("mesher").edge_length)
+    assert metrics["folded_quads"] == 0
+    assert min(metrics["floor_alignment"], metrics["opening_alignment_min"]) >= 0.95
+
+
 def test_cli_exit_1_and_nothing_written_for_a_degenerate_mesh(tmp_path, capsys):
     out = tmp_path / "pavilion.xml"
     out.write_text("the user's earlier file")

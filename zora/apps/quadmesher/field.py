@@ -30,7 +30,7 @@ SIDE_REACH = 2.0
 
 @njit(cache=True)
 def _field_at(rx: float, ry: float, rz: float, normals: np.ndarray, arc_tests: np.ndarray,
-              reach: float) -> tuple:
+              reach: float, coherent: bool) -> tuple:
     """East and north (unit tangent vectors, as x, y, z each), the cross exp(4i angle)
     and its strength at offset (rx, ry, rz) from the centre; scalars only, so the
     per-edge loop allocates nothing."""
@@ -43,6 +43,7 @@ def _field_at(rx: float, ry: float, rz: float, normals: np.ndarray, arc_tests: n
     ox, oy, oz = ny * ez - nz * ey, nz * ex - nx * ez, nx * ey - ny * ex
     u = complex(s2, 0.0)  # the horizontal, fading out at the poles
     strength = s2
+    total = s2  # the weights summed: |u| / total is how far the crosses agree
     for k in range(normals.shape[0]):
         mx, my, mz = normals[k, 0], normals[k, 1], normals[k, 2]
         d = rx * mx + ry * my + rz * mz
@@ -57,21 +58,24 @@ def _field_at(rx: float, ry: float, rz: float, normals: np.ndarray, arc_tests: n
         angle = math.atan2(tx * ox + ty * oy + tz * oz, tx * ex + ty * ey + tz * ez)
         u += 4.0 * w * complex(math.cos(4 * angle), math.sin(4 * angle))
         strength = max(strength, w)
+        total += 4.0 * w
     size = abs(u)
+    # where the crosses disagree the field is weak, not a strong pull to their average
+    coherence = (size / total if total > 1e-12 else 0.0) if coherent else 1.0
     return ex, ey, ez, ox, oy, oz, (u / size if size > 1e-12 else complex(1.0, 0.0)), \
-        strength
+        strength * coherence
 
 
 @njit(cache=True)
 def _field_points(points: np.ndarray, centre: np.ndarray, normals: np.ndarray,
-                  arc_tests: np.ndarray, reach: float) -> tuple:
+                  arc_tests: np.ndarray, reach: float, coherent: bool) -> tuple:
     m = len(points)
     east, north = np.empty((m, 3)), np.empty((m, 3))
     u, strength = np.empty(m, dtype=np.complex128), np.empty(m)
     for i in range(m):
         ex, ey, ez, ox, oy, oz, u[i], strength[i] = _field_at(
             points[i, 0] - centre[0], points[i, 1] - centre[1], points[i, 2] - centre[2],
-            normals, arc_tests, reach)
+            normals, arc_tests, reach, coherent)
         east[i, 0], east[i, 1], east[i, 2] = ex, ey, ez
         north[i, 0], north[i, 1], north[i, 2] = ox, oy, oz
     return east, north, u, strength
@@ -80,14 +84,15 @@ def _field_points(points: np.ndarray, centre: np.ndarray, normals: np.ndarray,
 @njit(cache=True)
 def _alignment_forces(pos: np.ndarray, rows: np.ndarray, centre: np.ndarray,
                       normals: np.ndarray, arc_tests: np.ndarray, reach: float, scale: float,
-                      force: np.ndarray) -> None:
+                      coherent: bool, force: np.ndarray) -> None:
     for f in range(rows.shape[0]):
         for k in range(4):
             ia, ib = rows[f, k], rows[f, (k + 1) % 4]
             ex, ey, ez, ox, oy, oz, u, w = _field_at(
                 (pos[ia, 0] + pos[ib, 0]) / 2 - centre[0],
                 (pos[ia, 1] + pos[ib, 1]) / 2 - centre[1],
-                (pos[ia, 2] + pos[ib, 2]) / 2 - centre[2], normals, arc_tests, reach)
+                (pos[ia, 2] + pos[ib, 2]) / 2 - centre[2], normals, arc_tests, reach,
+                coherent)
             d0, d1, d2 = pos[ib, 0] - pos[ia, 0], pos[ib, 1] - pos[ia, 1], \
                 pos[ib, 2] - pos[ia, 2]
             dx = d0 * ex + d1 * ey + d2 * ez
@@ -107,22 +112,33 @@ def _alignment_forces(pos: np.ndarray, rows: np.ndarray, centre: np.ndarray,
 
 
 def cross_field(centre: np.ndarray, normals: np.ndarray, arc_tests: np.ndarray,
-                reach: float, points: np.ndarray) -> tuple[np.ndarray, ...]:
+                reach: float, points: np.ndarray,
+                coherent: bool = False) -> tuple[np.ndarray, ...]:
     """The field at ``points`` (N, 3) in metres on the sphere about ``centre``: east and
     north unit vectors (N, 3), the cross as ``exp(4i angle)`` (N,) and its strength in
-    0..1 (N,). Within ``reach`` metres of an opening's side it turns to run along it."""
+    0..1 (N,). Within ``reach`` metres of an opening's side it turns to run along it;
+    ``coherent``: the strength is also scaled by how far the crosses there agree."""
     return _field_points(np.ascontiguousarray(points, dtype=np.float64),
-                         np.asarray(centre, dtype=np.float64), normals, arc_tests, reach)
+                         np.asarray(centre, dtype=np.float64), normals, arc_tests, reach,
+                         coherent)
 
 
 def add_alignment_forces(stiffness: float, edge_length: float, centre: np.ndarray,
                          sides: tuple[np.ndarray, np.ndarray], state: State,
-                         rows: np.ndarray) -> None:
+                         rows: np.ndarray, size: float | None = None) -> None:
     """Forces turning every side of the quads with body rows ``rows`` (F, 4) towards the
     field: energy -k h^2 w cos(4 (phi - theta)) / 16 per side, with k the stiffness
     (N/m), h the edge length (m), phi the side's angle and theta, w the field's angle and
     strength at its midpoint (``sides`` = (normals, arc_tests)). Each side is in two
-    quads, so each adds half."""
+    quads, so each adds half.
+
+    Each side reaches ``SIDE_REACH`` edge lengths. With ``size`` (the growing sphere's
+    radius over the scene's) the reach shrinks with the sphere, so each band keeps the
+    angle it has on the full sphere, and the field is weak where the crosses disagree.
+    (Two edges on a sphere a third of the size laid the bands of every side over one
+    another; with six openings their crossing directions sheared the small mesh until
+    it collapsed.)"""
     scale = 0.5 * stiffness * edge_length ** 2 / 4  # dE/dphi per unit w sin, half per quad
+    reach = SIDE_REACH * edge_length * (1.0 if size is None else min(size, 1.0))
     _alignment_forces(state.pos, rows.astype(np.int64), np.asarray(centre, dtype=np.float64),
-                      sides[0], sides[1], SIDE_REACH * edge_length, scale, state.force)
+                      sides[0], sides[1], reach, scale, size is not None, state.force)

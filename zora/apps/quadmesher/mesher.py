@@ -282,7 +282,8 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         step = self.model.step_count
         raise ModelDegenerate(f"step {step}: {self.path}: {reason}; the run stops (try a "
                               "longer edge, a slower growth_rate, a smaller max_stretch or, "
-                              "with many openings, a smaller shape.field_stiffness)",
+                              "with many openings, shape.field_reach=angle or a smaller "
+                              "shape.field_stiffness)",
                               step=step, component=self.path)
 
     def _check(self, name: str, value: Any) -> None:

@@ -50,6 +50,14 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                                    doc="how close (in edge lengths) a corner may come to "
                                        "that diagonal")
 
+    field_reach = zora.Property("choice", "edges", choices=("edges", "angle"),
+                                doc="how far the field turns edges along an opening's "
+                                    "side: two edge lengths at every size (edges), or "
+                                    "the angle two edges make on the full sphere, also "
+                                    "while it grows, and weak where sides disagree "
+                                    "(angle: grows scenes with many openings that "
+                                    "collapse otherwise)")
+
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
 
@@ -63,7 +71,9 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
                           mesher.find("diagonals").stiffness, state.force)
         if self._values["field_stiffness"] > 0 and mesher.align_edges and not mesher.frozen():
             add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
-                                 mesher.scene().centre, mesher.field_sides(), state, rows)
+                                 mesher.scene().centre, mesher.field_sides(), state, rows,
+                                 mesher.radius / mesher.target_radius
+                                 if self._values["field_reach"] == "angle" else None)
         anchored = mesher.anchor_rows()
         if anchored is not None:
             arows, points, normals = anchored
