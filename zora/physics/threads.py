@@ -12,7 +12,6 @@ choice changes speed only, never results.
 
 from __future__ import annotations
 
-import threading
 import time
 
 import numba
@@ -41,15 +40,12 @@ class ThreadTuner:
         self._window_steps = 0
         self._last_probe = 0.0
         self._probe_every = PROBE_EVERY_S
-        self._set: tuple[int, int] = (0, 0)  # (thread, count) last set
 
     def before(self) -> None:
         """Set this thread's kernel threads for the next step (numba's setting is per
-        thread, so it is set again when another thread steps the model)."""
-        setting = (threading.get_ident(), self.current)
-        if setting != self._set or numba.get_num_threads() != self.current:
+        thread: read back, it is set again only when it differs)."""
+        if numba.get_num_threads() != self.current:
             numba.set_num_threads(self.current)
-            self._set = setting
         if self._window_steps == 0:
             self._window_start = time.perf_counter()
 

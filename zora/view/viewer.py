@@ -90,7 +90,7 @@ class Viewer:
         self.renderers: list[rnd.Renderer] = []
         self._scene_lock = threading.RLock()  # a frame never draws a scene being rebuilt
         self._wired: dict[int, Any] = {}
-        self._last_drawn: dict[int, tuple[rnd.Renderer, bool, Any]] = {}
+        self._last_drawn: dict[rnd.Renderer, tuple[bool, Any]] = {}  # visible, state
         self._drags: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, float]] = {}
         self._highlight: Any = None
         self._held_marks: Any = None
@@ -319,11 +319,11 @@ class Viewer:
     def _still(self, r: rnd.Renderer, state: Any) -> bool:
         """Whether ``r`` last drew a picture that ``state`` would not visibly change (a
         hundredth of a mark, in metres); if not, ``state`` is taken as drawn."""
-        last = self._last_drawn.get(id(r))
-        if last is not None and last[0] is r and last[1] == r.visible and \
-                looks_the_same(last[2], state, self.size * STILL):
+        last = self._last_drawn.get(r)
+        if last is not None and last[0] == r.visible and \
+                looks_the_same(last[1], state, self.size * STILL):
             return True
-        self._last_drawn[id(r)] = (r, r.visible, state)
+        self._last_drawn[r] = (r.visible, state)
         return False
 
     def _frames(self) -> None:
