@@ -48,10 +48,11 @@ def test_shipped_habitats_settle_to_targets(plan):
     result = m.run(until_stable=True, max_steps=20_000)
     metrics = m.metrics()
     assert result.stable
-    # thinned out: at most the top of eight runs' spread (4 seeds x 2 plans: 1.22-1.34x;
-    # the rules without the thinning stopped at 1.37x on both), and carried as required
+    # thinned out: at most the top of sixteen runs' spread (8 seeds x 2 plans:
+    # 1.20-1.25x; 1.22-1.35x before the tops moved to their cells' centres, 1.37x
+    # without the thinning), and carried as required
     assert m.find("swarm").thinning == "done"
-    assert_targets(metrics, economy=1.35)
+    assert_targets(metrics, economy=1.26)
     assert metrics["carried_share"] >= 0.99, metrics
     if plan == "builtin":
         assert 120 <= metrics["columns"] <= 180  # "roughly 150"
@@ -153,3 +154,26 @@ def test_dxf_habitat(tmp_path):
     assert np.array_equal(read_back.outline, plan.outline)
     assert len(read_back.openings) == 3 and len(read_back.joints) == 2
     assert [p.width for p in read_back.paths] == [3.5, 3.5, 3.5]
+
+
+def test_a_top_moves_to_the_centre_of_its_cell(tmp_path):
+    """Lloyd's step: a lone column's cell is the whole square slab, so its top is drawn
+    towards the square's centre; without the pull nothing moves it (no edge is near)."""
+    path = tmp_path / "square.json"
+    path.write_text(json.dumps({"slab": {"outline": [[0, 0], [12, 0], [12, 12], [0, 12]],
+                                         "height": 4.0}}))
+    travelled = {}
+    for pull in (0.5, 0.0):
+        m = twister(habitat=str(path), start_fraction=0.01)
+        swarm = m.find("swarm")
+        swarm.cell_pull = pull
+        column = m.find("columns")[0]
+        rows = m.world.bodies.rows([column.top.id, column.foot.id])
+        m.world.bodies.col("pos")[rows, :2] = (4.0, 5.0)  # upright, off the centre
+        start = np.hypot(*(np.asarray(column.top.position[:2]) - 6.0))
+        m.run(steps=80)  # 4 s: one column, which only grows in this time
+        assert len(m.find("columns")) == 1
+        np.testing.assert_allclose(column.cell_centre[:2], (6.0, 6.0), atol=0.2)
+        travelled[pull] = start - np.hypot(*(np.asarray(column.top.position[:2]) - 6.0))
+    assert travelled[0.5] > 0.3, travelled  # of 2.24 m, the foot dragged along
+    assert abs(travelled[0.0]) < 1e-6, travelled

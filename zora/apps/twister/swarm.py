@@ -25,18 +25,26 @@ held in place:
   both go, only one goes at a time.
 
 A column with some of its cell bare, but no more than the tolerance, keeps its size: it
-neither grows nor shrinks, so it does not dither at the edge of coping.
+neither grows nor shrinks, so it does not dither at the edge of coping. Every top also
+moves towards the middle of its cell (``cell_pull``): the cells even out, as in Lloyd's
+relaxation, so no column carries a long cell while its neighbour carries a short one.
 
 Those rules alone leave more columns than the slab needs: a crowded forest squeezes every
 column to a middle size, and none reaches the smallest size at which it would die (163
 columns, 1.37 times the covering bound, on the built-in plan). So once the forest is calm
 and every column copes (``thin_out``), it thins out: every ``patience`` seconds the
 columns whose cell their neighbours could carry, were they grown to the largest size
-where they stand (its ``loss`` at most ``thin_loss``), are removed, least loss first and
-one per neighbourhood, while at least ``thin_carried`` of the slab is carried. The
-neighbours, short of cover, grow into the gap. Near a column that had to split since the
-thinning began the forest is as thin as it can be, and nothing there is removed; when no
-column could go and the forest is calm, the thinning is done.
+and moved in by what they have to spare (its ``loss`` at most ``thin_loss``), are
+removed, least loss first and one per neighbourhood, while at least ``thin_carried`` of
+the slab is carried. The neighbours, short of cover, grow and move into the gap. Once the
+thinning has begun, a slab carried less than ``thin_carried`` makes every column with any
+of its cell bare grow (the tolerance no longer excuses it), none shrinks, and a column
+that cannot grow further moves towards its bare slab. A round removes no more columns
+than the slab above ``thin_carried`` could lose, were no loss closed. Near a column that
+had to split since the thinning began the forest is as thin as it can be, and nothing
+there is removed; when no column could go and the forest is calm, the thinning is done,
+and the tops stop moving to their cells' centres, so the forest comes to rest under its
+pushes alone.
 """
 
 from __future__ import annotations
@@ -67,6 +75,9 @@ class Column(zora.Group, type_name="twister.Column"):
                               doc="slab nearest to this column that only it carries")
     hole = zora.Property("vec3", (0.0, 0.0, 0.0), unit="m", readonly=True,
                          doc="centre of the uncovered part of its cell (plan x, y)")
+    cell_centre = zora.Property("vec3", (0.0, 0.0, 0.0), unit="m", readonly=True,
+                                doc="centre of its cell, the slab nearer to its top than to "
+                                    "any other (plan x, y), where the top moves to")
     born = zora.Property("float", 0.0, unit="s", readonly=True,
                          doc="simulated time the column appeared (at the start or a split)")
     loss = zora.Property("float", 1e9, unit="m^2", min=0.0, readonly=True,
@@ -142,7 +153,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     tolerance = zora.Property("float", 2.0, unit="m^2", min=0.0,
                               doc="slab area below which a column's uncovered part or sole "
                                   "load counts as none")
-    sample_spacing = zora.Property("float", 0.5, unit="m", min=0.05, max=10.0,
+    sample_spacing = zora.Property("float", 0.35, unit="m", min=0.05, max=10.0,
                                    doc="grid spacing of the load measurement")
     last_sense = zora.Property("float", -1e9, unit="s", readonly=True,
                                doc="simulated time of the last load measurement")
@@ -167,8 +178,16 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                      "the slab is carried")
     thin_loss = zora.Property("float", 6.0, unit="m^2", min=0.0,
                               doc="a column may be removed if its neighbours, grown to the "
-                                  "largest size where they stand, would leave at most this "
-                                  "much of its slab uncarried (they move in to close it)")
+                                  "largest size and moved in by what they spare, would "
+                                  "leave at most this much of its slab uncarried")
+    thin_slack = zora.Property("float", 0.5, min=0.0, max=1.0,
+                               doc="when judging a removal, a neighbour reaches further by "
+                                   "what it spares (the largest bearing radius less the "
+                                   "farthest slab only it carries), up to this share of "
+                                   "the largest radius")
+    cell_pull = zora.Property("float", 0.5, unit="1/s^2", min=0.0, max=100.0,
+                              doc="a top's velocity gains this times its offset from the "
+                                  "centre of its cell per second: the cells even out")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "swarm", **props)
@@ -212,7 +231,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                           name="top"))
         foot = self.feet.add(zora.Particle(position=(fx, fy, 0.0), radius=diameter / 2,
                                            name="foot"))
-        column = self.columns.add(Column(top, foot, diameter=diameter))
+        column = self.columns.add(Column(top, foot, diameter=diameter,
+                                         cell_centre=(x, y, 0.0)))
         if self.model is not None and self.model.time:
             column.set_property("born", self.model.time)
         column.add(AxisSpring(top, foot, stiffness=2.0, max_angle_deg=self.max_tilt_deg,
@@ -243,10 +263,15 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         lacking = uncovered > v["tolerance"]
         spare = np.array([c._values["sole_load"] for c in cols]) <= v["tolerance"]
         dmin, dmax = v["min_diameter"], v["max_diameter"]
-        grow = (lacking | (pressure < v["grow_below"])) & (d < dmax) & ~held
+        bare = lacking
+        short = v["thinning"] != "waiting" and v["carried"] < v["thin_carried"]
+        if short:  # the slab is short of cover: no column may leave any bare, none shrinks
+            bare = uncovered > 0.0
+        grow = (bare | (pressure < v["grow_below"])) & (d < dmax) & ~held
         # a column shrinks only while its cell is wholly carried: one with a little of it
         # bare (up to the tolerance) keeps its size, so it does not dither at the edge
-        shrink = (pressure > v["shrink_above"]) & (uncovered <= 0.0) & (d > dmin) & ~held
+        shrink = ((pressure > v["shrink_above"]) & (uncovered <= 0.0) & (d > dmin) & ~held
+                  & (not short))
         d_new = np.clip(d + dt * (v["grow_rate"] * grow - v["shrink_rate"] * shrink), dmin, dmax)
         d_new = np.where(held | (grow == shrink), d, d_new)
         changed = np.flatnonzero(d_new != d)
@@ -256,6 +281,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         ratio = v["bearing_radius_per_diameter"]
         bodies.col("radius")[top_rows] = ratio * d_new
         bodies.col("radius")[foot_rows] = d_new / 2
+        self._pull_to_cells(cols, top_rows, held, dt)
         self._limit_tilt(top_rows, foot_rows, held)
         split = (d_new >= dmax) & lacking & ~held
         die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
@@ -283,7 +309,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 or (v["thinning"] == "on" and model.time - v["last_event"] >= v["patience"])):
             if v["carried"] >= v["thin_carried"]:
                 self._thin(cols, tops, held)
-            elif v["thinning"] == "waiting":  # short of cover already: nothing to spare
+            elif v["thinning"] == "waiting":  # short of cover: the columns grow first
+                self.set_property("thinning", "on")
+                self.set_property("thin_started", model.time)
+            elif self._calm():  # short of cover and calm: nothing more can go
                 self.set_property("thinning", "done")
 
     def _thin(self, cols: list[Column], tops: np.ndarray, held: np.ndarray) -> None:
@@ -304,16 +333,41 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             ok[k] = not self._near(tops[k], tops[young])
         candidates = np.flatnonzero(ok)
         if not candidates.size:
-            if self._calm():  # the neighbours have grown into the last gaps: no more
+            # the neighbours have grown into the last gaps: no more. Within 0.2 % of the
+            # carried limit the columns growing into the last bare bits keep the forest
+            # from counting as calm, and nothing could go anyway
+            if self._calm() or v["carried"] < v["thin_carried"] + 0.002:
                 self.set_property("thinning", "done")
             return
         gone: list[np.ndarray] = []
+        # the share of the slab that may still go bare, were every loss to stay uncarried
+        spare = (v["carried"] - v["thin_carried"]) * len(self.slab_samples())
+        spare *= v["sample_spacing"] ** 2
         for k in candidates[np.argsort(loss[candidates], kind="stable")].tolist():
-            if self._near(tops[k], gone):
+            if self._near(tops[k], gone) or (gone and loss[k] > spare):
                 continue
+            spare -= loss[k]
             gone.append(tops[k])
             self.remove_column(cols[k])
         self.set_property("last_event", model.time)
+
+    def _pull_to_cells(self, cols: list[Column], top_rows: np.ndarray, held: np.ndarray,
+                       dt: float) -> None:
+        """Draw every free top towards the centre of its cell (Lloyd's relaxation)."""
+        pull = self._values["cell_pull"]
+        if not pull or self._values["thinning"] == "done":
+            return
+        bodies = self.model.world.bodies
+        centre = np.array([c._values["cell_centre"][:2] for c in cols])
+        v = self._values
+        if v["thinning"] == "on" and v["carried"] < v["thin_carried"]:
+            # short of cover: a column that cannot grow further moves towards its bare slab
+            stuck = [k for k, c in enumerate(cols)
+                     if c._values["uncovered"] > 0 and c._values["diameter"] >= v["max_diameter"]]
+            centre[stuck] = [cols[k]._values["hole"][:2] for k in stuck]
+        dv = pull * dt * (centre - bodies.col("pos")[top_rows, :2])
+        dv[held] = 0.0
+        bodies.col("vel")[top_rows, :2] += dv
 
     def _largest_radius(self) -> float:
         """The bearing radius (m) of a column of the largest diameter."""
@@ -353,9 +407,20 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         hx = np.bincount(owner[bare], weights=samples[bare, 0], minlength=len(cols))
         hy = np.bincount(owner[bare], weights=samples[bare, 1], minlength=len(cols))
         # the slab each column carries that no neighbour could, grown to its largest
+        # and moved in by what it spares: the largest radius less the farthest slab that
+        # only it carries
         reach = self._values["thin_reach"] * self._largest_radius()
-        orphan = ~np.any(dist[:, 1:] <= reach, axis=1)
+        carriers = inside.sum(axis=1)
+        alone = carriers == 1
+        carrier = idx[alone, np.argmax(inside[alone], axis=1)]
+        needed = np.zeros(len(cols))
+        np.maximum.at(needed, carrier, np.hypot(*(samples[alone] - tops[carrier]).T))
+        reach = reach + np.clip(reach - needed, 0.0, self._values["thin_slack"] * reach)
+        orphan = ~np.any(dist[:, 1:] <= reach[idx[:, 1:]], axis=1)
         loss = np.bincount(owner[orphan], minlength=len(cols)) * cell
+        size = np.bincount(owner, minlength=len(cols))
+        cx = np.bincount(owner, weights=samples[:, 0], minlength=len(cols))
+        cy = np.bincount(owner, weights=samples[:, 1], minlength=len(cols))
         for k, col in enumerate(cols):
             if col._values["loss"] != loss[k]:
                 col.set_property("loss", float(loss[k]))
@@ -365,6 +430,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 col.set_property("sole_load", float(sole_load[k]))
             if count[k]:
                 col.set_property("hole", (hx[k] / count[k], hy[k] / count[k], 0.0))
+            if size[k]:
+                col.set_property("cell_centre", (cx[k] / size[k], cy[k] / size[k], 0.0))
 
     def _split(self, col: Column, bodies: Any, top_row: int, foot_row: int) -> None:
         """Two columns of the smallest size: one in its place, one towards its hole."""
