@@ -8,11 +8,13 @@ share of the floor line and of the worst opening side that mesh edges follow, se
 to settle; then the spread over the scenes. The targets (issue 15) are printed with it:
 CV <= 0.12, angle deviation <= 5.9 deg, mean edge within 5 %, 100 % followed.
 
-Twister: the built-in plan and the shipped courtyard habitat to their stable states:
-columns, share of the slab carried, rule violations, columns per covering bound (the
-fewest circles of the largest bearing radius that can cover the area; target <= 1.2).
+Twister: the built-in plan, the shipped courtyard habitat and ``--habitats`` habitats
+generated from the same seed (an L- or plain rectangle of 40-90 x 30-50 m, 0-2 openings,
+1-2 paths across, 0-1 joint), each to its stable state, two at a time: columns, share of
+the slab carried, rule violations, columns per covering bound (the fewest circles of the
+largest bearing radius that can cover the area; target <= 1.2), then the spread.
 
-    python benchmarks/quality.py [--scenes 6] [--seed 1]
+    python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1]
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import multiprocessing
 import statistics
 import tempfile
 import time
@@ -30,6 +33,8 @@ import numpy as np
 from zora.apps.catalog import build_model
 from zora.apps.quadmesher import quadmesher
 from zora.apps.quadmesher.scene import from_dict, windows_spec
+from zora.apps.twister.habitat import HabitatError
+from zora.apps.twister.habitat import from_dict as habitat_from_dict
 from zora.core.errors import ModelDegenerate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -63,6 +68,58 @@ def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
     return out
 
 
+def generated_habitats(count: int, seed: int, folder: Path) -> list[Path]:
+    """``count`` valid habitat files (L-shaped or rectangular slabs with openings, paths
+    and a joint), from ``seed``."""
+    rng = np.random.default_rng(seed)
+    out: list[Path] = []
+    while len(out) < count:
+        w, h = rng.uniform(40, 90), rng.uniform(30, 50)
+        outline = [[0, 0], [w, 0], [w, h], [0, h]]
+        if rng.random() < 0.6:  # an L: cut a corner off
+            cw, ch = rng.uniform(0.3, 0.5) * w, rng.uniform(0.3, 0.5) * h
+            outline = [[0, 0], [w, 0], [w, h - ch], [w - cw, h - ch], [w - cw, h], [0, h]]
+        openings = []
+        for _ in range(int(rng.integers(0, 3))):
+            x, y, s = rng.uniform(8, w - 16), rng.uniform(8, h - 16), rng.uniform(4, 8)
+            openings.append([[x, y], [x + s, y], [x + s, y + s], [x, y + s]])
+        paths = []
+        for _ in range(int(rng.integers(1, 3))):
+            if rng.random() < 0.5:
+                paths.append({"centreline": [[-5, rng.uniform(5, h - 5)],
+                                             [w + 5, rng.uniform(5, h - 5)]],
+                              "width": float(rng.uniform(2.5, 3.5))})
+            else:
+                paths.append({"centreline": [[rng.uniform(5, w - 5), -5],
+                                             [rng.uniform(5, w - 5), h + 5]],
+                              "width": float(rng.uniform(2.5, 3.5))})
+        joints = [[[x := rng.uniform(0.3, 0.7) * w, 0], [x, h * 0.5]]] if rng.random() < 0.5 \
+            else []
+        spec = {"slab": {"outline": outline, "height": float(rng.uniform(4, 6))},
+                "openings": openings, "joints": joints, "paths": paths}
+        try:
+            habitat_from_dict(json.loads(json.dumps(spec)))
+        except HabitatError:
+            continue
+        path = folder / f"habitat-{seed}-{len(out)}.json"
+        path.write_text(json.dumps(spec))
+        out.append(path)
+    return out
+
+
+def twister_row(job: tuple[str, str]) -> dict:
+    """Run one habitat ('' for the built-in plan) to its stable state; its figures."""
+    name, habitat = job
+    _, model = build_model("twister", {"habitat": habitat} if habitat else None)
+    start = time.perf_counter()
+    result = model.run(until_stable=True, max_steps=20_000)
+    m = model.metrics()
+    return {"name": name, "columns": m["columns"], "carried": m["carried_share"],
+            "violations": m["violations"], "economy": m["economy"],
+            "s": time.perf_counter() - start, "stable": result.stable,
+            "met": all(t.met(m) for t in model.targets())}
+
+
 def mesh_row(name: str, scene: str) -> dict | None:
     model = quadmesher(scene=scene)
     start = time.perf_counter()
@@ -88,6 +145,7 @@ def mesh_row(name: str, scene: str) -> dict | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=6, help="generated scenes")
+    parser.add_argument("--habitats", type=int, default=4, help="generated habitats")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
     print("QuadMesher (targets: CV <= 0.12, angle <= 5.9 deg, edge within 5 %, 100 % followed)")
@@ -106,17 +164,24 @@ def main() -> None:
         meets = sum(r["met"] for r in rows)  # the targets the mesher states
         print(f"{'targets met':>22}: {meets} of {len(scenes)} scenes")
     print("Twister (targets: >= 99 % carried, no violations, <= 1.2 x the covering bound)")
-    for name, habitat in (("built-in plan", ""),
-                          ("courtyard", str(ROOT / "examples" / "habitats" / "courtyard.json"))):
-        _, model = build_model("twister", {"habitat": habitat} if habitat else None)
-        start = time.perf_counter()
-        result = model.run(until_stable=True, max_steps=20_000)
-        m = model.metrics()
-        met = all(t.met(m) for t in model.targets())
-        print(f"{name:>22}: {m['columns']:4d} columns  carried {m['carried_share']:6.1%}  "
-              f"violations {m['violations']}  {m['economy']:.2f} x the covering bound  "
-              f"{time.perf_counter() - start:5.1f} s{'' if result.stable else '  NOT SETTLED'}"
-              f"  targets {'met' if met else 'not met'}")
+    with tempfile.TemporaryDirectory() as tmp:
+        jobs = [("built-in plan", ""),
+                ("courtyard", str(ROOT / "examples" / "habitats" / "courtyard.json"))]
+        jobs += [(p.stem, str(p)) for p in generated_habitats(args.habitats, args.seed,
+                                                                Path(tmp))]
+        with multiprocessing.get_context("spawn").Pool(2) as pool:
+            plans = pool.map(twister_row, jobs)
+    for r in plans:
+        print(f"{r['name']:>22}: {r['columns']:4d} columns  carried {r['carried']:6.1%}  "
+              f"violations {r['violations']}  {r['economy']:.2f} x the covering bound  "
+              f"{r['s']:5.1f} s{'' if r['stable'] else '  NOT SETTLED'}"
+              f"  targets {'met' if r['met'] else 'not met'}")
+    for key, label in (("economy", "x the covering bound"), ("carried", "carried share"),
+                       ("s", "seconds to settle")):
+        values = [r[key] for r in plans]
+        print(f"{'spread':>22}: {label} {min(values):.3f}..{max(values):.3f} "
+              f"(median {statistics.median(values):.3f})")
+    print(f"{'targets met':>22}: {sum(r['met'] for r in plans)} of {len(plans)} plans")
 
 
 if __name__ == "__main__":
