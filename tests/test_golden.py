@@ -34,7 +34,7 @@ GOLDEN = {
     # the state (the positions after 700 steps are the bits of before)
     "quadmesher": (700, "8c890d4f18470d2f"),
     # past the first calm, so the thinning out is in it (recorded when it came in)
-    "twister": (1500, "216e45bfaf129af4"),
+    "twister": (1500, "14e45c795ced1d1e"),
 }
 
 

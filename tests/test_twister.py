@@ -177,3 +177,31 @@ def test_a_top_moves_to_the_centre_of_its_cell(tmp_path):
         travelled[pull] = start - np.hypot(*(np.asarray(column.top.position[:2]) - 6.0))
     assert travelled[0.5] > 0.3, travelled  # of 2.24 m, the foot dragged along
     assert abs(travelled[0.0]) < 1e-6, travelled
+
+
+def test_a_state_saved_before_the_cells_resumes_undisturbed(small, tmp_path):
+    """A file without cell centres (saved before they existed) loads with their default,
+    the origin: no top is pulled there before the columns have measured their cells."""
+    import re
+
+    m = twister(habitat=str(small), seed=5)
+    m.run(steps=30)  # past a measurement: the cells are known
+    zora.save(m, tmp_path / "new.xml")
+    old = re.sub(r' cell_centre="[^"]*"| cells_sensed="[^"]*"', "",
+                 (tmp_path / "new.xml").read_text())
+    assert "cell_centre" not in old
+    (tmp_path / "old.xml").write_text(old)
+    resumed = zora.load(tmp_path / "old.xml")
+    assert all(tuple(c.cell_centre) == (0.0, 0.0, 0.0) for c in resumed.find("columns"))
+
+    def tops(model):
+        return {c.uid: np.asarray(c.top.position) for c in model.find("columns")}
+
+    m.run(steps=5)
+    resumed.run(steps=5)  # no measurement in these 0.25 s
+    after, straight = tops(resumed), tops(m)
+    assert after.keys() == straight.keys()
+    # without the pull the new file has, the old file's tops go where the crowd alone
+    # takes them: a little off the straight run
+    off = max(np.hypot(*(top - straight[uid])[:2]) for uid, top in after.items())
+    assert off < 0.1, off  # 0.03 m; pulled to the origin, they went 0.26 m astray

@@ -157,6 +157,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    doc="grid spacing of the load measurement")
     last_sense = zora.Property("float", -1e9, unit="s", readonly=True,
                                doc="simulated time of the last load measurement")
+    cells_sensed = zora.Property("float", -1e9, unit="s", readonly=True,
+                                 doc="simulated time the columns' cell centres were last "
+                                     "measured (a state saved before they were is not "
+                                     "pulled anywhere until they are)")
     thin_out = zora.Property("bool", True,
                              doc="once the forest is calm, remove the columns whose "
                                  "neighbours could carry their slab at the largest size")
@@ -355,7 +359,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                        dt: float) -> None:
         """Draw every free top towards the centre of its cell (Lloyd's relaxation)."""
         pull = self._values["cell_pull"]
-        if not pull or self._values["thinning"] == "done":
+        if not pull or self._values["thinning"] == "done" or \
+                self._values["cells_sensed"] != self._values["last_sense"]:
             return
         bodies = self.model.world.bodies
         centre = np.array([c._values["cell_centre"][:2] for c in cols])
@@ -391,6 +396,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         from zora.apps.twister.metrics import nearest_centres
 
         self.set_property("last_sense", self.model.time)
+        self.set_property("cells_sensed", self.model.time)
         samples = self.slab_samples()
         radius = self._values["bearing_radius_per_diameter"] * d
         dist, idx = nearest_centres(samples, tops, 8)
