@@ -93,12 +93,14 @@ def generated_habitats(count: int, seed: int, folder: Path) -> list[Path]:
                 paths.append({"centreline": [[rng.uniform(5, w - 5), -5],
                                              [rng.uniform(5, w - 5), h + 5]],
                               "width": float(rng.uniform(2.5, 3.5))})
-        joints = [[[x := rng.uniform(0.3, 0.7) * w, 0], [x, h * 0.5]]] if rng.random() < 0.5 \
-            else []
+        joints = []
+        if rng.random() < 0.5:  # a joint from the lower edge to halfway up
+            x = rng.uniform(0.3, 0.7) * w
+            joints.append([[x, 0], [x, h * 0.5]])
         spec = {"slab": {"outline": outline, "height": float(rng.uniform(4, 6))},
                 "openings": openings, "joints": joints, "paths": paths}
         try:
-            habitat_from_dict(json.loads(json.dumps(spec)))
+            habitat_from_dict(spec)
         except HabitatError:
             continue
         path = folder / f"habitat-{seed}-{len(out)}.json"

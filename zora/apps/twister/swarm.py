@@ -57,6 +57,9 @@ import numpy as np
 import zora
 from zora.physics.alignment import AxisSpring
 
+NEAR_LIMIT = 0.002  # share of the slab above thin_carried within which a thinning with
+# no column left to remove is done even if not calm (the last bare bits keep it restless)
+
 
 class Column(zora.Group, type_name="twister.Column"):
     """One column agent: references to its top and foot, its diameter, whether it is held."""
@@ -285,7 +288,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         ratio = v["bearing_radius_per_diameter"]
         bodies.col("radius")[top_rows] = ratio * d_new
         bodies.col("radius")[foot_rows] = d_new / 2
-        self._pull_to_cells(cols, top_rows, held, dt)
+        stuck = short & (uncovered > 0.0) & (d_new >= dmax)  # bare, and cannot grow
+        self._pull_to_cells(cols, top_rows, held, stuck, dt)
         self._limit_tilt(top_rows, foot_rows, held)
         split = (d_new >= dmax) & lacking & ~held
         die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
@@ -340,7 +344,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             # the neighbours have grown into the last gaps: no more. Within 0.2 % of the
             # carried limit the columns growing into the last bare bits keep the forest
             # from counting as calm, and nothing could go anyway
-            if self._calm() or v["carried"] < v["thin_carried"] + 0.002:
+            if self._calm() or v["carried"] < v["thin_carried"] + NEAR_LIMIT:
                 self.set_property("thinning", "done")
             return
         gone: list[np.ndarray] = []
@@ -356,20 +360,18 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         self.set_property("last_event", model.time)
 
     def _pull_to_cells(self, cols: list[Column], top_rows: np.ndarray, held: np.ndarray,
-                       dt: float) -> None:
-        """Draw every free top towards the centre of its cell (Lloyd's relaxation)."""
-        pull = self._values["cell_pull"]
-        if not pull or self._values["thinning"] == "done" or \
-                self._values["cells_sensed"] != self._values["last_sense"]:
+                       stuck: np.ndarray, dt: float) -> None:
+        """Draw every free top towards the centre of its cell (Lloyd's relaxation); the
+        ``stuck`` ones (the slab short of cover, their cell bare and they at the largest
+        size) towards their bare slab instead."""
+        v = self._values
+        pull = v["cell_pull"]
+        if not pull or v["thinning"] == "done" or v["cells_sensed"] != v["last_sense"]:
             return
         bodies = self.model.world.bodies
         centre = np.array([c._values["cell_centre"][:2] for c in cols])
-        v = self._values
-        if v["thinning"] == "on" and v["carried"] < v["thin_carried"]:
-            # short of cover: a column that cannot grow further moves towards its bare slab
-            stuck = [k for k, c in enumerate(cols)
-                     if c._values["uncovered"] > 0 and c._values["diameter"] >= v["max_diameter"]]
-            centre[stuck] = [cols[k]._values["hole"][:2] for k in stuck]
+        for k in np.flatnonzero(stuck).tolist():
+            centre[k] = cols[k]._values["hole"][:2]
         dv = pull * dt * (centre - bodies.col("pos")[top_rows, :2])
         dv[held] = 0.0
         bodies.col("vel")[top_rows, :2] += dv
