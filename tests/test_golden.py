@@ -33,8 +33,9 @@ GOLDEN = {
     # re-recorded when the fold barrier and field_reach came in: their properties are in
     # the state (the positions after 700 steps are the bits of before)
     "quadmesher": (700, "8c890d4f18470d2f"),
-    # past the first calm, so the thinning out is in it (recorded when it came in)
-    "twister": (1500, "14e45c795ced1d1e"),
+    # past the first calm, so the thinning out is in it; re-recorded when the rules
+    # became hard limits (LineRepeller clearances) and the mending came in
+    "twister": (1500, "a913e1d740689ffc"),
 }
 
 

@@ -77,3 +77,72 @@ def test_axis_spring_pulls_back_and_limits_tilt():
     m.dt = 0.01
     m.run(steps=3000)
     assert s.tilt_deg() < 1e-3
+
+
+def test_a_clearance_holds_a_pressed_body_at_the_line_and_lets_it_settle():
+    # a constant 5 N presses a particle towards a path along the x axis; the soft push
+    # alone (1 N/m) would balance it 5 m inside its reach, the clearance holds it at
+    # 0.5 m + 0.5 * radius, still, with no velocity into the line
+    m = zora.Model(dt=0.01)
+    p = m.add(zora.Particle(position=(5, 3, 0), velocity=(0.3, -2.0, 0), radius=0.4))
+    m.add(zora.Gravity(p, acceleration=(0, -5.0, 0)))
+    m.add(zora.ViscousDrag(p, coefficient=2.0))
+    m.add(LineRepeller(p, [[0, 0], [10, 0]], [0], reach=1.0, stiffness=1.0,
+                       clearance=[0.5], clearance_factor=0.5))
+    limit = 0.5 + 0.5 * 0.4
+    lowest = math.inf
+    for _ in range(2000):
+        m.step()
+        lowest = min(lowest, p.position[1])
+    assert lowest >= limit
+    assert p.position[1] == pytest.approx(limit, abs=1e-5)
+    assert p.velocity[1] >= 0.0
+    result = m.run(until_stable=True, tolerance=1e-12, max_steps=5000)
+    assert result.stable  # held at the line, it comes to rest
+
+
+def test_a_clearance_puts_a_body_back_inside_its_polygon_and_leaves_held_ones():
+    m = zora.Model(dt=0.01)
+    outside = m.add(zora.Particle(position=(5, -0.5, 0), radius=0.2))
+    held = m.add(zora.Particle(position=(-1, 5, 0), radius=0.2, fixed=True))
+    square = [[0, 0], [10, 0], [10, 10], [0, 10]]
+    for body in (outside, held):
+        m.add(LineRepeller(body, square, [0], closed=True, side="inside", reach=0.0,
+                           stiffness=0.0, clearance=[0.0], clearance_factor=1.0))
+    m.step()
+    assert outside.position[:2] == pytest.approx([5, 0.2], abs=1e-5)
+    assert held.position[:2] == pytest.approx([-1, 5])
+
+
+def test_a_body_where_two_clearances_meet_is_put_clear_of_both():
+    # two paths crossing at right angles: a body pressed into the corner ends clear of
+    # both, not just of the one it was moved off last
+    m = zora.Model(dt=0.01)
+    p = m.add(zora.Particle(position=(1.2, 1.1, 0)))
+    m.add(zora.Gravity(p, acceleration=(-3.0, -4.0, 0)))
+    m.add(zora.ViscousDrag(p, coefficient=1.0))
+    m.add(LineRepeller(p, [[-5, 0], [5, 0], [0, -5], [0, 5]], [0, 2], reach=0.0,
+                       stiffness=0.0, clearance=[1.0, 1.0]))
+    for _ in range(500):
+        m.step()
+        assert min(abs(p.position[0]), abs(p.position[1])) >= 1.0
+    assert p.position[:2] == pytest.approx([1.0, 1.0], abs=1e-5)
+
+
+def test_a_clearance_is_saved_and_checked(tmp_path):
+    m = zora.Model()
+    p = m.add(zora.Particle(position=(0, 0.1, 0), name="p"))
+    m.add(LineRepeller(p, [[0, 0], [10, 0]], [0], clearance=[0.5], clearance_factor=2.0,
+                       name="wall"))
+    path = tmp_path / "m.xml"
+    zora.save(m, path)
+    loaded = zora.load(path)
+    wall = loaded.find("wall")
+    assert wall.array_data()["clearance"].tolist() == [0.5]
+    assert wall.clearance_factor == 2.0
+    loaded.step()
+    assert loaded.find("p").position[1] == pytest.approx(0.5, abs=1e-5)
+    with pytest.raises(ValueError, match="clearance"):
+        LineRepeller(p, [[0, 0], [10, 0]], [0], clearance=[-1.0])
+    with pytest.raises(ValueError, match="clearance"):
+        LineRepeller(p, [[0, 0], [10, 0]], [0], clearance=[0.5, 0.5])

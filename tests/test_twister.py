@@ -48,11 +48,11 @@ def test_shipped_habitats_settle_to_targets(plan):
     result = m.run(until_stable=True, max_steps=20_000)
     metrics = m.metrics()
     assert result.stable
-    # thinned out: at most the top of 32 runs' spread (16 seeds x 2 plans: 1.20-1.27x;
+    # thinned out: at most the top of 32 runs' spread (16 seeds x 2 plans: 1.18-1.28x;
     # 1.22-1.40x before the tops moved to their cells' centres, 1.37x without the
-    # thinning), and carried as required (4 of those 32 runs carried 98.8-99.0 %)
+    # thinning), and carried as required (all 32 runs 99.07-99.46 % since the mending)
     assert m.find("swarm").thinning == "done"
-    assert_targets(metrics, economy=1.28)
+    assert_targets(metrics, economy=1.29)
     assert metrics["carried_share"] >= 0.99, metrics
     if plan == "builtin":
         assert 120 <= metrics["columns"] <= 180  # "roughly 150"
@@ -205,3 +205,25 @@ def test_a_state_saved_before_the_cells_resumes_undisturbed(small, tmp_path):
     # takes them: a little off the straight run
     off = max(np.hypot(*(top - straight[uid])[:2]) for uid, top in after.items())
     assert off < 0.1, off  # 0.03 m; pulled to the origin, they went 0.26 m astray
+
+
+def test_a_column_on_a_path_is_moved_clear_and_every_rule_holds_each_step(tmp_path):
+    """The pushes are soft; the rules are hard limits. A column planted with its top and
+    foot on a path's centreline, its foot pressed back towards the path by a pull, ends
+    with the foot clear of the path, leaning no more than the tilt limit, at every step."""
+    path = tmp_path / "crossed.json"
+    path.write_text(json.dumps({
+        "slab": {"outline": [[0, 0], [16, 0], [16, 16], [0, 16]], "height": 4.0},
+        "paths": [{"centreline": [[-1, 8], [17, 8]], "width": 3.0}]}))
+    m = twister(habitat=str(path), start_fraction=0.01)
+    swarm = m.find("swarm")
+    column = m.find("columns")[0]
+    rows = m.world.bodies.rows([column.top.id, column.foot.id])
+    m.world.bodies.col("pos")[rows, :2] = (8.0, 8.0)
+    m.add(zora.Gravity(swarm.feet, acceleration=(0.0, -2.0, 0.0), name="press"))
+    for _ in range(200):
+        m.step()
+        metrics = m.metrics()
+        assert metrics["path_violations"] == 0 and metrics["tilt_violations"] == 0, metrics
+    foot = np.asarray(column.foot.position)
+    assert abs(foot[1] - 8.0) >= 1.5 + column.diameter / 2

@@ -80,6 +80,15 @@ class Targeted(Protocol):
 
 
 @runtime_checkable
+class Constraining(Protocol):
+    """Holds bodies within a hard limit: after each committed substep, moves the bodies
+    that crossed it back onto it and takes away their velocity across it, in place.
+    Returns whether it moved any."""
+
+    def project(self, world: Any) -> bool: ...
+
+
+@runtime_checkable
 class ArrayState(Protocol):
     """Keeps bulk state as named arrays, saved as ``<array>`` elements. A file reader
     passes each to the constructor parameter of the same name, if there is one."""

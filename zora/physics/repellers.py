@@ -5,6 +5,11 @@ suits habitats of slabs, paths and walls. Each push has magnitude
 ``stiffness * (reach - distance)`` while the body is closer than its reach, where the
 reach may grow with the body's ``radius`` (``reach + radius_factor * radius``). Every
 push is also added to the body's ``pressure``, so agents can sense how crowded they are.
+
+A push is soft: a crowd can press a body into the reach. A ``LineRepeller`` given a
+``clearance`` also holds a hard limit: after each step, a body closer to a line than its
+clearance (plus ``clearance_factor`` times its radius), or on a polygon's wrong side, is
+moved out onto that distance and its velocity towards the line taken away.
 """
 
 from __future__ import annotations
@@ -19,7 +24,12 @@ from scipy.spatial import cKDTree
 from zora.core.component import Component
 from zora.core.properties import Property
 from zora.physics.relations import GlobalRelation
-from zora.physics.world import State, World
+from zora.physics.world import FIXED, HELD, State, World
+
+# a body put back onto a hard limit lands this far (m) on the allowed side of it, so that
+# rounding never leaves it a hair inside
+_CLEAR = 1e-6
+_ROUNDS = 8  # rounds of moves off the lines, for bodies where lines meet
 
 
 def _polylines(points: Any, starts: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -120,6 +130,51 @@ def nearest_on_segments(p: np.ndarray, a: np.ndarray,
     return np.linalg.norm(p[:, None, :] - near, axis=2), near
 
 
+@njit(cache=True)
+def _hold_out(p: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray, first: np.ndarray,
+              side: int, limit: np.ndarray, free: np.ndarray) -> bool:  # pragma: no cover
+    """Move points p (B, 2) closer than ``limit[k, i]`` to polyline k (segments
+    ``first[k]:first[k + 1]`` of a-b), or on polygon k's wrong side (side 1: they belong
+    inside, 2: outside), out onto the limit, and take away their velocity v (B, 2)
+    towards it; in place. Where two lines meet, a move off one can land near the other:
+    up to ``_ROUNDS`` rounds over the lines, until one moves nothing. Returns whether
+    any point moved."""
+    moved = False
+    for i in range(p.shape[0]):
+        if not free[i]:
+            continue
+        for _ in range(_ROUNDS):
+            again = False
+            for k in range(first.shape[0] - 1):
+                px, py = p[i, 0], p[i, 1]
+                best, qx, qy, crossings = np.inf, 0.0, 0.0, 0
+                for s in range(first[k], first[k + 1]):
+                    ax, ay, bx, by = a[s, 0], a[s, 1], b[s, 0], b[s, 1]
+                    abx, aby = bx - ax, by - ay
+                    t = ((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-300)
+                    t = min(max(t, 0.0), 1.0)
+                    d = math.hypot(px - (ax + t * abx), py - (ay + t * aby))
+                    if d < best:
+                        best, qx, qy = d, ax + t * abx, ay + t * aby
+                    if (ay > py) != (by > py) and px < ax + (py - ay) * abx / aby:
+                        crossings += 1
+                wrong = (side == 1 and crossings % 2 == 0) or (side == 2 and crossings % 2 == 1)
+                if best <= 1e-12 or not (wrong or best < limit[k, i]):
+                    continue
+                ux, uy = (px - qx) / best, (py - qy) / best  # from the line to the point
+                if wrong:  # towards the side where it belongs
+                    ux, uy = -ux, -uy
+                p[i, 0] = qx + ux * (limit[k, i] + _CLEAR)
+                p[i, 1] = qy + uy * (limit[k, i] + _CLEAR)
+                towards = min(v[i, 0] * ux + v[i, 1] * uy, 0.0)
+                v[i, 0] -= towards * ux
+                v[i, 1] -= towards * uy
+                moved = again = True
+            if not again:
+                break
+    return moved
+
+
 def inside_polygons(p: np.ndarray, a: np.ndarray, b: np.ndarray, owner: np.ndarray,
                     count: int) -> np.ndarray:
     """(B, count) booleans: is each point inside each closed polygon (even-odd rule)."""
@@ -153,17 +208,22 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
     closed = Property("bool", False, doc="polylines are closed polygons")
     side = Property("choice", "both", choices=("both", "inside", "outside"),
                     doc="for polygons: where the bodies belong")
+    clearance_factor = Property("float", 0.0, min=0.0, max=100.0,
+                                doc="the hard limit (with a clearance) grows by this times "
+                                    "the body's radius")
 
     def __init__(self, target: Component, points: Any = None, starts: Any = None,
                  line_reach: Any = None, closed: bool = False, side: str = "both",
-                 name: str | None = None, **props: Any) -> None:
+                 name: str | None = None, clearance: Any = None, **props: Any) -> None:
+        """``clearance`` (one per polyline, m, optional): the hard limit, see the module."""
         pts, st = _polylines(points if points is not None else np.zeros((0, 2)),
                              starts if starts is not None else np.zeros(0))
-        extra = np.zeros(len(st)) if line_reach is None else \
-            np.asarray(line_reach, dtype=np.float64).reshape(-1)
-        if extra.shape != (len(st),) or not np.isfinite(extra).all():
-            raise ValueError(f"line_reach: expected {len(st)} finite values")
+        extra = _per_line(line_reach, len(st), "line_reach")
+        hard = None if clearance is None else _per_line(clearance, len(st), "clearance")
+        if hard is not None and (hard < 0).any():
+            raise ValueError("clearance: must be at least 0 m")
         self._points, self._starts, self._line_reach = pts, st, extra
+        self._clearance = hard
         self._segments = segments(pts, st, closed)
         super().__init__(target, name, closed=closed, side=side, **props)
 
@@ -178,7 +238,11 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
 
     def array_data(self) -> dict[str, np.ndarray]:
         """The polylines, for files."""
-        return {"points": self._points, "starts": self._starts, "line_reach": self._line_reach}
+        arrays = {"points": self._points, "starts": self._starts,
+                  "line_reach": self._line_reach}
+        if self._clearance is not None:
+            arrays["clearance"] = self._clearance
+        return arrays
 
     def polylines(self) -> list[np.ndarray]:
         """Each polyline's vertices (K, 2), in metres."""
@@ -218,6 +282,39 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
         f *= v["stiffness"]
         state.force[rows, :2] += f
         world.bodies.col("pressure")[rows] += np.linalg.norm(f, axis=1)
+
+
+    def project(self, world: World) -> bool:
+        """Hold the hard limit (``clearance``): move the bodies inside it, or on a
+        polygon's wrong side, out onto it and stop their motion towards the line; fixed
+        and held bodies stay. Returns whether any body moved."""
+        rows = self._rows
+        a, b, owner, _ = self._segments
+        if self._clearance is None or rows.size == 0 or a.size == 0:
+            return False
+        bodies = world.bodies
+        pos, vel = bodies.col("pos"), bodies.col("vel")
+        free = (bodies.col("flags")[rows] & (FIXED | HELD)) == 0
+        limit = (self._clearance[:, None]
+                 + self._values["clearance_factor"] * bodies.col("radius")[rows][None])
+        side = {"both": 0, "inside": 1, "outside": 2}[self._values["side"]]
+        if not self._values["closed"]:
+            side = 0
+        first = np.searchsorted(owner, np.arange(len(self._starts) + 1))
+        p, v = pos[rows, :2], vel[rows, :2]
+        if not _hold_out(p, v, a, b, first, side, limit, free):
+            return False
+        pos[rows, :2] = p
+        vel[rows, :2] = v
+        return True
+
+
+def _per_line(values: Any, count: int, name: str) -> np.ndarray:
+    """One finite value per polyline (zeros if ``values`` is None)."""
+    out = np.zeros(count) if values is None else np.asarray(values, dtype=np.float64).reshape(-1)
+    if out.shape != (count,) or not np.isfinite(out).all():
+        raise ValueError(f"{name}: expected {count} finite values")
+    return out
 
 
 class PointRepeller(GlobalRelation, type_name="zora.PointRepeller"):

@@ -10,7 +10,10 @@ Per substep of ``dt / substeps`` seconds:
    (``World.next_state``), never into the state;
 3. **commit or roll back**: ``World.commit`` swaps the back buffers in if every value is
    finite. If not, nothing is committed and the state of before the whole step is put
-   back (earlier substeps had committed theirs), and the bodies that failed are named.
+   back (earlier substeps had committed theirs), and the bodies that failed are named;
+4. **constrain**: relations with a hard limit (``Constraining``, e.g. a ``LineRepeller``
+   with a clearance) move the bodies that crossed it back onto it, in tree order (the
+   kinetic energy is then measured again from the velocities they leave).
 """
 
 from __future__ import annotations
@@ -36,4 +39,7 @@ def advance(world: World, integrate: Integrator, dt: float, substeps: int) -> np
             if before is not None:
                 world.restore(before)
             return bad
+        moved = [relation.project(world) for relation in world.constraints]
+        if any(moved):  # the integrator's kinetic energy was of the velocities before
+            world.last_kinetic_energy = None
     return bad

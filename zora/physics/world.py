@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numba import njit, prange
 
+from zora.core.hooks import Constraining
 from zora.physics.numerics import dot
 from zora.physics.rotation import omegas
 from zora.physics.table import Table
@@ -100,6 +101,7 @@ class World:
         self.bodies = Table("bodies", BODY_COLUMNS, capacity=64)
         self.tables: dict[type, Table] = {}
         self.relations: list[Relation] = []  # every relation component, in tree order
+        self.constraints: list[Relation] = []  # those with a hard limit (Constraining)
         self._compiled_key: tuple[int, ...] | None = None
         self._relations_version = 0
         self.compiled: dict[type, Any] = {}
@@ -241,6 +243,7 @@ class World:
             for cls, table in self.tables.items()
         ) or any(r.per_instance and not r.linear_field for r in self.relations)
         self.has_pushers = any(r.pushes for r in self.relations)
+        self.constraints = [r for r in self.relations if isinstance(r, Constraining)]
         self._compiled_key = self._key()
 
     def _canonicalize(self, table: Table) -> None:

@@ -87,27 +87,34 @@ def twister(habitat: str = "", path_width: float = 3.0, seed: int = 0, dt: float
     model.add(PairRepeller(tops, stiffness=push, scale=math.sqrt(3) / 2, name="tops-apart"))
     model.add(PairRepeller(feet, stiffness=push, scale=1.0, reach=2 * margin,
                            name="feet-apart"))
-    edge = {"stiffness": push, "reach": 0.0, "radius_factor": 0.5}
+    # The pushes are soft, so every rule is also a hard limit (``clearance``): a top's
+    # radius is its bearing radius, so a column's own half diameter is this share of it
+    half_d = 0.5 / cols["bearing_radius_per_diameter"]
+    edge = {"stiffness": push, "reach": 0.0, "radius_factor": 0.5, "clearance_factor": half_d}
     outline, starts = _flatten([plan.outline])
     model.add(LineRepeller(tops, outline, starts, closed=True, side="inside", name="slab-edge",
-                           **edge))
+                           clearance=np.zeros(len(starts)), **edge))
     if plan.openings:
         pts, st = _flatten(plan.openings)
         model.add(LineRepeller(tops, pts, st, closed=True, side="outside", name="openings",
-                               **edge))
+                               clearance=np.zeros(len(st)), **edge))
     if plan.joints:
         pts, st = _flatten(plan.joints)
-        model.add(LineRepeller(tops, pts, st, name="joints", **edge))
+        model.add(LineRepeller(tops, pts, st, name="joints", clearance=np.zeros(len(st)),
+                               **edge))
     if plan.paths:
         pts, st = _flatten([p.centreline for p in plan.paths])
         half = np.array([p.width / 2 for p in plan.paths])
         model.add(LineRepeller(feet, pts, st, line_reach=half, reach=margin, radius_factor=1.0,
-                               stiffness=push, name="paths"))
-        # a top right above a path could not lean its foot far enough off it
+                               stiffness=push, clearance=half, clearance_factor=1.0,
+                               name="paths"))
+        # a top right above a path could not lean its foot far enough off it (held a
+        # margin further off, so that its foot has room between the tilt and the path)
         lean = plan.height * tan_tilt
         top_reach = np.maximum(half + cols["max_diameter"] / 2 + 2 * margin - lean, 0.0)
         model.add(LineRepeller(tops, pts, st, line_reach=top_reach, stiffness=push,
-                               name="paths-under"))
+                               clearance=np.maximum(half - lean + margin, 0.0),
+                               clearance_factor=half_d, name="paths-under"))
     model.add(zora.ViscousDrag(tops, coefficient=drag, name="tops-drag"))
     model.add(zora.ViscousDrag(feet, coefficient=drag, name="feet-drag"))
     r_max = cols["bearing_radius_per_diameter"] * cols["max_diameter"]

@@ -45,6 +45,17 @@ had to split since the thinning began the forest is as thin as it can be, and no
 there is removed; when no column could go and the forest is calm, the thinning is done,
 and the tops stop moving to their cells' centres, so the forest comes to rest under its
 pushes alone.
+
+A forest thinned too far can come to rest short of cover, its last holes each beside a
+column at the largest size: no move closes one without opening another. It is then
+**mended**: the column with the most bare slab of those splits, one at a time, until the
+slab is carried (up to ``mend_share`` of the columns in all).
+
+The pushes are soft, so the rules are also hard limits (``LineRepeller`` clearances, held
+after every step): a top stays half its diameter inside the slab edge, off openings and
+joints, a foot off a path by half its diameter, and a top far enough from a path that its
+foot can clear it within the tilt limit. A foot the tilt limit moves back onto a path is
+put clear again, and its top moves over it instead.
 """
 
 from __future__ import annotations
@@ -59,6 +70,9 @@ from zora.physics.alignment import AxisSpring
 
 NEAR_LIMIT = 0.002  # share of the slab above thin_carried within which a thinning with
 # no column left to remove is done even if not calm (the last bare bits keep it restless)
+SENSING_MARGIN = 0.0005  # the columns sense the slab on a coarser grid than the metrics
+# (0.35 m, not 0.25 m), which reads up to this much higher: a thinned forest is mended
+# until it carries thin_carried plus this
 
 
 class Column(zora.Group, type_name="twister.Column"):
@@ -192,6 +206,12 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    "what it spares (the largest bearing radius less the "
                                    "farthest slab only it carries), up to this share of "
                                    "the largest radius")
+    mend_share = zora.Property("float", 0.05, min=0.0, max=1.0,
+                               doc="once thinned, a calm forest still short of cover splits "
+                                   "its most bare column at the largest size, up to this "
+                                   "share of its columns in all")
+    mends = zora.Property("int", 0, min=0, readonly=True,
+                          doc="columns split so far to mend a forest thinned too far")
     cell_pull = zora.Property("float", 0.5, unit="1/s^2", min=0.0, max=100.0,
                               doc="a top's velocity gains this times its offset from the "
                                   "centre of its cell per second: the cells even out")
@@ -290,6 +310,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         bodies.col("radius")[foot_rows] = d_new / 2
         stuck = short & (uncovered > 0.0) & (d_new >= dmax)  # bare, and cannot grow
         self._pull_to_cells(cols, top_rows, held, stuck, dt)
+        world = model.world
+        for relation in world.constraints:  # the clearances grew with the diameters
+            relation.project(world)
         self._limit_tilt(top_rows, foot_rows, held)
         split = (d_new >= dmax) & lacking & ~held
         die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
@@ -320,8 +343,13 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             elif v["thinning"] == "waiting":  # short of cover: the columns grow first
                 self.set_property("thinning", "on")
                 self.set_property("thin_started", model.time)
-            elif self._calm():  # short of cover and calm: nothing more can go
-                self.set_property("thinning", "done")
+            elif self._calm() and not self._mend(cols, top_rows, foot_rows):
+                self.set_property("thinning", "done")  # short, calm, and nothing to mend
+        elif (v["thinning"] == "done" and not gone and model.time == v["last_sense"]
+              and v["carried"] < v["thin_carried"] + SENSING_MARGIN
+              and self._calm(v["patience"])):
+            # the forest came to rest short of cover after the thinning: mend it
+            self._mend(cols, top_rows, foot_rows)
 
     def _thin(self, cols: list[Column], tops: np.ndarray, held: np.ndarray) -> None:
         """Remove the columns whose slab their neighbours could carry at the largest size
@@ -358,6 +386,37 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             gone.append(tops[k])
             self.remove_column(cols[k])
         self.set_property("last_event", model.time)
+
+    def _mend(self, cols: list[Column], top_rows: np.ndarray, foot_rows: np.ndarray) -> bool:
+        """Split the column with the most bare slab of those that cannot grow, if the
+        mends so far leave room (``mend_share``); whether it did. A thinned forest that
+        came to rest short of cover has too few columns for its holes: no move closes one
+        without opening another. One at a time: the forest closes the smaller holes
+        itself once a split has pushed its neighbours around."""
+        stuck = self._stuck(cols)
+        if not self._mendable(cols, stuck):
+            return False
+        v = self._values
+        uncovered = np.array([c._values["uncovered"] for c in cols])
+        k = int(np.argmax(np.where(stuck, uncovered, -1.0)))
+        self.set_property("mends", v["mends"] + 1)
+        self.set_property("last_event", self.model.time)
+        self._split(cols[k], self.model.world.bodies, top_rows[k], foot_rows[k])
+        return True
+
+    def _stuck(self, cols: list[Column]) -> np.ndarray:
+        """Per column: some of its cell is bare, and it is at the largest size."""
+        dmax = self._values["max_diameter"]
+        return np.array([c._values["uncovered"] > 0.0 and c._values["diameter"] >= dmax
+                         for c in cols], dtype=bool)
+
+    def _mendable(self, cols: list[Column], stuck: np.ndarray | None = None) -> bool:
+        """Whether a column is stuck (``_stuck``) and the mends so far leave room for one
+        more."""
+        v = self._values
+        if v["mends"] >= max(1, math.floor(v["mend_share"] * len(cols))):
+            return False
+        return bool((self._stuck(cols) if stuck is None else stuck).any())
 
     def _pull_to_cells(self, cols: list[Column], top_rows: np.ndarray, held: np.ndarray,
                        stuck: np.ndarray, dt: float) -> None:
@@ -459,22 +518,35 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def _limit_tilt(self, top_rows: np.ndarray, foot_rows: np.ndarray,
                     held: np.ndarray) -> None:
-        """Hold every column within the maximum tilt: move a foot that strayed too far."""
-        bodies = self.model.world.bodies
-        pos, vel = bodies.col("pos"), bodies.col("vel")
-        offset = pos[foot_rows, :2] - pos[top_rows, :2]
+        """Hold every column within the maximum tilt: move a foot that strayed too far.
+        A foot so moved may land within a hard limit (a path's clearance): the world's
+        limits then put it back, and the top of a column still leaning too far moves
+        over its foot instead."""
+        world = self.model.world
+        if self._tilt_once(top_rows, foot_rows, held, top_rows, foot_rows):
+            for relation in world.constraints:
+                relation.project(world)
+            self._tilt_once(top_rows, foot_rows, held, foot_rows, top_rows)
+
+    def _tilt_once(self, top_rows: np.ndarray, foot_rows: np.ndarray, held: np.ndarray,
+                   fixed_end: np.ndarray, moved_end: np.ndarray) -> bool:
+        """Move the ``moved_end`` of every column leaning more than the maximum tilt to
+        within it of its ``fixed_end``, and stop it moving further out; whether any."""
+        pos, vel = self.model.world.bodies.col("pos"), self.model.world.bodies.col("vel")
         height = np.abs(pos[top_rows, 2] - pos[foot_rows, 2])
         allowed = height * math.tan(math.radians(self._values["max_tilt_deg"]))
+        offset = pos[moved_end, :2] - pos[fixed_end, :2]
         length = np.linalg.norm(offset, axis=1)
         over = np.flatnonzero((length > allowed) & ~held)
-        if over.size:
-            unit = offset[over] / length[over][:, None]
-            feet = foot_rows[over]
-            pos[feet, :2] = pos[top_rows[over], :2] + unit * allowed[over][:, None]
-            # and stop the foot moving further out (relative to its top)
-            rel = vel[feet, :2] - vel[top_rows[over], :2]
-            outward = np.maximum((rel * unit).sum(axis=1), 0.0)
-            vel[feet, :2] -= outward[:, None] * unit
+        if not over.size:
+            return False
+        unit = offset[over] / length[over][:, None]
+        ends = moved_end[over]
+        pos[ends, :2] = pos[fixed_end[over], :2] + unit * allowed[over][:, None]
+        rel = vel[ends, :2] - vel[fixed_end[over], :2]
+        outward = np.maximum((rel * unit).sum(axis=1), 0.0)
+        vel[ends, :2] -= outward[:, None] * unit
+        return True
 
     def phase(self) -> str:
         """settling (columns still split, die or change size), thinning (removing the
@@ -486,15 +558,27 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     def settled(self) -> bool:
         """Nobody split or died for ``calm_time``, hardly anyone still changes size, and
         the thinning out (if on) has begun: it removes columns every ``patience``
-        seconds, so a calm after it began means no column could go."""
+        seconds, so a calm after it began means no column could go. A forest short of
+        cover has settled only once the thinning is done and nothing is left to mend."""
         v = self._values
-        return self._calm() and (not v["thin_out"] or v["thinning"] != "waiting")
+        if not self._calm():
+            return False
+        if not v["thin_out"]:
+            return True
+        if v["thinning"] == "waiting":
+            return False
+        # a thinned forest short of cover has settled once it has nothing left to mend
+        return (v["carried"] >= v["thin_carried"] + SENSING_MARGIN
+                or (v["thinning"] == "done" and not self._mendable(self.column_list()[0])))
 
-    def _calm(self) -> bool:
-        model = self.model
+    def _calm(self, wait: float | None = None) -> bool:
+        """Hardly anyone changes size, and nobody split or died for ``wait`` seconds
+        (``calm_time`` if None)."""
+        v = self._values
         count = len(self.column_list()[0])
-        restless = self._resized <= math.floor(self._values["restless_share"] * count)
-        return restless and model.time - self._values["last_event"] >= self._values["calm_time"]
+        restless = self._resized <= math.floor(v["restless_share"] * count)
+        wait = v["calm_time"] if wait is None else wait
+        return restless and self.model.time - v["last_event"] >= wait
 
     def metrics(self) -> dict[str, Any]:
         from zora.apps.twister.metrics import measure
