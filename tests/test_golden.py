@@ -34,8 +34,9 @@ GOLDEN = {
     # the state (the positions after 700 steps are the bits of before)
     "quadmesher": (700, "8c890d4f18470d2f"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
-    # became hard limits (LineRepeller clearances) and the mending came in
-    "twister": (1500, "a913e1d740689ffc"),
+    # became hard limits (LineRepeller clearances) and the mending came in, and when the
+    # line pushes lost their step at obtuse corners
+    "twister": (1500, "d28b7c28937785d0"),
 }
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 import zora
@@ -35,6 +36,30 @@ def test_corner_pushes_from_both_walls_and_is_continuous():
     m.add(LineRepeller(p, square, [0], closed=True, side="inside", reach=1.0, stiffness=1.0))
     f = one_step_force(m, p)
     assert f[:2] == pytest.approx([0.7, 0.8])
+
+
+def test_the_push_has_no_step_at_an_obtuse_corner():
+    """Past the end of one side of an obtuse corner (here the built-in slab's 146-degree
+    corner at (104, 30)) a point is still in front of the other side. The push of the side
+    it leaves fades out before that line instead of stopping at it (a step of 4.8 N here
+    kept a column top cycling for ever)."""
+    from zora.physics.repellers import pushes_from_lines
+
+    a = np.array([[104.0, 0.0], [104.0, 30.0]])
+    b = np.array([[104.0, 30.0], [96.0, 42.0]])
+    before = np.array([-1, 0])
+    reach = np.full(2, 1.44)
+    below, above = pushes_from_lines(np.array([[103.04, 30.0 - 1e-7], [103.04, 30.0 + 1e-7]]),
+                                     a, b, before, reach)
+    assert np.abs(below - above).max() < 1e-4
+    # on the wedge's bisector, 0.8 m from the corner, both sides push in full, as in a
+    # right-angled corner: 1.44 - 0.8 cos(16.85 deg) along each side's normal
+    half = math.radians(180 - 146.31) / 2
+    point = np.array([[104 - 0.8 * math.cos(half), 30 - 0.8 * math.sin(half)]])
+    push = 1.44 - 0.8 * math.cos(half)
+    normal = np.array([-12.0, -8.0]) / math.hypot(12.0, 8.0)
+    expected = push * np.array([-1.0, 0.0]) + push * normal
+    assert pushes_from_lines(point, a, b, before, reach[:1])[0] == pytest.approx(expected)
 
 
 def test_wrong_side_is_pulled_back_inside():

@@ -73,33 +73,80 @@ def pushes_from_lines(p: np.ndarray, a: np.ndarray, b: np.ndarray, before: np.nd
 
     Each segment pushes a point whose foot of perpendicular falls inside it; each vertex
     pushes the points beyond both segments that meet there. So a body in a corner feels
-    both walls at once (a smooth field, no flip-flopping between the nearer wall), and a
-    vertex in a straight run is not counted twice.
+    both walls at once, and a vertex in a straight run is not counted twice.
+
+    Near an obtuse corner (the segments turning by less than 90 degrees towards the
+    point) some points lie beyond one segment's end but in front of the other; there the
+    first segment's push would stop at once, a step in the field that can keep a body
+    moving for ever. So within the corner's wedge, where both segments push, each one's
+    push fades smoothly to zero towards the line past which it stops (``_corner_fade``).
     """
     free_end = np.ones(len(a), dtype=np.bool_)  # the end of an open polyline
     free_end[before[before >= 0]] = False
+    after = np.full(len(a), -1, dtype=np.int64)
+    after[before[before >= 0]] = np.flatnonzero(before >= 0)
     out = np.zeros((len(p), 2))
-    _line_pushes(np.ascontiguousarray(p, dtype=np.float64), np.ascontiguousarray(a),
-                 np.ascontiguousarray(b), np.asarray(before, dtype=np.int64), free_end,
+    a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+    _line_pushes(np.ascontiguousarray(p, dtype=np.float64), a, b,
+                 np.asarray(before, dtype=np.int64), after, free_end, _fade_bands(a, b, after),
                  np.ascontiguousarray(reach, dtype=np.float64), out)
     return out
 
 
+def _fade_bands(a: np.ndarray, b: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """Per segment, the fade band (rad) of the corner at its end: for a turn by theta
+    below 90 degrees, min(theta / 2, 90 degrees - theta), else 0 (no fade: the wedge
+    where both segments push reaches the segments themselves)."""
+    band = np.zeros(len(a))
+    has = np.flatnonzero(after >= 0)
+    if has.size:
+        d1 = b[has] - a[has]
+        d2 = b[after[has]] - a[after[has]]
+        cos = (d1 * d2).sum(axis=1) / np.maximum(
+            np.hypot(*d1.T) * np.hypot(*d2.T), 1e-300)
+        theta = np.arccos(np.clip(cos, -1.0, 1.0))
+        band[has] = np.where(theta < 0.5 * math.pi,
+                             np.minimum(0.5 * theta, 0.5 * math.pi - theta), 0.0)
+    return band
+
+
 @njit(cache=True)
-def _push(out: np.ndarray, i: int, ax: float, ay: float, reach: float) -> None:
+def _push(out: np.ndarray, i: int, ax: float, ay: float, reach: float,
+          weight: float = 1.0) -> None:
     d = math.sqrt(ax * ax + ay * ay)
-    mag = max(reach - d, 0.0)
+    mag = max(reach - d, 0.0) * weight
     if d > 1e-12 and mag > 0.0:
         out[i, 0] += mag * ax / d
         out[i, 1] += mag * ay / d
 
 
 @njit(cache=True)
+def _corner_fade(px: float, py: float, vx: float, vy: float, along: float,
+                 band: float) -> float:  # pragma: no cover
+    """The weight of a segment's push near its corner vertex v: 0 on the line through v
+    across the segment (the point ``along`` metres from v along the segment), rising
+    smoothly to 1 at ``band`` radians from that line."""
+    if band <= 0.0:
+        return 1.0
+    dist = math.hypot(px - vx, py - vy)
+    if dist <= 1e-12:
+        return 1.0
+    x = math.asin(min(max(along / dist, 0.0), 1.0)) / band
+    if x >= 1.0:
+        return 1.0
+    return x * x * (3.0 - 2.0 * x)
+
+
+@njit(cache=True)
 def _line_pushes(p: np.ndarray, a: np.ndarray, b: np.ndarray, before: np.ndarray,
-                 free_end: np.ndarray, reach: np.ndarray, out: np.ndarray) -> None:
+                 after: np.ndarray, free_end: np.ndarray, band: np.ndarray,
+                 reach: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     """``pushes_from_lines`` for points p (B, 2) and segments a-b (S, 2), into ``out``."""
     ns = a.shape[0]
     t = np.empty(ns)
+    length = np.empty(ns)
+    for s in range(ns):
+        length[s] = math.hypot(b[s, 0] - a[s, 0], b[s, 1] - a[s, 1])
     for i in range(p.shape[0]):
         px, py = p[i, 0], p[i, 1]
         for s in range(ns):
@@ -109,9 +156,16 @@ def _line_pushes(p: np.ndarray, a: np.ndarray, b: np.ndarray, before: np.ndarray
         for s in range(ns):
             ts = t[s]
             if 0.0 < ts < 1.0:  # the foot of the perpendicular lies on the segment
+                weight = 1.0
+                if after[s] >= 0 and t[after[s]] > 0.0:  # in the wedge of its end corner
+                    weight *= _corner_fade(px, py, b[s, 0], b[s, 1], (1.0 - ts) * length[s],
+                                           band[s])
+                if before[s] >= 0 and t[before[s]] < 1.0:  # and of its start corner
+                    weight *= _corner_fade(px, py, a[s, 0], a[s, 1], ts * length[s],
+                                           band[before[s]])
                 abx, aby = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
                 _push(out, i, px - (a[s, 0] + ts * abx), py - (a[s, 1] + ts * aby),
-                      reach[i])
+                      reach[i], weight)
             elif ts <= 0.0:  # the vertex at its start, shared with the segment before
                 t_before = t[before[s]] if before[s] >= 0 else np.inf
                 if t_before >= 1.0:
