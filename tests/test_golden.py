@@ -35,8 +35,8 @@ GOLDEN = {
     "quadmesher": (700, "8c890d4f18470d2f"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
-    # line pushes lost their step at obtuse corners
-    "twister": (1500, "d28b7c28937785d0"),
+    # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2
+    "twister": (1500, "fa8792b3e50085e2"),
 }
 
 

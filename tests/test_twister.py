@@ -48,9 +48,9 @@ def test_shipped_habitats_settle_to_targets(plan):
     result = m.run(until_stable=True, max_steps=20_000)
     metrics = m.metrics()
     assert result.stable
-    # thinned out: at most the top of 32 runs' spread (16 seeds x 2 plans: 1.20-1.28x;
+    # thinned out: at most the top of 64 runs' spread (32 seeds x 2 plans: 1.19-1.28x;
     # 1.22-1.40x before the tops moved to their cells' centres, 1.37x without the
-    # thinning), and carried as required (all 32 runs 99.01-99.47 % since the mending)
+    # thinning), and carried as required (all 64 runs >= 99.03 % since the mending)
     assert m.find("swarm").thinning == "done"
     assert_targets(metrics, economy=1.29)
     assert metrics["carried_share"] >= 0.99, metrics

@@ -197,7 +197,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     thin_carried = zora.Property("float", 0.99, min=0.0, max=1.0,
                                  doc="columns are removed only while at least this share of "
                                      "the slab is carried")
-    thin_loss = zora.Property("float", 6.0, unit="m^2", min=0.0,
+    thin_loss = zora.Property("float", 9.0, unit="m^2", min=0.0,
                               doc="a column may be removed if its neighbours, grown to the "
                                   "largest size and moved in by what they spare, would "
                                   "leave at most this much of its slab uncarried")
