@@ -278,7 +278,7 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
             raise ValueError("clearance: must be at least 0 m")
         self._points, self._starts, self._line_reach = pts, st, extra
         self._clearance = hard
-        self._segments = segments(pts, st, closed)
+        self._set_segments(closed)
         super().__init__(target, name, closed=closed, side=side, **props)
 
     def _prop_set(self, prop: Property, value: Any) -> None:
@@ -288,7 +288,12 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
             raise ValueError(f"{self.label}: side={side!r} needs closed=True")
         super()._prop_set(prop, value)
         if prop.name == "closed":
-            self._segments = segments(self._points, self._starts, value)
+            self._set_segments(value)
+
+    def _set_segments(self, closed: bool) -> None:
+        """The segments of the polylines (``segments``) and where each polyline's segments begin."""
+        self._segments = segments(self._points, self._starts, closed)
+        self._first = np.searchsorted(self._segments[2], np.arange(len(self._starts) + 1))
 
     def array_data(self) -> dict[str, np.ndarray]:
         """The polylines, for files."""
@@ -337,13 +342,12 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
         state.force[rows, :2] += f
         world.bodies.col("pressure")[rows] += np.linalg.norm(f, axis=1)
 
-
     def project(self, world: World) -> bool:
         """Hold the hard limit (``clearance``): move the bodies inside it, or on a
         polygon's wrong side, out onto it and stop their motion towards the line; fixed
         and held bodies stay. Returns whether any body moved."""
         rows = self._rows
-        a, b, owner, _ = self._segments
+        a, b, _, _ = self._segments
         if self._clearance is None or rows.size == 0 or a.size == 0:
             return False
         bodies = world.bodies
@@ -354,9 +358,8 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
         side = {"both": 0, "inside": 1, "outside": 2}[self._values["side"]]
         if not self._values["closed"]:
             side = 0
-        first = np.searchsorted(owner, np.arange(len(self._starts) + 1))
         p, v = pos[rows, :2], vel[rows, :2]
-        if not _hold_out(p, v, a, b, first, side, limit, free):
+        if not _hold_out(p, v, a, b, self._first, side, limit, free):
             return False
         pos[rows, :2] = p
         vel[rows, :2] = v

@@ -39,7 +39,6 @@ def advance(world: World, integrate: Integrator, dt: float, substeps: int) -> np
             if before is not None:
                 world.restore(before)
             return bad
-        moved = [relation.project(world) for relation in world.constraints]
-        if any(moved):  # the integrator's kinetic energy was of the velocities before
+        if world.hold_limits():  # the integrator's kinetic energy was of the velocities before
             world.last_kinetic_energy = None
     return bad

@@ -376,6 +376,12 @@ class World:
             self.swap("angmom")
         return _NO_ROWS
 
+    def hold_limits(self) -> bool:
+        """Let every relation with a hard limit (``Constraining``) put back the bodies
+        that crossed it, in tree order; whether any moved."""
+        moved = [relation.project(self) for relation in self.constraints]
+        return any(moved)
+
     def snapshot(self) -> dict[str, np.ndarray]:
         """A copy of the integrated state (to restore if a later substep fails)."""
         return {key: self.bodies.col(key).copy() for key in ("pos", "vel", "q", "angmom")}

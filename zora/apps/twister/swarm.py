@@ -308,11 +308,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         ratio = v["bearing_radius_per_diameter"]
         bodies.col("radius")[top_rows] = ratio * d_new
         bodies.col("radius")[foot_rows] = d_new / 2
-        stuck = short & (uncovered > 0.0) & (d_new >= dmax)  # bare, and cannot grow
+        stuck = short & stuck_columns(uncovered, d_new, dmax)
         self._pull_to_cells(cols, top_rows, held, stuck, dt)
-        world = model.world
-        for relation in world.constraints:  # the clearances grew with the diameters
-            relation.project(world)
+        model.world.hold_limits()  # the clearances grew with the diameters
         self._limit_tilt(top_rows, foot_rows, held)
         split = (d_new >= dmax) & lacking & ~held
         die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
@@ -405,10 +403,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         return True
 
     def _stuck(self, cols: list[Column]) -> np.ndarray:
-        """Per column: some of its cell is bare, and it is at the largest size."""
-        dmax = self._values["max_diameter"]
-        return np.array([c._values["uncovered"] > 0.0 and c._values["diameter"] >= dmax
-                         for c in cols], dtype=bool)
+        """Per column of ``cols``: stuck (``stuck_columns``), from its own values."""
+        return stuck_columns(np.array([c._values["uncovered"] for c in cols]),
+                             np.array([c._values["diameter"] for c in cols]),
+                             self._values["max_diameter"])
 
     def _mendable(self, cols: list[Column], stuck: np.ndarray | None = None) -> bool:
         """Whether a column is stuck (``_stuck``) and the mends so far leave room for one
@@ -522,10 +520,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         A foot so moved may land within a hard limit (a path's clearance): the world's
         limits then put it back, and the top of a column still leaning too far moves
         over its foot instead."""
-        world = self.model.world
         if self._tilt_once(top_rows, foot_rows, held, top_rows, foot_rows):
-            for relation in world.constraints:
-                relation.project(world)
+            self.model.world.hold_limits()
             self._tilt_once(top_rows, foot_rows, held, foot_rows, top_rows)
 
     def _tilt_once(self, top_rows: np.ndarray, foot_rows: np.ndarray, held: np.ndarray,
@@ -617,3 +613,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         x0, y0, x1, y1 = plan.bounds()
         ax.set_xlim(x0 - 2, x1 + 2)
         ax.set_ylim(y0 - 2, y1 + 2)
+
+
+def stuck_columns(uncovered: np.ndarray, diameter: np.ndarray,
+                  max_diameter: float) -> np.ndarray:
+    """Per column: some of its cell is bare (``uncovered`` m^2), and it cannot grow."""
+    return (uncovered > 0.0) & (diameter >= max_diameter)
