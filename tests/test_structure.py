@@ -33,6 +33,27 @@ def test_table_swap_remove_keeps_rows_dense_and_ids_valid():
         t.row(int(ids[4]))
 
 
+def test_removing_one_row_at_a_time_leaves_the_table_a_batch_removal_leaves():
+    """A single id takes a shorter path through ``remove``: rows, ids, free slots and
+    stale ids end as with the batch, removal by removal."""
+    from zora.physics.table import Table
+
+    rng = np.random.default_rng(3)
+    one, batch = (Table("t", {"x": (np.float64, (2,), 0.0)}) for _ in range(2))
+    ids = one.add(40, x=rng.random((40, 2)))
+    batch.add(40, x=one.col("x").copy())
+    for k in rng.permutation(40)[:25].tolist():
+        one.remove(int(ids[k]))
+        batch.remove(ids[[k, k]])  # a repeated id: the batch path (it de-duplicates)
+        one.validate()
+        assert np.array_equal(one.ids[: one.n], batch.ids[: batch.n])
+        assert np.array_equal(one.col("x"), batch.col("x"))
+        assert np.array_equal(one._free, batch._free)
+        with pytest.raises(KeyError):
+            one.remove(int(ids[k]))
+    assert np.array_equal(one.add(3), batch.add(3))
+
+
 def test_memory_follows_what_is_alive_over_many_edits():
     """Add/remove cycles on a net (benchmarks/memory.py runs 10,000): the id maps stay the
     size of the live model."""

@@ -160,7 +160,11 @@ class Table:
 
     def remove(self, ids: np.ndarray | int) -> None:
         """Remove rows by id, moving rows from the end into the holes."""
-        ids_arr = np.unique(np.atleast_1d(np.asarray(ids, dtype=np.int64)))
+        ids_arr = np.atleast_1d(np.asarray(ids, dtype=np.int64))
+        if ids_arr.size == 1:  # the common case (a mesh edit): no sort, no set test
+            self._remove_one(int(ids_arr[0]))
+            return
+        ids_arr = np.unique(ids_arr)
         if ids_arr.size == 0:
             return
         rows = self.rows(ids_arr)
@@ -178,6 +182,24 @@ class Table:
         self._gen[slots] += 1  # the removed ids are stale from now on
         self._free = np.concatenate([self._free, slots])
         self.n = n_new
+        self.version += 1
+        self.data_version += 1
+
+    def _remove_one(self, id_: int) -> None:
+        """``remove`` for one id: the last row moves into its hole (the same result)."""
+        row = self.row(id_)
+        last = self.n - 1
+        if row != last:
+            for arr in self._data.values():
+                arr[row] = arr[last]
+            moved = int(self.ids[last])
+            self.ids[row] = moved
+            self._row_of[moved & SLOT_MASK] = row
+        slot = id_ & SLOT_MASK
+        self._row_of[slot] = -1
+        self._gen[slot] += 1
+        self._free = np.append(self._free, slot)
+        self.n = last
         self.version += 1
         self.data_version += 1
 

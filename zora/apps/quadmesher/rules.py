@@ -161,15 +161,6 @@ class GrammarRules:
             rv, rw = self._row(v), self._row(w)
             pos[[rv, rw]] = pos[[rw, rv]]
 
-    def _untouched_faces(self, blocked: set[int]) -> Any:
-        """Faces in id order that still exist and share no node with an edit made in this
-        pass (``blocked`` grows as the caller edits)."""
-        mesh = self.mesh
-        for fid in sorted(mesh.faces):
-            f = mesh.faces.get(fid)
-            if f is not None and not blocked & set(f):
-                yield fid, f
-
     def _regularise(self, pos: np.ndarray, target: float, held: set[int]) -> bool:
         """Collapse small quads whose collapse leaves fewer nodes without four faces
         (two opposite valence-3 nodes between two of valence five or more)."""
@@ -180,7 +171,22 @@ class GrammarRules:
         def irregular(n: int) -> int:
             return abs(4 - n)
 
-        for fid, f in self._untouched_faces(blocked):
+        # a collapse changes the valence of its face's nodes only, and those are blocked
+        # from then on: the valences of the faces still open are the ones read now, so the
+        # faces that could gain are found at once and only those are tried in turn
+        fids = sorted(mesh.faces)
+        v4 = mesh.valences(mesh.face_array())
+        hopeful = np.zeros(len(fids), dtype=bool)
+        for k in (0, 1):
+            va, vb, vc, vd = (v4[:, (k + m) % 4] for m in range(4))
+            gain = (np.abs(va + vc - 6) - np.abs(4 - va) - np.abs(4 - vc)
+                    + np.abs(vb - 5) - np.abs(4 - vb) + np.abs(vd - 5) - np.abs(4 - vd))
+            hopeful |= gain <= -3
+        for i in np.flatnonzero(hopeful).tolist():
+            fid = fids[i]
+            f = mesh.faces.get(fid)
+            if f is None or blocked & set(f):
+                continue
             val = [mesh.valence(x) for x in f]
             for k in (0, 1):
                 va, vb, vc, vd = (val[(k + m) % 4] for m in range(4))
@@ -211,9 +217,13 @@ class GrammarRules:
         changed = False
         # the chains' edges stay
         allowed = self._turn_allowed(set(self._anchor_nodes.tolist()), 1.6 * target, pos)
-        for a, b in mesh.edges().tolist():
-            va, vb = mesh.valence(a), mesh.valence(b)
-            if va < 4 or vb < 4 or va + vb < 9 or blocked & {a, b}:
+        # a turn changes the valences in its hexagon only, which is blocked from then on:
+        # the edges that could gain are found from the valences read now
+        edges = mesh.edges()
+        ve = mesh.valences(edges)
+        hopeful = (ve.min(axis=1) >= 4) & (ve.sum(axis=1) >= 9)
+        for a, b in edges[hopeful].tolist():
+            if blocked & {a, b}:
                 continue
             h = mesh.hexagon(a, b)
             if h is None or blocked & set(h):

@@ -79,14 +79,28 @@ class QuadMesh:
     def valence(self, v: int) -> int:
         return len(self._around.get(v, ()))
 
+    def valences(self, ids: np.ndarray) -> np.ndarray:
+        """The valence of every node in the id array ``ids`` (any shape; same shape)."""
+        ids = np.asarray(ids, dtype=np.int64)
+        around = self._around
+        flat = [len(around.get(v, ())) for v in ids.ravel().tolist()]
+        return np.array(flat, dtype=np.int64).reshape(ids.shape)
+
     def edges(self) -> np.ndarray:
         """(E, 2) unique edges (smaller id first), sorted (cached until the next edit; a
         copy, the caller may keep it)."""
         if self._edges is None or self._edges[0] != self._version:
             f = self.face_array()
             a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
-            pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
-            self._edges = (self._version, np.unique(pairs, axis=0).reshape(-1, 2))
+            lo, hi = np.minimum(a, b), np.maximum(a, b)
+            # one int64 key per pair sorts as the pairs do (ids are below 2^31 here)
+            span = int(hi.max()) + 1 if hi.size else 1
+            key = np.unique(lo * span + hi) if span < 2**31 else None
+            if key is None:
+                pairs = np.unique(np.stack([lo, hi], axis=1), axis=0)
+            else:
+                pairs = np.stack([key // span, key % span], axis=1)
+            self._edges = (self._version, pairs.reshape(-1, 2))
         return self._edges[1].copy()
 
     def face_array(self) -> np.ndarray:
