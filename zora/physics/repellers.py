@@ -81,14 +81,30 @@ def pushes_from_lines(p: np.ndarray, a: np.ndarray, b: np.ndarray, before: np.nd
     moving for ever. So within the corner's wedge, where both segments push, each one's
     push fades smoothly to zero towards the line past which it stops (``_corner_fade``).
     """
+    return _pushes(p, line_geometry(a, b, before), reach)
+
+
+LineGeometry = tuple[np.ndarray, ...]  # a, b, before, after, free_end, band
+
+
+def line_geometry(a: np.ndarray, b: np.ndarray, before: np.ndarray) -> LineGeometry:
+    """What ``pushes_from_lines`` needs of one polyline's segments a-b (S, 2), each
+    one's ``before`` (-1 at an open start): the segment after each (-1 at an open end),
+    which end is free, and each end corner's fade band (``_fade_bands``). Fixed while the
+    polyline is, so a repeller works it out once."""
+    before = np.asarray(before, dtype=np.int64)
     free_end = np.ones(len(a), dtype=np.bool_)  # the end of an open polyline
     free_end[before[before >= 0]] = False
     after = np.full(len(a), -1, dtype=np.int64)
     after[before[before >= 0]] = np.flatnonzero(before >= 0)
-    out = np.zeros((len(p), 2))
     a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
-    _line_pushes(np.ascontiguousarray(p, dtype=np.float64), a, b,
-                 np.asarray(before, dtype=np.int64), after, free_end, _fade_bands(a, b, after),
+    return a, b, before, after, free_end, _fade_bands(a, b, after)
+
+
+def _pushes(p: np.ndarray, geometry: LineGeometry, reach: np.ndarray) -> np.ndarray:
+    """``pushes_from_lines`` over a polyline's ``line_geometry``."""
+    out = np.zeros((len(p), 2))
+    _line_pushes(np.ascontiguousarray(p, dtype=np.float64), *geometry,
                  np.ascontiguousarray(reach, dtype=np.float64), out)
     return out
 
@@ -294,6 +310,12 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
         """The segments of the polylines (``segments``) and where each polyline's segments begin."""
         self._segments = segments(self._points, self._starts, closed)
         self._first = np.searchsorted(self._segments[2], np.arange(len(self._starts) + 1))
+        a, b, _, before = self._segments
+        self._lines = []  # per polyline: its segments' line_geometry
+        for k in range(len(self._starts)):
+            seg = slice(self._first[k], self._first[k + 1])
+            local = np.where(before[seg] >= 0, before[seg] - self._first[k], -1)
+            self._lines.append(line_geometry(a[seg], b[seg], local))
 
     def array_data(self) -> dict[str, np.ndarray]:
         """The polylines, for files."""
@@ -310,7 +332,7 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
 
     def add_forces(self, world: World, state: State) -> None:
         rows = self._rows
-        a, b, owner, before = self._segments
+        a, b, owner, _ = self._segments
         if rows.size == 0 or a.size == 0:
             return
         p = state.pos[rows, :2]
@@ -323,12 +345,13 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
             wrong = ~inside if v["side"] == "inside" else inside
         f = np.zeros((len(rows), 2))
         for k in range(count):
-            seg = np.flatnonzero(owner == k)
+            seg = slice(self._first[k], self._first[k + 1])
             reach = v["reach"] + self._line_reach[k] + v["radius_factor"] * radius
             ok = ~wrong[:, k]
-            if ok.any():
-                local = np.where(before[seg] >= 0, before[seg] - seg[0], -1)
-                f[ok] += pushes_from_lines(p[ok], a[seg], b[seg], local, reach[ok])
+            if ok.all():
+                f += _pushes(p, self._lines[k], reach)
+            elif ok.any():
+                f[ok] += _pushes(p[ok], self._lines[k], reach[ok])
             if (~ok).any():  # on the wrong side: pulled back across the nearest edge
                 dist, near = nearest_on_segments(p[~ok], a[seg], b[seg])
                 best = np.argmin(dist, axis=1)

@@ -29,7 +29,7 @@ def nearest_centres(points: np.ndarray, centres: np.ndarray,
     """For plan points (N, 2): the distances (N, k) in metres to the k nearest centres and
     their indices (N, k), nearest first."""
     k = min(k, len(centres))
-    dist, idx = cKDTree(centres).query(points, k=k)
+    dist, idx = cKDTree(centres).query(points, k=k, workers=-1)  # every core (same result)
     return dist.reshape(len(points), k), idx.reshape(len(points), k)
 
 
