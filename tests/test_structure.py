@@ -54,6 +54,33 @@ def test_removing_one_row_at_a_time_leaves_the_table_a_batch_removal_leaves():
     assert np.array_equal(one.add(3), batch.add(3))
 
 
+def test_derived_columns_follow_their_source_in_one_place():
+    """A derived column (the inverse mass) is computed when rows are added and whenever
+    its source is written; it cannot be set by itself. A particle's new mass reaches the
+    integrator's inverse mass through it."""
+    from zora.physics.table import Table
+
+    t = Table("t", {"m": (np.float64, (), 1.0), "inv": (np.float64, (), 0.0)},
+              derived={"inv": ("m", lambda m: 1.0 / m)})
+    ids = t.add(3, m=[2.0, 4.0, 8.0])
+    assert np.array_equal(t.col("inv"), [0.5, 0.25, 0.125])
+    t.write("m", t.rows(ids[[1]]), 10.0)
+    assert np.array_equal(t.col("inv"), [0.5, 0.1, 0.125])
+    with pytest.raises(KeyError, match="derived"):
+        t.write("inv", [0], 3.0)
+    with pytest.raises(KeyError, match="derived"):
+        t.add(1, inv=1.0)
+    m = zora.Model(dt=0.01)
+    p = m.add(zora.Particle(position=(0, 0, 0), mass=2.0))
+    p.mass = 4.0
+    row = m.world.bodies.row(p.id)
+    assert m.world.bodies.col("inv_mass")[row] == 0.25
+    block = m.add(zora.Block(position=(3, 0, 0), size=(1.0, 2.0, 3.0), mass=6.0))
+    inertia = m.world.bodies.col("inertia")[m.world.bodies.row(block.id)]
+    assert np.array_equal(m.world.bodies.col("inv_inertia")[m.world.bodies.row(block.id)],
+                          1.0 / inertia)
+
+
 def test_memory_follows_what_is_alive_over_many_edits():
     """Add/remove cycles on a net (benchmarks/memory.py runs 10,000): the id maps stay the
     size of the live model."""

@@ -10,23 +10,33 @@ raises, it never aliases the row that took its slot.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
 ColumnSpec = tuple[Any, tuple[int, ...], Any]  # dtype, per-row shape, fill value
+# a derived column: the column it follows and how its rows are computed from that one's
+Derived = tuple[str, Callable[[np.ndarray], np.ndarray]]
 
 SLOT_BITS = 32
 SLOT_MASK = (1 << SLOT_BITS) - 1
 
 
 class Table:
-    """A growable set of rows with named columns and stable ids."""
+    """A growable set of rows with named columns and stable ids. A ``derived`` column
+    (e.g. inverse mass) follows another: it is computed from that column's rows when rows
+    are added and whenever that column is set through ``write``, in this one place."""
 
-    def __init__(self, name: str, columns: Mapping[str, ColumnSpec], capacity: int = 16) -> None:
+    def __init__(self, name: str, columns: Mapping[str, ColumnSpec], capacity: int = 16,
+                 derived: Mapping[str, Derived] | None = None) -> None:
         self.name = name
         self.specs = dict(columns)
+        self.derived = dict(derived or {})
+        for key, (source, _) in self.derived.items():
+            if key not in self.specs or source not in self.specs:
+                raise KeyError(f"{name}: derived column {key!r} or its source {source!r} "
+                               f"is not a column")
         self.n = 0
         self._capacity = max(capacity, 1)
         self._data = {
@@ -49,8 +59,15 @@ class Table:
         return self._data[key][: self.n]
 
     def write(self, key: str, rows: Any, value: Any) -> None:
-        """Set ``col(key)[rows] = value`` and record that the table's data changed."""
-        self._data[key][: self.n][rows] = value
+        """Set ``col(key)[rows] = value``, bring the columns derived from it up to date and
+        record that the table's data changed (a derived column is not written directly)."""
+        if key in self.derived:
+            raise KeyError(f"{self.name}.{key} is derived from {self.derived[key][0]!r}")
+        live = slice(0, self.n)
+        self._data[key][live][rows] = value
+        for target, (source, compute) in self.derived.items():
+            if source == key:
+                self._data[target][live][rows] = compute(self._data[key][live][rows])
         self.data_version += 1
 
     def raw(self, key: str) -> np.ndarray:
@@ -87,6 +104,8 @@ class Table:
         for key in values:
             if key not in self._data:
                 raise KeyError(f"{self.name} has no column {key!r}")
+            if key in self.derived:
+                raise KeyError(f"{self.name}.{key} is derived from {self.derived[key][0]!r}")
         start = self.n
         self._grow(start + count)
         slots = self._take_slots(count)
@@ -96,6 +115,9 @@ class Table:
         for key, arr in self._data.items():
             _dtype, _shape, fill = self.specs[key]
             arr[start : start + count] = values.get(key, fill)
+        new = slice(start, start + count)
+        for target, (source, compute) in self.derived.items():
+            self._data[target][new] = compute(self._data[source][new])
         self.n = start + count
         self.version += 1
         self.data_version += 1

@@ -44,6 +44,18 @@ BODY_COLUMNS = {
 }
 
 
+
+def _inverse(values: np.ndarray) -> np.ndarray:
+    """1 / values, and 0 where a value is 0 (a body that does not rotate has no inertia)."""
+    out = np.zeros_like(values)
+    np.divide(1.0, values, out=out, where=values != 0.0)
+    return out
+
+
+# columns computed from another whenever it is set (Table's derived columns)
+BODY_DERIVED = {"inv_mass": ("mass", _inverse), "inv_inertia": ("inertia", _inverse)}
+
+
 @njit(cache=True, parallel=True)
 def apply_fields(force, vel, mass, accel, accel_stride, drag, drag_stride):  # pragma: no cover
     """force += mass * accel - drag * vel, for every body (stride 0: one uniform value)."""
@@ -98,7 +110,7 @@ class World:
     """Every body and relation of one model, as arrays."""
 
     def __init__(self) -> None:
-        self.bodies = Table("bodies", BODY_COLUMNS, capacity=64)
+        self.bodies = Table("bodies", BODY_COLUMNS, capacity=64, derived=BODY_DERIVED)
         self.tables: dict[type, Table] = {}
         self.relations: list[Relation] = []  # every relation component, in tree order
         self.constraints: list[Relation] = []  # those with a hard limit (Constraining)
@@ -191,16 +203,13 @@ class World:
         b.col("flags")[rows] &= ~HELD
 
     def set_mass(self, rows: Any, mass: Any, unit_inertia: np.ndarray | None = None) -> None:
-        """Set bodies' mass (kg) and, in this one place, what derives from it: the inverse
-        mass and, for rotating bodies (``unit_inertia``: principal moments per kilogram,
-        m^2), the inertia and its inverse."""
+        """Set bodies' mass (kg) and, for rotating bodies (``unit_inertia``: principal
+        moments per kilogram, m^2), their inertia; the inverses are derived columns of
+        the body table."""
         b = self.bodies
-        b.col("mass")[rows] = mass
-        b.col("inv_mass")[rows] = 1.0 / mass
+        b.write("mass", rows, mass)  # the inverses follow (BODY_DERIVED)
         if unit_inertia is not None:
-            inertia = unit_inertia * mass
-            b.col("inertia")[rows] = inertia
-            b.col("inv_inertia")[rows] = 1.0 / inertia
+            b.write("inertia", rows, unit_inertia * np.asarray(mass)[..., None])
 
     def fields_changed(self) -> None:
         """A linear field's parameters changed: rebuild the field arrays before the next step."""
