@@ -116,6 +116,9 @@ def test_mesh_grows_aligns_and_settles(scene, edge, settled):
         stable = m.run(until_stable=True, max_steps=8000).stable
     assert stable
     mesher = m.find("mesher")
+    # settled means past the edit window, the planes let go and the fold barrier on (the
+    # lantern used to stop while still "aligning", its edits calm before the window shut)
+    assert mesher.phase() == "settled" and mesher.frozen()
     assert mesher.radius == mesher.target_radius
     metrics = m.metrics()
     assert_mesh_topology(metrics, mesher.edge_length)

@@ -335,8 +335,13 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         self.find("diagonals").rest_lengths = rest
 
     def settled(self) -> bool:
+        """The edit window is over (so the planes and the field have let go and the fold
+        barrier acts) and nothing was edited for ``calm_time``. (A mesh whose edits
+        calmed before the window closed used to count as settled there, still held by
+        the planes and without the barrier: the lantern stopped so, and a four-window
+        scene with two quads folded along the floor line.)"""
         v = self._values
-        return self.planes_on() and self.model.time - max(
+        return self.frozen() and self.model.time - max(
             v["last_edit"], v["full_size_at"] + v["planes_after"]) >= v["calm_time"]
 
     def mesh_geometry(self) -> tuple[np.ndarray, np.ndarray]:
