@@ -1,7 +1,8 @@
 """Benchmark: result quality on a fixed set of scenes and habitats, so a regression shows.
 
 QuadMesher: the built-in pavilion, the shipped lantern and ``--scenes`` scenes generated
-from a fixed seed (sphere radius 2-3 m, 3-6 openings, edges 0.35-0.5 m), each run to its
+from a fixed seed (sphere radius 2-3 m, up to 3-6 openings whose sides are all at least
+two edge lengths, the kind the targets are for; edges 0.35-0.5 m), each run to its
 stable state. Per scene: closed and all quads, Euler characteristic, faces, mean edge
 against the target, edge-length CV, mean corner-angle deviation from 90 degrees, the
 share of the floor line and of the worst opening side that mesh edges follow, seconds
@@ -41,7 +42,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
-    """``count`` valid scene files with 3-6 openings, from ``seed``."""
+    """``count`` valid scene files with up to 3-6 openings (as many as fit in 200 tries),
+    each side at least two edge lengths (the kind the targets are for), from ``seed``."""
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < count:
@@ -58,8 +60,10 @@ def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
             candidate = (rng.uniform(-180, 180), rng.uniform(5, 35), rng.uniform(20, 40),
                          rng.uniform(18, 35))
             try:
-                from_dict(spec([*openings, candidate]))
+                scene = from_dict(spec([*openings, candidate]))
             except ValueError:
+                continue
+            if scene.notes():  # the documented kind: every side at least two edge lengths
                 continue
             openings.append(candidate)
         path = folder / f"generated-{seed}-{len(out)}.json"
