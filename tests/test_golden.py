@@ -35,8 +35,9 @@ GOLDEN = {
     "quadmesher": (700, "8c890d4f18470d2f"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
-    # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2
-    "twister": (1500, "fa8792b3e50085e2"),
+    # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when
+    # mend_share became 0.1 (a property in the state: with 0.05 set back, the old digest)
+    "twister": (1500, "148360436a09219d"),
 }
 
 

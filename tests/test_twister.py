@@ -58,6 +58,38 @@ def test_shipped_habitats_settle_to_targets(plan):
         assert 120 <= metrics["columns"] <= 180  # "roughly 150"
 
 
+# an L-shaped slab with an opening and two paths across (benchmarks/quality.py's
+# generated habitat-1-2): with seed 6 its forest of 66 columns came to rest at 98.8 %
+# carried, every hole beside a column at the largest size, after the 3 mends that 5 % of
+# the columns allowed
+L_HABITAT = {
+    "slab": {"outline": [[0, 0], [63.59548596793951, 0], [63.59548596793951, 19.72806111354609],
+                         [36.30385334680927, 19.72806111354609],
+                         [36.30385334680927, 35.48096777227437], [0, 35.48096777227437]],
+             "height": 5.838177239267645},
+    "openings": [[[19.161089558086005, 10.470912841206058],
+                  [25.718415078352358, 10.470912841206058],
+                  [25.718415078352358, 17.02823836147241],
+                  [19.161089558086005, 17.02823836147241]]],
+    "joints": [],
+    "paths": [{"centreline": [[56.64840874327466, -5], [13.067451436664692, 40.48096777227437]],
+               "width": 2.9822123881993363},
+              {"centreline": [[27.655718054604975, -5], [36.594649496497006, 40.48096777227437]],
+               "width": 2.5244906774933633}]}
+
+
+@pytest.mark.slow
+def test_a_small_forest_thinned_too_far_is_mended_until_carried(tmp_path):
+    path = tmp_path / "l.json"
+    path.write_text(json.dumps(L_HABITAT))
+    m = twister(habitat=str(path), seed=6)
+    assert m.run(until_stable=True, max_steps=20_000).stable
+    metrics = m.metrics()
+    assert metrics["carried_share"] >= 0.99, metrics
+    assert metrics["violations"] == 0
+    assert m.find("swarm").mends > 3  # more than 5 % of its columns
+
+
 def test_resume_is_exact_through_splits_and_deaths(small, tmp_path):
     def build():
         return twister(habitat=str(small), seed=5)

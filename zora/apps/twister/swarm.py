@@ -206,10 +206,11 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    "what it spares (the largest bearing radius less the "
                                    "farthest slab only it carries), up to this share of "
                                    "the largest radius")
-    mend_share = zora.Property("float", 0.05, min=0.0, max=1.0,
+    mend_share = zora.Property("float", 0.1, min=0.0, max=1.0,
                                doc="once thinned, a calm forest still short of cover splits "
                                    "its most bare column at the largest size, up to this "
-                                   "share of its columns in all")
+                                   "share of its columns in all (a guard against a "
+                                   "runaway; 5 % left a forest of 66 columns at 98.8 %)")
     mends = zora.Property("int", 0, min=0, readonly=True,
                           doc="columns split so far to mend a forest thinned too far")
     cell_pull = zora.Property("float", 0.5, unit="1/s^2", min=0.0, max=100.0,
