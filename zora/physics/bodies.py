@@ -342,7 +342,7 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
 
     def _forget(self, ids: np.ndarray) -> None:
         """Drop ``ids`` from the group (their rows are already gone)."""
-        keep = self._ids != ids[0] if ids.size == 1 else ~np.isin(self._ids, ids)
+        keep = ~np.isin(self._ids, ids)
         if keep.all():
             return
         self._ids = self._ids[keep]

@@ -44,7 +44,6 @@ BODY_COLUMNS = {
 }
 
 
-
 def _inverse(values: np.ndarray) -> np.ndarray:
     """1 / values, and 0 where a value is 0 (a body that does not rotate has no inertia)."""
     out = np.zeros_like(values)

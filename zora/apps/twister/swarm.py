@@ -392,30 +392,30 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         came to rest short of cover has too few columns for its holes: no move closes one
         without opening another. One at a time: the forest closes the smaller holes
         itself once a split has pushed its neighbours around."""
-        stuck = self._stuck(cols)
-        if not self._mendable(cols, stuck):
-            return False
-        v = self._values
         uncovered = np.array([c._values["uncovered"] for c in cols])
+        stuck = self._stuck(cols, uncovered)
+        if not (stuck.any() and self._room_to_mend(cols)):
+            return False
         k = int(np.argmax(np.where(stuck, uncovered, -1.0)))
-        self.set_property("mends", v["mends"] + 1)
+        self.set_property("mends", self._values["mends"] + 1)
         self.set_property("last_event", self.model.time)
         self._split(cols[k], self.model.world.bodies, top_rows[k], foot_rows[k])
         return True
 
-    def _stuck(self, cols: list[Column]) -> np.ndarray:
-        """Per column of ``cols``: stuck (``stuck_columns``), from its own values."""
-        return stuck_columns(np.array([c._values["uncovered"] for c in cols]),
-                             np.array([c._values["diameter"] for c in cols]),
+    def _stuck(self, cols: list[Column], uncovered: np.ndarray) -> np.ndarray:
+        """Per column of ``cols``: stuck (``stuck_columns``) at its own diameter."""
+        return stuck_columns(uncovered, np.array([c._values["diameter"] for c in cols]),
                              self._values["max_diameter"])
 
-    def _mendable(self, cols: list[Column], stuck: np.ndarray | None = None) -> bool:
-        """Whether a column is stuck (``_stuck``) and the mends so far leave room for one
-        more."""
+    def _room_to_mend(self, cols: list[Column]) -> bool:
+        """Whether the mends so far leave room for one more (``mend_share``)."""
         v = self._values
-        if v["mends"] >= max(1, math.floor(v["mend_share"] * len(cols))):
-            return False
-        return bool((self._stuck(cols) if stuck is None else stuck).any())
+        return v["mends"] < max(1, math.floor(v["mend_share"] * len(cols)))
+
+    def _mendable(self, cols: list[Column]) -> bool:
+        """Whether a column is stuck and the mends so far leave room for one more."""
+        uncovered = np.array([c._values["uncovered"] for c in cols])
+        return self._room_to_mend(cols) and bool(self._stuck(cols, uncovered).any())
 
     def _pull_to_cells(self, cols: list[Column], top_rows: np.ndarray, held: np.ndarray,
                        stuck: np.ndarray, dt: float) -> None:
