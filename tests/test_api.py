@@ -23,7 +23,7 @@ def test_public_api_as_written():
     assert np.array_equal(b.position, [1, 0, 0]) and s.stiffness == 50.0
     net = m.add(zora.ParticleGroup("net", positions=P))
     net[0].fixed = True
-    assert len(net) == 30 and net.positions.shape == (30, 3) and net.fixed_mask[0]
+    assert len(net) == 30 and net.positions.shape == (30, 3) and net.fixed[0]
     assert m.find("net") is net
     edges = m.add(zora.SpringGroup("edges", net, pairs=E, stiffness=100.0, rest_length=1.0))
     m.add(zora.ViscousDrag(net, coefficient=0.1))

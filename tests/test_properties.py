@@ -223,3 +223,82 @@ def test_an_edge_length_the_mesher_can_no_longer_use_is_refused():
     with pytest.raises(ValueError, match="cannot change now"):
         mesher.edge_length = 0.4
     assert mesher.edge_length == 0.45
+
+
+class Survey(zora.Component, type_name="test.Survey"):
+    """A user's component with bulk state and no file or GUI code of its own."""
+
+    points = zora.Property("array", shape=(None, 3), unit="m", doc="surveyed points")
+    loads = zora.Property("array", shape=(None,), unit="N", min=0.0, doc="load per point")
+    marked = zora.Property("array", dtype="bool", shape=(None,), doc="points to check")
+    codes = zora.Property("array", dtype="int64", shape=(None, 2), min=0, doc="codes")
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "reason"),
+    [
+        ("points", [[0.0, 1.0]], "expected shape (N x 3), got (1, 2)"),
+        ("points", [[0.0, np.nan, 1.0]], "finite"),
+        ("loads", [1.0, -2.0], "value -2.0 at [1] is below the minimum 0.0 N"),
+        ("loads", ["a"], "expected numbers"),
+        ("marked", [0.5], "expected true/false"),
+        ("codes", [[1, 2.5]], "whole numbers"),
+        ("codes", [[1, -1]], "below the minimum"),
+    ],
+)
+def test_array_properties_are_validated_like_any_other(name, value, reason):
+    survey = Survey("s")
+    with pytest.raises(ValueError, match=r"^Survey 's'\." + name + ": .*" + reason.replace(
+            "[", r"\[").replace("]", r"\]").replace("(", r"\(").replace(")", r"\)")):
+        survey.set_property(name, value)
+    assert survey.get_property(name) is None  # refused: nothing changed
+
+
+def test_a_component_s_array_state_is_saved_edited_and_described_without_code_of_its_own(
+        tmp_path):
+    from zora.view import editor
+
+    model = zora.Model()
+    survey = model.add(Survey("s"))
+    points = np.array([[0.1, 0.2, 0.3], [1.0 / 3.0, 2e-300, -7.5]])
+    survey.points = points
+    survey.loads = [3.0, 0.0]
+    survey.marked = [True, False]
+    survey.codes = [[1, 2], [3, 4]]
+    seen = []
+    survey.observe("loads", seen.append)
+    survey.loads = [3.0, 0.0]  # the same values: no change event
+    survey.loads = [3.0, 1.0]
+    assert len(seen) == 1 and seen[0].new.tolist() == [3.0, 1.0]
+    with pytest.raises(ValueError, match="read-only"):
+        survey.points[0, 0] = 9.0  # what get gives cannot be written through
+    zora.save(model, tmp_path / "s.xml")
+    text = (tmp_path / "s.xml").read_text()
+    assert '<array name="points" dtype="float64" shape="2 3">' in text
+    back = zora.load(tmp_path / "s.xml").find("s")
+    assert back.points.tobytes() == points.tobytes()  # bit for bit
+    assert back.loads.tolist() == [3.0, 1.0] and back.marked.tolist() == [True, False]
+    assert back.codes.dtype == np.int64 and back.codes.tolist() == [[1, 2], [3, 4]]
+    rows = {row.name: row for row in editor.fields(back)}
+    assert rows["points"].readonly and rows["points"].value == "2 x 3: -7.5 to 0.3333"
+    assert rows["marked"].value == "2: 1 true"
+    assert "points (array N x 3 float64, m): surveyed points" in Survey.__doc__
+    unset = Survey("u")
+    assert "points" not in {row.name for row in editor.fields(unset)}  # nothing to show
+
+
+def test_a_file_array_the_class_does_not_have_or_does_not_fit_is_one_line(tmp_path):
+    model = zora.Model()
+    model.add(Survey("s")).set_property("loads", [1.0, 2.0])
+    zora.save(model, tmp_path / "s.xml")
+    text = (tmp_path / "s.xml").read_text()
+    for bad, reason in ((text.replace('name="loads"', 'name="weights"'),
+                         "test.Survey has no saved array property 'weights'"),
+                        (text.replace(">1.0\n2.0<", ">1.0\n-2.0<"),
+                         "Survey 'model/s'.loads: value -2.0 at [1] is below the minimum 0.0 N")):
+        path = tmp_path / "bad.xml"
+        path.write_text(bad)
+        with pytest.raises(zora.io.FileFormatError) as info:
+            zora.load(path)
+        message = str(info.value)
+        assert message.startswith(f"{path}:") and reason in message and "\n" not in message

@@ -519,8 +519,8 @@ def test_resume_is_exact_through_topology_edits_and_alignment(tmp_path):
     zora.save(first, tmp_path / "s.xml")
     resumed = zora.load(tmp_path / "s.xml")
     for key in ("anchor_nodes", "anchor_planes"):  # node indices and planes
-        np.testing.assert_array_equal(resumed.find("mesher").array_data()[key],
-                                      first.find("mesher").array_data()[key])
+        np.testing.assert_array_equal(resumed.find("mesher").get_property(key),
+                                      first.find("mesher").get_property(key))
     resumed.run(steps=150)
     assert np.array_equal(straight.world.bodies.col("pos"), resumed.world.bodies.col("pos"))
     assert np.array_equal(straight.find("mesher").mesh.face_array().shape,

@@ -163,7 +163,7 @@ def test_a_clearance_is_saved_and_checked(tmp_path):
     zora.save(m, path)
     loaded = zora.load(path)
     wall = loaded.find("wall")
-    assert wall.array_data()["clearance"].tolist() == [0.5]
+    assert wall.clearance.tolist() == [0.5]
     assert wall.clearance_factor == 2.0
     loaded.step()
     assert loaded.find("p").position[1] == pytest.approx(0.5, abs=1e-5)

@@ -256,11 +256,11 @@ def test_a_group_relation_keeps_its_rows_when_members_come_and_go():
     group.positions = group.positions * 4.0  # pulled out: the springs now pull back
     group.append([[0, 0, 3.0]])
     m.step()
-    assert np.allclose(spring.array_data()["pair_rest_length"], [1.0, 1.0, 1.0, 3.0])
+    assert np.allclose(spring.pair_rest_length, [1.0, 1.0, 1.0, 3.0])
     group.remove_rows([1])
     m.step()
     m.world.validate()
-    assert np.allclose(spring.array_data()["pair_rest_length"], [1.0, 1.0, 3.0])
+    assert np.allclose(spring.pair_rest_length, [1.0, 1.0, 3.0])
     assert len(spring) == 3 and m.world.tables[zora.Spring].slots == 4
 
 

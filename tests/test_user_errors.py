@@ -238,3 +238,10 @@ def test_an_unreachable_cluster_is_bad_input_and_nothing_written(tmp_path, capsy
                        "--scheduler", f"tcp://127.0.0.1:{port}", "--out", out)
     assert code == EXIT_USAGE and "cannot reach the dask scheduler" in err
     assert not out.exists()
+
+
+def test_bulk_state_is_refused_on_the_command_line_in_one_line(capsys):
+    code, _, err = run(capsys, "run", "quadmesher", "--set", "mesher.faces=1,2,3,4",
+                       "--steps", 1)
+    assert code == EXIT_USAGE and one_line(err)
+    assert "mesher.faces: an array (bulk state, N x 4 int64) cannot be set" in err

@@ -156,6 +156,10 @@ def _convert_property(component: Any, prop_name: str, text: str, what: str) -> A
             return [float(p) for p in parts]
         except ValueError:
             raise ModelSpecError(f"--set {what}={text}: expected x,y,z") from None
+    if prop.kind == "array":
+        raise ModelSpecError(f"--set {what}: an array (bulk state, {prop.kind_text[6:]}) "
+                             f"cannot be set from the command line; set it in Python or "
+                             f"in a saved file")
     raise ModelSpecError(f"--set {what}: a {prop.kind} property cannot be set from the "
                          f"command line")
 

@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from zora.core.component import Component
 from zora.core.docstrings import facts
 from zora.core.group import Group
@@ -24,6 +26,17 @@ def _value(value: Any) -> Any:
     return value
 
 
+def array_summary(value: np.ndarray) -> str:
+    """An array property as people read it: its shape and range, not its values
+    (``"324 x 4: 0 to 325"``)."""
+    shape = " x ".join(str(n) for n in value.shape)
+    if value.size == 0:
+        return f"{shape}: empty"
+    if value.dtype == np.bool_:
+        return f"{shape}: {int(value.sum())} true"
+    return f"{shape}: {value.min().item():.4g} to {value.max().item():.4g}"
+
+
 def describe_component(component: Component) -> dict[str, Any]:
     """Path, type, first docstring line and every property (kind, unit, min, max, value,
     doc, read-only) of ``component``; ``members`` for groups, and a group of many
@@ -35,9 +48,18 @@ def describe_component(component: Component) -> dict[str, Any]:
         if name == "name":
             continue
         try:
-            value = _value(component._prop_get(prop))
+            raw = component._prop_get(prop)
         except Exception:  # a value the component cannot give now (not attached)
-            value = None
+            raw = None
+        if prop.kind == "array":
+            if raw is None:
+                continue  # bulk state the component does not have (per pair, no group)
+            out["properties"].append({"name": name, "kind": prop.kind_text,
+                                      "unit": prop.unit, "min": prop.min, "max": prop.max,
+                                      "choices": None, "value": array_summary(raw),
+                                      "doc": prop.doc, "readonly": prop.readonly})
+            continue
+        value = _value(raw)
         out["properties"].append({"name": name, "kind": prop.kind, "unit": prop.unit,
                                   "min": prop.min, "max": prop.max,
                                   "choices": list(prop.choices) or None, "value": value,
@@ -66,7 +88,8 @@ def format_component(info: dict[str, Any], indent: int = 0) -> list[str]:
         said = facts(p["kind"], p["unit"], p["min"], p["max"], p["choices"], p["readonly"])
         doc = f"  {p['doc']}" if p["doc"] else ""
         value = p["value"]
-        shown = f"{value:.6g}" if isinstance(value, float) else repr(value)
+        shown = f"{value:.6g}" if isinstance(value, float) else \
+            value if p["kind"].startswith("array") else repr(value)
         if len(shown) > 60:
             shown = shown[:56] + " ..."
         lines.append(f"{pad}    {p['name']} = {shown}  ({said}){doc}")

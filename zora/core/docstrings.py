@@ -33,7 +33,7 @@ def property_line(prop: Property) -> str:
     default = f"default {prop.default!r}" if prop.default is not None and \
         prop.field is None else None
     doc = f": {prop.doc}" if prop.doc else ""
-    facts_text = facts(prop.kind, prop.unit, prop.min, prop.max, prop.choices,
+    facts_text = facts(prop.kind_text, prop.unit, prop.min, prop.max, prop.choices,
                        prop.readonly, default)
     return f"{prop.name} ({facts_text}){doc}"
 

@@ -89,21 +89,6 @@ class Constraining(Protocol):
 
 
 @runtime_checkable
-class ArrayState(Protocol):
-    """Keeps bulk state as named arrays, saved as ``<array>`` elements. A file reader
-    passes each to the constructor parameter of the same name, if there is one."""
-
-    def array_data(self) -> dict[str, np.ndarray]: ...
-
-
-@runtime_checkable
-class ArrayRestore(Protocol):
-    """Takes saved arrays back after loading, once the component is in its model."""
-
-    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None: ...
-
-
-@runtime_checkable
 class MeshSource(Protocol):
     """Is a surface: node positions (V, 3) in metres and faces (F, k) as indices into
     them, drawn as a mesh by the GUI and by every generic exporter."""

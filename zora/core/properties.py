@@ -1,7 +1,10 @@
 """Typed, self-describing properties: the metadata that drives validation, files and the GUI.
 
 A ``Property`` is a descriptor declared on a component class. It knows its kind (float,
-int, bool, str, choice, vec3, quat, ref), default, unit, range, doc and whether it is saved.
+int, bool, str, choice, vec3, quat, ref, array), default, unit, range, doc and whether it is
+saved. An ``array`` property is bulk state (a group's positions, a mesh's faces): its
+``dtype`` and ``shape`` (``None`` for a length that varies) are metadata too, so files, the
+GUI and the command line handle it without code of the component's own.
 Setting it validates the value (``ValueError`` naming the component, property and reason),
 stores it, and notifies observers. Where the value is stored is the component's business
 (``Component._prop_get`` / ``_prop_set``): plain components keep it in the instance,
@@ -19,7 +22,10 @@ import numpy as np
 if TYPE_CHECKING:
     from zora.core.component import Component
 
-KINDS = ("float", "int", "bool", "str", "choice", "vec3", "quat", "ref")
+KINDS = ("float", "int", "bool", "str", "choice", "vec3", "quat", "ref", "array")
+
+#: the element types an ``array`` property may have
+DTYPES = {"float64": np.float64, "int64": np.int64, "bool": np.bool_}
 
 
 class Property:
@@ -37,6 +43,10 @@ class Property:
         ref_type: for ``kind="ref"``, the component class the reference must be (any
             component if not given).
         field: name of the world column a physics handle stores it in.
+        dtype: for ``kind="array"``, one of ``DTYPES``.
+        shape: for ``kind="array"``, the shape, ``None`` where a length varies
+            (``(None, 3)``: any number of 3-vectors).
+        saved_as: the name files give it, if not its own (an ``<array>`` element's name).
     """
 
     def __init__(
@@ -53,11 +63,16 @@ class Property:
         readonly: bool = False,
         ref_type: type | None = None,
         field: str | None = None,
+        dtype: str = "float64",
+        shape: tuple[int | None, ...] = (None,),
+        saved_as: str | None = None,
     ) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown property kind {kind!r}; expected one of {KINDS}")
         if kind == "choice" and not choices:
             raise ValueError("a choice property needs choices")
+        if kind == "array" and dtype not in DTYPES:
+            raise ValueError(f"unknown array dtype {dtype!r}; expected one of {tuple(DTYPES)}")
         self.kind = kind
         self.default = default
         self.unit = unit
@@ -69,10 +84,26 @@ class Property:
         self.readonly = readonly
         self.ref_type = ref_type
         self.field = field
+        self.dtype = dtype
+        self.shape = tuple(shape)
         self.name = ""
+        self._saved_as = saved_as
 
     def __set_name__(self, owner: type, name: str) -> None:
         self.name = name
+
+    @property
+    def file_name(self) -> str:
+        """The name files give the property (its own unless ``saved_as`` says otherwise)."""
+        return self._saved_as or self.name
+
+    @property
+    def kind_text(self) -> str:
+        """The kind as docs show it (an array with its shape and type: ``array N x 3 float64``)."""
+        if self.kind != "array":
+            return self.kind
+        return "array " + " x ".join("N" if n is None else str(n) for n in self.shape) + \
+            f" {self.dtype}"
 
     def __repr__(self) -> str:
         unit = f" [{self.unit}]" if self.unit else ""
@@ -108,6 +139,16 @@ class Property:
         if self.max is not None and x > self.max:
             raise _Invalid(f"{_fmt(x)} is above the maximum {_fmt(self.max)}{self._u()}")
 
+    def fit(self, value: np.ndarray, rows: int, owner: Any = "") -> np.ndarray:
+        """An ``array`` value (validated) with ``rows`` rows: one row (or a scalar, for
+        one value per row) is given to every row; any other count is a ``ValueError``."""
+        if value.ndim < len(self.shape):
+            return np.broadcast_to(value, (rows, *self.shape[1:])).copy()
+        if len(value) == rows:
+            return value
+        label = owner if isinstance(owner, str) else owner.label
+        raise ValueError(f"{label}.{self.name}: expected {rows} rows, got {len(value)}")
+
     def _u(self) -> str:
         return f" {self.unit}" if self.unit else ""
 
@@ -123,6 +164,8 @@ class Property:
             "saved": self.saved,
             "choices": list(self.choices),
             "readonly": self.readonly,
+            **({"dtype": self.dtype, "shape": list(self.shape)} if self.kind == "array"
+               else {}),
         }
 
 
@@ -214,6 +257,46 @@ def _ref(prop: Property, v: Any) -> Any:
     return v
 
 
+def _array(prop: Property, v: Any) -> np.ndarray:
+    dtype = DTYPES[prop.dtype]
+    try:
+        raw = np.asarray(v)
+        if dtype is np.bool_ and raw.dtype != np.bool_ and not (
+                np.issubdtype(raw.dtype, np.integer) and np.isin(raw, (0, 1)).all()):
+            raise _Invalid(f"expected true/false values, got {raw.dtype} values")
+        if dtype is np.int64 and raw.size and not (np.issubdtype(raw.dtype, np.integer) or (
+                np.issubdtype(raw.dtype, np.floating) and np.isfinite(raw).all()
+                and (raw == np.round(raw)).all())):
+            raise _Invalid("expected whole numbers")
+        if dtype is np.float64 and (raw.dtype == np.bool_ or not (
+                np.issubdtype(raw.dtype, np.number) or raw.size == 0)):
+            raise _Invalid(f"expected numbers, got {raw.dtype} values")
+        arr = np.array(raw, dtype=dtype)
+    except (TypeError, ValueError):
+        raise _Invalid("expected an array of numbers") from None
+    shape = prop.shape
+    fixed = shape[1:]
+    if arr.ndim == len(shape):
+        bad = any(want is not None and got != want for got, want in zip(arr.shape, shape,
+                                                                        strict=True))
+    else:  # one row, or one value, for every row (``fit`` gives it to each)
+        bad = arr.ndim != 0 and arr.shape != fixed
+    if bad:
+        want = " x ".join("N" if s is None else str(s) for s in shape)
+        raise _Invalid(f"expected shape ({want}), got {arr.shape}")
+    if dtype is np.float64 and not np.isfinite(arr).all():
+        raise _Invalid("expected finite numbers (no NaN or infinity)")
+    if dtype is not np.bool_ and arr.size:
+        for bound, worst, word in ((prop.min, arr.min(), "below the minimum"),
+                                   (prop.max, arr.max(), "above the maximum")):
+            if bound is not None and (worst < bound if word[0] == "b" else worst > bound):
+                at = np.unravel_index(int(np.argmin(arr) if word[0] == "b"
+                                          else np.argmax(arr)), arr.shape)
+                raise _Invalid(f"value {_fmt(worst.item())} at {list(map(int, at))} is {word} "
+                               f"{_fmt(bound)}{prop._u()}")
+    return arr
+
+
 _VALIDATORS = {
     "float": _float,
     "int": _int,
@@ -223,6 +306,7 @@ _VALIDATORS = {
     "vec3": _vec3,
     "quat": _quat,
     "ref": _ref,
+    "array": _array,
 }
 
 

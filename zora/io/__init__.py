@@ -1,7 +1,7 @@
 """Files: generic XML save and load of the whole model state, XSLT, and exporters.
 
-This layer reads components only through their Property metadata, the type registry
-and the bulk-data protocol (``array_data`` / ``load_array_data``).
+This layer reads components only through their Property metadata (bulk state too: it is
+a kind of property, ``array``) and the type registry.
 """
 
 from zora.io.errors import FileFormatError

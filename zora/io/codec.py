@@ -14,7 +14,7 @@ import numpy as np
 
 from zora.core.component import Component
 from zora.core.hooks import Bulk
-from zora.core.properties import Property
+from zora.core.properties import DTYPES, Property
 
 
 class DecodeError(ValueError):
@@ -100,7 +100,6 @@ def parse_ref(text: str) -> tuple[int, int | None]:
     return uid, index
 
 
-_DTYPES = {"float64": np.float64, "int64": np.int64, "bool": np.bool_}
 
 
 def encode_array(arr: np.ndarray) -> tuple[dict[str, str], str]:
@@ -121,7 +120,7 @@ def encode_array(arr: np.ndarray) -> tuple[dict[str, str], str]:
 
 def decode_array(dtype: str, shape_text: str, text: str) -> np.ndarray:
     """The array written by ``encode_array``."""
-    if dtype not in _DTYPES:
+    if dtype not in DTYPES:
         raise DecodeError(f"unknown array dtype {dtype!r}")
     try:
         shape = tuple(int(s) for s in shape_text.split())

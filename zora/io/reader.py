@@ -7,7 +7,8 @@ names. Every value is checked by its Property (kind, range, finiteness); any pro
 A component is rebuilt by calling its class with the saved properties and arrays that
 its constructor names (so constructor parameters are named like properties), then
 setting the remaining properties, adding it to its group at its saved place, and finally
-handing it its arrays (``load_array_data``) once it is in the model.
+setting its array properties (``<array>`` elements: bulk state such as positions or
+faces) once it is in the model, in the order the class declares them.
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ from lxml import etree
 from zora.core import registry
 from zora.core.component import Component
 from zora.core.group import Group
-from zora.core.hooks import ArrayRestore
 from zora.io.codec import DecodeError, decode, decode_array, parse_ref
 from zora.io.errors import FileFormatError
 from zora.io.safexml import parse_bytes, parse_file
@@ -92,15 +92,40 @@ class _Reader:
                 raise self.fail(el, f"property {name!r}: {exc}") from None
         return values, refs
 
-    def arrays(self, el: etree._Element) -> dict[str, np.ndarray]:
+    def arrays(self, el: etree._Element, cls: type) -> dict[str, tuple[Any, np.ndarray]]:
+        """The ``<array>`` elements by name: (element, decoded array)."""
+        names = {p.file_name for p in cls.properties().values() if p.kind == "array" and p.saved}
         out = {}
         for child in el.findall("array"):
+            name = child.get("name")
+            if name not in names:
+                raise self.fail(child, f"{registry.type_name_of(cls)} has no saved array "
+                                       f"property {name!r}")
             try:
-                out[child.get("name")] = decode_array(child.get("dtype"), child.get("shape"),
-                                                      child.text)
+                out[name] = child, decode_array(child.get("dtype"), child.get("shape"),
+                                                child.text)
             except DecodeError as exc:
-                raise self.fail(child, f"array {child.get('name')!r}: {exc}") from None
+                raise self.fail(child, f"array {name!r}: {exc}") from None
         return out
+
+    def restore(self, el: etree._Element, component: Component, arrays: dict,
+                taken: set[str]) -> None:
+        """Set the array properties from the file once ``component`` is in its model, all
+        in one call (so the rules between them see them together)."""
+        values = {}
+        for prop in component.properties().values():
+            if prop.kind != "array" or prop.file_name not in arrays:
+                continue
+            child, value = arrays[prop.file_name]
+            if not prop.readonly:
+                values[prop.name] = value
+            elif prop.file_name not in taken:
+                raise self.fail(child, f"array {prop.file_name!r} is read-only and not a "
+                                       f"constructor parameter: it cannot be restored")
+        try:
+            component.set_properties(notify=False, **values)
+        except (ValueError, TypeError, KeyError) as exc:
+            raise self.fail(el, str(exc)) from None
 
     def resolve(self, el: etree._Element, refs: dict) -> dict[str, Any] | None:
         """Refs as components, or ``None`` if one of them is not built yet."""
@@ -120,14 +145,15 @@ class _Reader:
 
     # -- components ---------------------------------------------------------------------------
 
-    def construct(self, el: etree._Element, cls: type, values: dict, arrays: dict) -> Component:
+    def construct(self, el: etree._Element, cls: type, values: dict,
+                  arrays: dict) -> tuple[Component, set[str]]:
         params = inspect.signature(cls.__init__).parameters
         kwargs: dict[str, Any] = {}
         for name, param in list(params.items())[1:]:
             if param.kind in (param.VAR_POSITIONAL, param.VAR_KEYWORD):
                 continue
             if name in arrays:
-                kwargs[name] = arrays[name]
+                kwargs[name] = arrays[name][1]
             elif name in values:
                 kwargs[name] = values[name]
             elif param.default is inspect.Parameter.empty:
@@ -141,7 +167,7 @@ class _Reader:
                 if name not in kwargs or name in arrays})
         except (ValueError, TypeError) as exc:
             raise self.fail(el, str(exc)) from None
-        return component
+        return component, set(kwargs) & set(arrays)
 
     def build(self, el: etree._Element, parent: Group) -> bool:
         """Build one component element into ``parent``; False if a reference is not ready."""
@@ -154,17 +180,16 @@ class _Reader:
         if resolved is None:
             return False
         values.update(resolved)
-        arrays = self.arrays(el)
-        component = self.construct(el, cls, values, arrays)
+        arrays = self.arrays(el, cls)
+        component, taken = self.construct(el, cls, values, arrays)
         uid = int(el.get("id"))
         component.uid = uid
         siblings = [self.order[m.uid] for m in parent.members]
         try:
             parent.insert(bisect.bisect(siblings, self.order[uid]), component)
-            if arrays and isinstance(component, ArrayRestore):
-                component.load_array_data(arrays)
         except (ValueError, TypeError, KeyError) as exc:
             raise self.fail(el, str(exc)) from None
+        self.restore(el, component, arrays, taken)
         self.built[uid] = component
         return True
 

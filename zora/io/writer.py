@@ -10,7 +10,6 @@ from lxml import etree
 from zora._version import __version__
 from zora.core.component import Component
 from zora.core.group import Group
-from zora.core.hooks import ArrayState
 from zora.core.registry import type_name_of
 from zora.io.atomic import write_atomic
 from zora.io.codec import encode, encode_array
@@ -23,17 +22,22 @@ def _element(component: Component, tag: str) -> etree._Element:
     el = etree.Element(tag)
     el.set("type", type_name_of(type(component)))
     el.set("id", str(component.uid))
+    arrays = []
     for name, prop in component.properties().items():
         if not prop.saved:
             continue
-        text = encode(prop, component.get_property(name))
+        value = component.get_property(name)
+        if prop.kind == "array":
+            if value is not None:
+                arrays.append((prop.file_name, value))
+            continue
+        text = encode(prop, value)
         if text is not None:
             el.set(name, text)
-    if isinstance(component, ArrayState):
-        for name, arr in component.array_data().items():
-            attrs, text = encode_array(arr)
-            child = etree.SubElement(el, "array", name=name, **attrs)
-            child.text = text
+    for name, arr in arrays:  # bulk state as <array> elements, after the attributes
+        attrs, text = encode_array(arr)
+        child = etree.SubElement(el, "array", name=name, **attrs)
+        child.text = text
     if isinstance(component, Group):
         for member in component.members:
             el.append(_element(member, "component"))

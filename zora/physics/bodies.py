@@ -246,6 +246,15 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     their order, and so every decision that sorts by key.
     """
 
+    positions = Property("array", shape=(None, 3), unit="m", field="pos",
+                         doc="the particles' positions")
+    velocities = Property("array", shape=(None, 3), unit="m/s", field="vel",
+                          doc="the particles' velocities")
+    masses = Property("array", shape=(None,), unit="kg", min=_MIN_MASS, field="mass",
+                      doc="the particles' masses")
+    fixed = Property("array", dtype="bool", shape=(None,), field="flags",
+                     doc="which particles are held in place")
+
     def __init__(self, name: str | None = None, positions: Any = None, velocities: Any = None,
                  masses: Any = 1.0, fixed: Any = False, **props: Any) -> None:
         super().__init__(name, **props)
@@ -254,15 +263,24 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         self._keys = np.zeros(0, dtype=np.int64)  # ascending, parallel to _ids
         self._next_key = 0
         self._handles: dict[int, Particle] = {}
-        pos = _rows3(positions if positions is not None else np.zeros((0, 3)), "positions")
+        self._pending_arrays: dict[str, np.ndarray] | None = self._arrays(
+            positions if positions is not None else np.zeros((0, 3)), velocities, masses, fixed)
+
+    def _arrays(self, positions: Any, velocities: Any, masses: Any,
+                fixed: Any) -> dict[str, np.ndarray]:
+        """Validated columns for new particles, by world column."""
+        props = self._props
+        pos = props["positions"].validate(positions, self)
+        if pos.ndim == 1:
+            pos = pos.reshape(1, 3)
         n = len(pos)
-        self._pending_arrays: dict[str, np.ndarray] | None = {
-            "pos": pos,
-            "vel": _rows3(velocities, "velocities", n) if velocities is not None else
-            np.zeros((n, 3)),
-            "mass": _masses(masses, n),
-            "fixed": _bools(fixed, n),
-        }
+        given = {"vel": 0.0 if velocities is None else velocities, "mass": masses,
+                 "flags": fixed}
+        out = {"pos": pos}
+        for name in ("velocities", "masses", "fixed"):
+            prop = props[name]
+            out[prop.field] = prop.fit(prop.validate(given[prop.field], self), n, self)
+        return out
 
     # -- rows ---------------------------------------------------------------------------------
 
@@ -281,7 +299,7 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         b.col("pos")[rows] = arrays["pos"]
         b.col("vel")[rows] = arrays["vel"]
         world.set_mass(rows, arrays["mass"])
-        b.col("flags")[rows] = np.where(arrays["fixed"], FIXED, 0).astype(np.uint8)
+        b.col("flags")[rows] = np.where(arrays["flags"], FIXED, 0).astype(np.uint8)
         self._ids = np.concatenate([self._ids, ids])
         self._keys = np.concatenate([self._keys, np.arange(self._next_key,
                                                            self._next_key + len(ids))])
@@ -306,15 +324,8 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     def append(self, positions: Any, velocities: Any = None, masses: Any = 1.0,
                fixed: Any = False) -> np.ndarray:
         """Add particles at run time; returns their indices in the group."""
-        pos = _rows3(positions, "positions")
-        n = len(pos)
-        arrays = {
-            "pos": pos,
-            "vel": _rows3(velocities, "velocities", n) if velocities is not None else
-            np.zeros((n, 3)),
-            "mass": _masses(masses, n),
-            "fixed": _bools(fixed, n),
-        }
+        arrays = self._arrays(positions, velocities, masses, fixed)
+        n = len(arrays["pos"])
         start = len(self)
         if self._world is None:
             pend = self._pending_arrays
@@ -430,104 +441,33 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     def add(self, component: Component) -> Component:
         raise TypeError(f"{self.label} holds particles as arrays; use append(positions)")
 
-    def _column(self, key: str) -> np.ndarray:
+    def _prop_get(self, prop: Property) -> Any:
+        if prop.kind != "array":
+            return super()._prop_get(prop)
         if self._pending_arrays is not None:
-            return self._pending_arrays[key].copy()
-        return self._world.bodies.col(key)[self._rows()]
+            return self._pending_arrays[prop.field].copy()
+        if prop.field == "flags":
+            return (self._world.bodies.col("flags")[self._rows()] & FIXED) != 0
+        return self._world.bodies.col(prop.field)[self._rows()]
 
-    def _set_column(self, key: str, value: np.ndarray) -> None:
+    def _prop_set(self, prop: Property, value: Any) -> None:
+        if prop.kind != "array":
+            super()._prop_set(prop, value)
+            return
+        value = prop.fit(value, len(self), self)
         if self._pending_arrays is not None:
-            self._pending_arrays[key] = value
-        else:
-            self._world.bodies.col(key)[self._rows()] = value
-
-    @property
-    def positions(self) -> np.ndarray:
-        """(N, 3) positions (m), a copy."""
-        return self._column("pos")
-
-    @positions.setter
-    def positions(self, value: Any) -> None:
-        self._set_column("pos", _rows3(value, "positions", len(self)))
-
-    @property
-    def velocities(self) -> np.ndarray:
-        """(N, 3) velocities (m/s), a copy."""
-        return self._column("vel")
-
-    @velocities.setter
-    def velocities(self, value: Any) -> None:
-        self._set_column("vel", _rows3(value, "velocities", len(self)))
-
-    @property
-    def masses(self) -> np.ndarray:
-        """(N,) masses (kg), a copy."""
-        return self._column("mass")
-
-    @masses.setter
-    def masses(self, value: Any) -> None:
-        m = _masses(value, len(self))
-        if self._pending_arrays is not None:
-            self._pending_arrays["mass"] = m
-        else:
-            self._world.set_mass(self._rows(), m)
-
-    @property
-    def fixed_mask(self) -> np.ndarray:
-        """(N,) booleans: which particles are fixed."""
-        if self._pending_arrays is not None:
-            return self._pending_arrays["fixed"].copy()
-        return (self._world.bodies.col("flags")[self._rows()] & FIXED) != 0
-
-    @fixed_mask.setter
-    def fixed_mask(self, value: Any) -> None:
-        mask = _bools(value, len(self))
-        if self._pending_arrays is not None:
-            self._pending_arrays["fixed"] = mask
+            self._pending_arrays[prop.field] = value
             return
         b = self._world.bodies
         rows = self._rows()
-        flags = b.col("flags")
-        flags[rows] = np.where(mask, flags[rows] | FIXED, flags[rows] & ~FIXED)
-        b.col("vel")[rows[mask]] = 0.0
-
-    def array_data(self) -> dict[str, np.ndarray]:
-        """The group's per-particle state as named arrays (for files)."""
-        return {"positions": self.positions, "velocities": self.velocities,
-                "masses": self.masses, "fixed": self.fixed_mask}
-
-    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
-        """Restore what ``array_data`` gave (after the group is in its model)."""
-        self.positions = arrays["positions"]
-        self.velocities = arrays["velocities"]
-        self.masses = arrays["masses"]
-        self.fixed_mask = arrays["fixed"]
-
-
-def _rows3(value: Any, what: str, n: int | None = None) -> np.ndarray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim == 1 and arr.size == 3 and n == 1:
-        arr = arr.reshape(1, 3)
-    if n is not None and arr.ndim == 0:
-        arr = np.full((n, 3), float(arr))
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"{what}: expected an (N, 3) array, got shape {arr.shape}")
-    if n is not None and arr.shape[0] != n:
-        raise ValueError(f"{what}: expected {n} rows, got {arr.shape[0]}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{what}: values must be finite")
-    return arr.copy()
-
-
-def _masses(value: Any, n: int) -> np.ndarray:
-    m = np.broadcast_to(np.asarray(value, dtype=np.float64), (n,)).copy()
-    if not np.isfinite(m).all() or (m < _MIN_MASS).any():
-        raise ValueError(f"masses: every mass must be finite and at least {_MIN_MASS} kg")
-    return m
-
-
-def _bools(value: Any, n: int) -> np.ndarray:
-    return np.broadcast_to(np.asarray(value, dtype=bool), (n,)).copy()
+        if prop.field == "mass":
+            self._world.set_mass(rows, value)
+        elif prop.field == "flags":
+            flags = b.col("flags")
+            flags[rows] = np.where(value, flags[rows] | FIXED, flags[rows] & ~FIXED)
+            b.col("vel")[rows[value]] = 0.0
+        else:
+            b.col(prop.field)[rows] = value
 
 
 def body_ids(target: Component) -> np.ndarray:

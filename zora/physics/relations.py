@@ -22,7 +22,7 @@ import numpy as np
 from zora.core.component import Component, _readonly
 from zora.core.errors import StaleHandleError
 from zora.core.group import Group
-from zora.core.properties import Property
+from zora.core.properties import Property, properties_of
 from zora.physics.bodies import Body, ParticleGroup, RigidBody, body_ids
 from zora.physics.table import ColumnSpec, Table
 from zora.physics.world import State, World
@@ -116,6 +116,16 @@ class LocalRelation(Relation):
                         doc="attachment point in b's body frame")
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
+        # each row parameter also has a per-pair array, pair_<column>, for a group endpoint
+        for prop in properties_of(cls).values():
+            name = f"pair_{prop.field}"
+            if prop.field is None or prop.kind == "array" or hasattr(cls, name):
+                continue
+            pair = Property("array", shape=(None, *cls.columns[prop.field][1]), unit=prop.unit,
+                            min=prop.min, max=prop.max, field=prop.field,
+                            doc=f"{prop.doc}, per pair (an endpoint is a group)")
+            setattr(cls, name, pair)
+            pair.__set_name__(cls, name)
         super().__init_subclass__(**kwargs)
         if "table_class" not in cls.__dict__:
             cls.table_class = cls
@@ -137,6 +147,10 @@ class LocalRelation(Relation):
     def _prop_get(self, prop: Property) -> Any:
         if prop.field is None:
             return super()._prop_get(prop)
+        if prop.kind == "array":
+            if not self._per_pair():
+                return None
+            return self._table.col(prop.field)[self._table.rows(self._row_ids)]
         if self._table is not None and self._row_ids.size:
             try:
                 row = self._table.row(int(self._row_ids[0]))
@@ -154,6 +168,13 @@ class LocalRelation(Relation):
             return
         if self._removed:
             raise StaleHandleError(f"{self.label} was removed from its model")
+        if prop.kind == "array":
+            if not self._per_pair():
+                raise ValueError(f"{self.label}.{prop.name}: per-pair values need a group "
+                                 f"endpoint and the relation in a model")
+            self._table.write(prop.field, self._table.rows(self._row_ids),
+                              prop.fit(value, len(self._row_ids), self))
+            return
         self._pending[prop.name] = value
         if self._table is not None and self._row_ids.size:
             self._table.write(prop.field, self._table.rows(self._row_ids), value)
@@ -279,27 +300,10 @@ class LocalRelation(Relation):
         ``fused``, beyond the fused terms)."""
         return True
 
-    def _row_fields(self) -> list[str]:
-        return [p.field for p in self._props.values() if p.field is not None]
-
-    def array_data(self) -> dict[str, np.ndarray]:
-        """Per-pair parameters (``pair_<name>``) when an endpoint is a group: they may differ
-        per pair, e.g. rest lengths taken from each member's distance."""
-        if not any(isinstance(self._values[k], Group) for k in ("a", "b")):
-            return {}
-        rows = self._table.rows(self._row_ids)
-        return {f"pair_{f}": self._table.col(f)[rows].copy() for f in self._row_fields()}
-
-    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
-        """Restore per-pair parameters (after the relation is in its model)."""
-        rows = self._table.rows(self._row_ids)
-        for field in self._row_fields():
-            if f"pair_{field}" in arrays:
-                value = np.asarray(arrays[f"pair_{field}"], dtype=np.float64)
-                expected = (len(rows), *self._table.specs[field][1])
-                if value.shape != expected or not np.isfinite(value).all():
-                    raise ValueError(f"{field}: expected finite values of shape {expected}")
-                self._table.write(field, rows, value)
+    def _per_pair(self) -> bool:
+        """Whether the rows may differ per pair: an endpoint is a group (in a model)."""
+        return self._table is not None and any(
+            isinstance(self._values.get(k), Group) for k in ("a", "b"))
 
     def __len__(self) -> int:
         """How many body pairs the relation currently joins."""

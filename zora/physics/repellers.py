@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-from zora.core.component import Component
+from zora.core.component import Component, _readonly
 from zora.core.properties import Property
 from zora.physics.relations import GlobalRelation
 from zora.physics.world import FIXED, HELD, State, World
@@ -281,6 +281,14 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
     clearance_factor = Property("float", 0.0, min=0.0, max=100.0,
                                 doc="the hard limit (with a clearance) grows by this times "
                                     "the body's radius")
+    points = Property("array", shape=(None, 2), unit="m", readonly=True,
+                      doc="every polyline's vertices, one after the other")
+    starts = Property("array", dtype="int64", shape=(None,), min=0, readonly=True,
+                      doc="where each polyline begins in points")
+    line_reach = Property("array", shape=(None,), unit="m", readonly=True,
+                          doc="added to the reach, per polyline")
+    clearance = Property("array", shape=(None,), unit="m", min=0.0, readonly=True,
+                         doc="the hard limit, per polyline (none: no hard limit)")
 
     def __init__(self, target: Component, points: Any = None, starts: Any = None,
                  line_reach: Any = None, closed: bool = False, side: str = "both",
@@ -317,13 +325,10 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
             local = np.where(before[seg] >= 0, before[seg] - self._first[k], -1)
             self._lines.append(line_geometry(a[seg], b[seg], local))
 
-    def array_data(self) -> dict[str, np.ndarray]:
-        """The polylines, for files."""
-        arrays = {"points": self._points, "starts": self._starts,
-                  "line_reach": self._line_reach}
-        if self._clearance is not None:
-            arrays["clearance"] = self._clearance
-        return arrays
+    def _prop_get(self, prop: Property) -> Any:
+        if prop.kind == "array":  # the polylines, fixed when the repeller is made
+            return _readonly(getattr(self, f"_{prop.name}"))
+        return super()._prop_get(prop)
 
     def polylines(self) -> list[np.ndarray]:
         """Each polyline's vertices (K, 2), in metres."""
@@ -405,6 +410,8 @@ class PointRepeller(GlobalRelation, type_name="zora.PointRepeller"):
     reach = Property("float", 1.0, unit="m", min=0.0, doc="distance below which it pushes")
     radius_factor = Property("float", 0.0, min=0.0, max=100.0,
                              doc="the reach grows by this times the body's radius")
+    points = Property("array", shape=(None, 2), unit="m", readonly=True,
+                      doc="the points it pushes from")
 
     def __init__(self, target: Component, points: Any = None, name: str | None = None,
                  **props: Any) -> None:
@@ -415,8 +422,10 @@ class PointRepeller(GlobalRelation, type_name="zora.PointRepeller"):
         self._points = pts
         super().__init__(target, name, **props)
 
-    def array_data(self) -> dict[str, np.ndarray]:
-        return {"points": self._points}
+    def _prop_get(self, prop: Property) -> Any:
+        if prop.kind == "array":  # the points, fixed when the repeller is made
+            return _readonly(getattr(self, f"_{prop.name}"))
+        return super()._prop_get(prop)
 
     def add_forces(self, world: World, state: State) -> None:
         rows = self._rows

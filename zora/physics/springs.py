@@ -275,6 +275,15 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
     stiffness = Property("float", 1.0, unit="N/m", min=0.0, doc="force per metre of extension")
     damping = Property("float", 0.0, unit="N s/m", min=0.0, doc="damping along each spring")
     rest_length = Property("float", None, unit="m", min=0.0, doc="rest length of every spring")
+    pairs = Property("array", dtype="int64", shape=(None, 2), min=0, readonly=True,
+                     doc="indices into nodes of each spring's ends (connect, disconnect and "
+                         "set_pairs change them)")
+    stiffnesses = Property("array", shape=(None,), unit="N/m", min=0.0, field="stiffness",
+                           saved_as="stiffness", doc="each spring's stiffness")
+    dampings = Property("array", shape=(None,), unit="N s/m", min=0.0, field="damping",
+                        saved_as="damping", doc="each spring's damping")
+    rest_lengths = Property("array", shape=(None,), unit="m", min=0.0, field="rest_length",
+                            saved_as="rest_length", doc="each spring's rest length")
 
     def __init__(self, name: str | None, nodes: Component, pairs: Any,
                  stiffness: Any = 1.0, damping: Any = 0.0, rest_length: Any = None,
@@ -398,13 +407,30 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         self._ids = np.zeros(0, dtype=np.int64)
         super()._detach()
 
+    def _prop_get(self, prop: Property) -> Any:
+        if prop.kind != "array":
+            return super()._prop_get(prop)
+        if prop.name == "pairs":
+            return self._pairs()
+        if self._table is None:
+            return self._pending_arrays[prop.field].copy()
+        return self._table.col(prop.field)[self._table.rows(self._ids)]
+
     def _prop_set(self, prop: Property, value: Any) -> None:
-        super()._prop_set(prop, value)
-        if prop.name in ("stiffness", "damping", "rest_length") and value is not None:
-            if self._table is not None:
-                self._table.write(prop.name, self._table.rows(self._ids), value)
-            elif self._pending_arrays is not None:
-                self._pending_arrays[prop.name][:] = value
+        if prop.kind == "array":
+            if prop.name == "pairs":
+                self.set_pairs(value)
+                return
+            value = prop.fit(value, len(self), self)
+        else:
+            super()._prop_set(prop, value)
+            if prop.name not in ("stiffness", "damping", "rest_length") or value is None:
+                return
+        column = prop.field or prop.name
+        if self._table is not None:
+            self._table.write(column, self._table.rows(self._ids), value)
+        elif self._pending_arrays is not None:
+            self._pending_arrays[column][:] = value
 
     # -- access -------------------------------------------------------------------------------
 
@@ -429,13 +455,7 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
             self._handles[id_] = handle
         return handle
 
-    def _column(self, key: str) -> np.ndarray:
-        if self._table is None:
-            return self._pending_arrays[key].copy()
-        return self._table.col(key)[self._table.rows(self._ids)]
-
-    @property
-    def pairs(self) -> np.ndarray:
+    def _pairs(self) -> np.ndarray:
         """(M, 2) indices into ``nodes`` of each spring's endpoints."""
         if self._table is None:
             return self._pending_pairs.copy()
@@ -456,31 +476,6 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         return pairs
 
     @property
-    def stiffnesses(self) -> np.ndarray:
-        """(M,) stiffness of each spring (N/m)."""
-        return self._column("stiffness")
-
-    @property
-    def dampings(self) -> np.ndarray:
-        """(M,) damping of each spring (N s/m)."""
-        return self._column("damping")
-
-    @property
-    def rest_lengths(self) -> np.ndarray:
-        """(M,) rest length of each spring (m)."""
-        return self._column("rest_length")
-
-    @rest_lengths.setter
-    def rest_lengths(self, value: Any) -> None:
-        arr = np.broadcast_to(np.asarray(value, dtype=np.float64), (len(self),))
-        if not np.isfinite(arr).all() or (arr < 0).any():
-            raise ValueError(f"{self.label}: rest lengths must be finite and not negative")
-        if self._table is None:
-            self._pending_arrays["rest_length"] = arr.copy()
-        else:
-            self._table.write("rest_length", self._table.rows(self._ids), arr)
-
-    @property
     def lengths(self) -> np.ndarray:
         """(M,) current length of each spring (m)."""
         rows = self._table.rows(self._ids)
@@ -488,18 +483,4 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         pa = b.col("pos")[b.rows(self._table.col("a")[rows])]
         pb = b.col("pos")[b.rows(self._table.col("b")[rows])]
         return np.linalg.norm(pb - pa, axis=1)
-
-    def array_data(self) -> dict[str, np.ndarray]:
-        """The group's per-spring data as named arrays (for files)."""
-        return {"pairs": self.pairs, "stiffness": self.stiffnesses, "damping": self.dampings,
-                "rest_length": self.rest_lengths}
-
-    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
-        """Restore the per-spring parameters (after the group is in its model)."""
-        rows = self._table.rows(self._ids)
-        for key in ("stiffness", "damping", "rest_length"):
-            value = np.asarray(arrays[key], dtype=np.float64)
-            if value.shape != (len(rows),) or not np.isfinite(value).all() or (value < 0).any():
-                raise ValueError(f"{key}: expected {len(rows)} finite values >= 0")
-            self._table.write(key, rows, value)
 

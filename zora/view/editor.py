@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from zora.core.component import Component
+from zora.core.describe import array_summary
 from zora.core.properties import Property
 
 LONG_TEXT = 120  # strings longer than this (JSON specs) are shown, not edited
@@ -52,7 +53,8 @@ class Field:
 
 
 _WIDGETS = {"float": "number", "int": "integer", "bool": "checkbox", "choice": "dropdown",
-            "vec3": "vector3", "str": "text", "quat": "text", "ref": "reference"}
+            "vec3": "vector3", "str": "text", "quat": "text", "ref": "reference",
+            "array": "text"}
 
 
 def _step(prop: Property, value: Any) -> float | None:
@@ -105,8 +107,10 @@ def number_text(value: float | int) -> str:
 def display(prop: Property, value: Any, widget: str = "") -> Any:
     """The value as its widget (``Field.widget``) shows it."""
     if value is None:
-        return "" if prop.kind in ("str", "ref", "quat") or widget in ("number", "integer") \
-            else value
+        return "" if prop.kind in ("str", "ref", "quat", "array") or widget in (
+            "number", "integer") else value
+    if prop.kind == "array":
+        return array_summary(value)
     if widget in ("number", "integer"):
         return number_text(int(value) if prop.kind == "int" else float(value))
     if prop.kind == "vec3":
@@ -130,7 +134,7 @@ def field(component: Component, prop: Property) -> Field:
     if slide is not None:
         widget, step = "slider", slide
     value = display(prop, raw, widget)
-    readonly = prop.readonly or prop.kind == "ref" or (
+    readonly = prop.readonly or prop.kind in ("ref", "array") or (
         prop.kind == "str" and isinstance(value, str) and (len(value) > LONG_TEXT
                                                             or "\n" in value))
     return Field(name=prop.name, widget=widget, value=value, unit=prop.unit,
@@ -139,8 +143,11 @@ def field(component: Component, prop: Property) -> Field:
 
 
 def fields(component: Component) -> list[Field]:
-    """Every property of ``component``'s class as an editor row, in declaration order."""
-    return [field(component, prop) for prop in component.properties().values()]
+    """Every property of ``component``'s class as an editor row, in declaration order
+    (bulk state, ``array`` properties, as its shape and range, if the component has it)."""
+    props = component.properties().values()
+    return [field(component, prop) for prop in props
+            if prop.kind != "array" or component.get_property(prop.name) is not None]
 
 
 def parse(prop: Property, shown: Any) -> Any:

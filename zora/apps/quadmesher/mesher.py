@@ -105,16 +105,27 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                       doc="how much a split prefers cuts that leave nodes "
                                           "with four faces over cuts across the pull")
 
+    faces = zora.Property("array", dtype="int64", shape=(None, 4), min=0,
+                          doc="the quads, four node indices each, counter-clockwise seen "
+                              "from outside")
+    anchor_nodes = zora.Property("array", dtype="int64", shape=(None,), min=0,
+                                 doc="the nodes of the chains anchored to the planes "
+                                     "(indices; set with anchor_planes)")
+    anchor_planes = zora.Property("array", dtype="int64", shape=(None,), min=0,
+                                  doc="the plane each anchored node is held on")
+
     def __init__(self, name: str | None = None, faces: Any = None, **props: Any) -> None:
-        super().__init__(name or "mesher", **props)
-        self._saved_faces = None if faces is None else np.asarray(faces, dtype=np.int64)
+        self._saved_faces: np.ndarray | None = None
         self._mesh: QuadMesh | None = None
         self._face_rows: tuple[Any, np.ndarray] | None = None
         self._scene = None
-        # edge paths anchored to the magnetic planes: node ids and the plane of each
+        # edge paths anchored to the magnetic planes: node keys and the plane of each
         self._anchor_nodes = np.zeros(0, dtype=np.int64)
         self._anchor_planes = np.zeros(0, dtype=np.int64)
         self._anchor_rows: tuple[Any, tuple] | None = None
+        super().__init__(name or "mesher", **props)
+        if faces is not None:
+            self.set_property("faces", faces)
 
     # -- structure ----------------------------------------------------------------------------
 
@@ -135,21 +146,34 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             self._mesh = QuadMesh(keys[faces.astype(np.int64)])
         return self._mesh
 
-    def array_data(self) -> dict[str, np.ndarray]:
-        return {"faces": self.nodes.indices_of(self.mesh.face_array()),
-                "anchor_nodes": self.nodes.indices_of(self._anchor_nodes),
-                "anchor_planes": self._anchor_planes.copy()}
+    def _prop_get(self, prop: zora.Property) -> Any:
+        # node indices: as saved until the nodes are there (a file's nodes come after it)
+        if prop.name == "faces":
+            if self._mesh is None and (self._saved_faces is not None or self.nodes is None):
+                return np.zeros((0, 4), np.int64) if self._saved_faces is None else \
+                    self._saved_faces.copy()
+            return self.nodes.indices_of(self.mesh.face_array())
+        if prop.name == "anchor_nodes":
+            saved = self.__dict__.get("_saved_anchors")
+            if saved is not None or self.nodes is None:
+                return np.zeros(0, np.int64) if saved is None else saved.copy()
+            return self.nodes.indices_of(self._anchor_nodes)
+        if prop.name == "anchor_planes":
+            return self._anchor_planes.copy()
+        return super()._prop_get(prop)
 
-    def load_array_data(self, arrays: dict[str, np.ndarray]) -> None:
-        self._saved_faces = arrays["faces"]
-        self._mesh = None
-        nodes = arrays.get("anchor_nodes", np.zeros(0, dtype=np.int64)).astype(np.int64)
-        planes = arrays.get("anchor_planes", np.zeros(0, dtype=np.int64)).astype(np.int64)
-        if len(nodes) != len(planes) or (len(nodes) and nodes.min() < 0):
-            raise ValueError("anchor arrays do not match")
-        self._saved_anchors = nodes  # node indices; ids once the nodes are loaded
-        self._anchor_planes = planes
-        self._anchor_rows = None
+    def _prop_set(self, prop: zora.Property, value: Any) -> None:
+        if prop.name == "faces":  # node indices; keys once the nodes are there
+            self._saved_faces = value.reshape(-1, 4)
+            self._mesh = None
+        elif prop.name == "anchor_nodes":
+            self._saved_anchors = value.reshape(-1)  # node indices; keys once the nodes are
+            self._anchor_rows = None
+        elif prop.name == "anchor_planes":
+            self._anchor_planes = value.reshape(-1)
+            self._anchor_rows = None
+        else:
+            super()._prop_set(prop, value)
 
     @property
     def _anchor_nodes(self) -> np.ndarray:
@@ -288,6 +312,12 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
 
     def _check(self, name: str, value: Any) -> None:
         v = self._values
+        if name in ("anchor_nodes", "anchor_planes") and value is not None:
+            other = self.get_property("anchor_planes" if name == "anchor_nodes"
+                                      else "anchor_nodes")
+            if len(value) != len(other):
+                raise ValueError(f"{self.label}: {len(value)} {name.replace('_', ' ')} but "
+                                 f"{len(other)} of the other (set both at once)")
         if name in ("edge_length", "target_radius"):
             try:
                 check_edge_length(value if name == "edge_length" else v["edge_length"],
