@@ -273,3 +273,42 @@ def test_any_thread_count_gives_the_same_bits():
         m.run(steps=300)
         runs.append(m.world.bodies.col("pos").copy())
     assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+
+
+def test_a_body_is_a_group_of_one_with_the_same_rules_before_and_after_it_is_added():
+    """A body's row lives in a table from the start (its own, then the world's): what is
+    set before the model sees it obeys the same rules as after, and survives the move."""
+    def made(add_first: bool) -> tuple:
+        m = zora.Model()
+        p = zora.Particle(position=(1.0, 2.0, 3.0), velocity=(1.0, 0.0, 0.0))
+        block = zora.Block(size=(1.0, 2.0, 3.0), angular_velocity=(0.0, 0.0, 2.0))
+        g = zora.ParticleGroup("g", positions=[[0, 0, 0], [1, 0, 0], [2, 0, 0]],
+                               velocities=1.0)
+        net = zora.ParticleGroup("net", positions=[[0, 0, 0], [1, 0, 0], [3, 0, 0]])
+        springs = zora.SpringGroup("s", net, [[0, 1], [1, 2]], stiffness=3.0)
+        parts = (p, block, g, net, springs)
+        if add_first:
+            for c in parts:
+                m.add(c)
+        p.fixed = True  # a fixed body stops
+        block.mass = 4.0  # the momentum stays: the spin slows to a quarter
+        g.remove_rows([0])
+        g.append([[5.0, 0.0, 0.0]], masses=2.0)
+        springs.disconnect([0])
+        springs.connect([[0, 2]], stiffness=7.0)
+        if not add_first:
+            for c in parts:
+                m.add(c)
+        return (p.velocity.tolist(), p.position.tolist(), block.angular_velocity.tolist(),
+                g.positions.tolist(), g.masses.tolist(), g.keys.tolist(),
+                springs.pairs.tolist(), springs.stiffnesses.tolist(),
+                springs.rest_lengths.tolist())
+
+    before, after = made(False), made(True)
+    assert before == after
+    velocity, position, spin, positions, masses, keys, pairs, stiffness, rest = before
+    assert velocity == [0.0, 0.0, 0.0] and position == [1.0, 2.0, 3.0]
+    assert spin == [0.0, 0.0, 0.5]
+    assert positions == [[1, 0, 0], [2, 0, 0], [5, 0, 0]] and masses == [1.0, 1.0, 2.0]
+    assert keys == [1, 2, 3]
+    assert pairs == [[1, 2], [0, 2]] and stiffness == [3.0, 7.0] and rest == [2.0, 3.0]

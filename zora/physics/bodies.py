@@ -1,4 +1,10 @@
-"""Bodies: particles and rigid bodies, as handles over rows of the world's body table."""
+"""Bodies: particles and rigid bodies, as handles over rows of a body table.
+
+A body is a group of one. Every body, alone or in a ``ParticleGroup``, is a row of a body
+table from the moment it is made: a table of its own (or its group's) until it enters a
+model, then the world's (``Table.move``). So the handle reads and writes one store, with
+one set of rules (``write_bodies``), before and after.
+"""
 
 from __future__ import annotations
 
@@ -12,16 +18,17 @@ from zora.core.errors import StaleHandleError
 from zora.core.group import Group
 from zora.core.properties import Property
 from zora.physics.rotation import box_inertia, momentum_from_omega, omega_from_momentum
-from zora.physics.world import FIXED, ROTATES, World
+from zora.physics.table import Table
+from zora.physics.world import FIXED, ROTATES, World, body_table, set_mass
 
 _MIN_MASS = 1e-9
 
 
 class Body(Component):
-    """Base of everything with a position: a handle (world, id) over one body row.
+    """Base of everything with a position: a handle (table, id) over one body row.
 
-    Before the body is added to a model its values are kept in the handle; once added
-    they live in the world's arrays, so the engine and the handle see the same numbers.
+    The row is in a table of the body's own until the body is added to a model, then in
+    the world's, so the engine and the handle see the same numbers.
     """
 
     position = Property("vec3", (0.0, 0.0, 0.0), unit="m", field="pos", doc="centre position")
@@ -38,65 +45,52 @@ class Body(Component):
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         self._world: World | None = None
-        self._id = -1
-        self._pending: dict[str, Any] = {
-            p.name: p.validate(p.default, type(self).__name__)
-            for p in self._props.values() if p.field is not None and p.default is not None
-        }
-        super().__init__(name, **props)
+        self._table: Table = body_table("body", capacity=1)
+        self._id = int(self._table.add(1, flags=ROTATES if self._rotates else 0)[0])
+        super().__init__(name)
+        for prop in self._props.values():  # the defaults, by the same rules as any value
+            if prop.field is not None and prop.default is not None:
+                self._write(prop.field, 0, prop.validate(prop.default, type(self).__name__))
+        self.set_properties(**props)
 
     @classmethod
     def _handle(cls, world: World, id_: int, parent: Group, name: str) -> Body:
         """A handle to an existing row (the members of bulk groups)."""
         handle = cls.__new__(cls)
-        handle._world = None
-        handle._id = -1
-        handle._pending = {}
-        Component.__init__(handle, name)
         handle._world = world
+        handle._table = world.bodies
         handle._id = int(id_)
+        Component.__init__(handle, name)
         handle._parent = parent
         handle._model = parent._model
         return handle
 
     @property
     def id(self) -> int:
-        """The body's id in its world (stable while it lives; -1 before it is added)."""
-        return self._id
+        """The body's id in its model's world (stable while it lives; -1 before it is added)."""
+        return self._id if self._world is not None else -1
 
     def _row(self) -> int:
-        world = self._world
-        if world is None:
-            raise StaleHandleError(f"{self.label} was removed from its model")
         try:
-            return world.bodies.row(self._id)
+            return self._table.row(self._id)
         except KeyError:
             raise StaleHandleError(f"{self.label} was removed from its model") from None
 
     def _prop_get(self, prop: Property) -> Any:
         if prop.field is None:
             return super()._prop_get(prop)
-        if self._world is None:
-            if self._removed:
-                self._row()
-            return _readonly(self._pending.get(prop.name))
         return _readonly(self._read(prop.field, self._row()))
 
     def _prop_set(self, prop: Property, value: Any) -> None:
         if prop.field is None:
             super()._prop_set(prop, value)
-            if prop.name == "size" and self._world is not None:
+            if prop.name == "size":  # the inertia follows
                 self._write("mass", self._row(), self._read("mass", self._row()))
-            return
-        if self._world is None:
-            if self._removed:
-                self._row()
-            self._pending[prop.name] = value
             return
         self._write(prop.field, self._row(), value)
 
     def _read(self, field: str, row: int) -> Any:
-        b = self._world.bodies
+        b = self._table
         if field == "flags":
             return bool(b.col("flags")[row] & FIXED)
         if field == "angmom":
@@ -108,22 +102,15 @@ class Body(Component):
         return float(value) if value.ndim == 0 else value.copy()
 
     def _write(self, field: str, row: int, value: Any) -> None:
-        b = self._world.bodies
-        if field == "flags":
-            flags = b.col("flags")
-            flags[row] = (flags[row] | FIXED) if value else (flags[row] & ~FIXED)
-            if value:
-                b.col("vel")[row] = 0.0
-                b.col("angmom")[row] = 0.0
-        elif field == "mass":
-            self._world.set_mass(row, value, self.unit_inertia() if self._rotates else None)
-        elif field == "angmom":
+        b = self._table
+        if field == "angmom":
             b.col("angmom")[row] = momentum_from_omega(b.col("q")[row], b.col("inertia")[row],
                                                        np.asarray(value, dtype=np.float64))
         elif field == "angmom_raw":
             b.col("angmom")[row] = value
         else:
-            b.col(field)[row] = value
+            write_bodies(b, np.array([row]), field, value,
+                         self.unit_inertia() if self._rotates else None)
 
     def unit_inertia(self) -> np.ndarray:
         """Principal moments of inertia per kilogram (m^2), in the body frame."""
@@ -132,19 +119,11 @@ class Body(Component):
     def _attach(self, model: Any) -> None:
         super()._attach(model)
         world: World = model.world
+        self._id = int(self._table.move(np.array([self._id]), world.bodies,
+                                        owner=self._uid)[0])
+        self._table = world.bodies
         self._world = world
-        pending = self._pending
-        self._id = int(world.bodies.add(1, owner=self._uid)[0])
         world.owners[self._uid] = self
-        row = world.bodies.row(self._id)
-        if self._rotates:
-            world.bodies.col("flags")[row] |= ROTATES
-        q = pending.pop("orientation", None)
-        if q is not None:
-            self._write("q", row, q)
-        for prop in self._props.values():
-            if prop.name in pending:
-                self._write(prop.field, row, pending.pop(prop.name))
 
     def _detach(self) -> None:
         world = self._world
@@ -167,6 +146,23 @@ class Body(Component):
             raise ValueError(f"{self.label} is not in a model yet; add it before relating it")
         self._row()
         return np.array([self._id], dtype=np.int64)
+
+
+def write_bodies(bodies: Table, rows: np.ndarray, field: str, value: Any,
+                 unit_inertia: np.ndarray | None = None) -> None:
+    """Set column ``field`` of body ``rows`` by the engine's rules, for a body and a group
+    alike: ``flags`` is whether each is fixed (a fixed body stops), ``mass`` sets the
+    inertia too (``unit_inertia``, for rotating bodies) and the inverses follow."""
+    if field == "flags":
+        fixed = np.broadcast_to(np.asarray(value, dtype=bool), rows.shape)
+        flags = bodies.col("flags")
+        flags[rows] = np.where(fixed, flags[rows] | FIXED, flags[rows] & ~FIXED)
+        bodies.col("vel")[rows[fixed]] = 0.0
+        bodies.col("angmom")[rows[fixed]] = 0.0
+    elif field == "mass":
+        set_mass(bodies, rows, value, unit_inertia)
+    else:
+        bodies.col(field)[rows] = value
 
 
 class Particle(Body, type_name="zora.Particle"):
@@ -195,9 +191,10 @@ class RigidBody(Body):
                  orientation: Any = (1.0, 0.0, 0.0, 0.0), velocity: Any = 0.0,
                  angular_velocity: Any = 0.0, mass: float = 1.0, fixed: bool = False,
                  name: str | None = None, **props: Any) -> None:
-        super().__init__(name, size=size, position=position, orientation=orientation,
-                         velocity=velocity, angular_velocity=angular_velocity, mass=mass,
-                         fixed=fixed, **props)
+        # size and mass, then orientation, before the angular velocity they turn into momentum
+        super().__init__(name, size=size, mass=mass, position=position,
+                         orientation=orientation, velocity=velocity,
+                         angular_velocity=angular_velocity, fixed=fixed, **props)
 
     def unit_inertia(self) -> np.ndarray:
         inertia = box_inertia(1.0, self._values["size"])
@@ -259,12 +256,13 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
                  masses: Any = 1.0, fixed: Any = False, **props: Any) -> None:
         super().__init__(name, **props)
         self._world: World | None = None
+        self._table: Table = body_table("particles", capacity=1)  # the world's once added
         self._ids = np.zeros(0, dtype=np.int64)
         self._keys = np.zeros(0, dtype=np.int64)  # ascending, parallel to _ids
         self._next_key = 0
         self._handles: dict[int, Particle] = {}
-        self._pending_arrays: dict[str, np.ndarray] | None = self._arrays(
-            positions if positions is not None else np.zeros((0, 3)), velocities, masses, fixed)
+        self._create(self._arrays(positions if positions is not None else np.zeros((0, 3)),
+                                  velocities, masses, fixed))
 
     def _arrays(self, positions: Any, velocities: Any, masses: Any,
                 fixed: Any) -> dict[str, np.ndarray]:
@@ -286,19 +284,19 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
 
     def _attach(self, model: Any) -> None:
         Component._attach(self, model)
-        self._world = model.world
-        self._world.owners[self._uid] = self
-        pending, self._pending_arrays = self._pending_arrays, None
-        self._create(pending)
+        world = model.world
+        self._ids = self._table.move(self._ids, world.bodies, owner=self._uid)
+        self._table = world.bodies
+        self._world = world
+        world.owners[self._uid] = self
 
     def _create(self, arrays: dict[str, np.ndarray]) -> np.ndarray:
-        world = self._world
-        ids = world.bodies.add(len(arrays["pos"]), owner=self._uid)
-        rows = world.bodies.rows(ids)
-        b = world.bodies
+        b = self._table
+        ids = b.add(len(arrays["pos"]), owner=-1 if self._world is None else self._uid)
+        rows = b.rows(ids)
         b.col("pos")[rows] = arrays["pos"]
         b.col("vel")[rows] = arrays["vel"]
-        world.set_mass(rows, arrays["mass"])
+        write_bodies(b, rows, "mass", arrays["mass"])
         b.col("flags")[rows] = np.where(arrays["flags"], FIXED, 0).astype(np.uint8)
         self._ids = np.concatenate([self._ids, ids])
         self._keys = np.concatenate([self._keys, np.arange(self._next_key,
@@ -317,38 +315,27 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
         super()._detach()
 
     def _rows(self) -> np.ndarray:
-        if self._world is None:
-            raise StaleHandleError(f"{self.label} was removed from its model")
-        return self._world.bodies.rows(self._ids)
+        return self._table.rows(self._ids)
 
     def append(self, positions: Any, velocities: Any = None, masses: Any = 1.0,
                fixed: Any = False) -> np.ndarray:
         """Add particles at run time; returns their indices in the group."""
-        arrays = self._arrays(positions, velocities, masses, fixed)
-        n = len(arrays["pos"])
         start = len(self)
-        if self._world is None:
-            pend = self._pending_arrays
-            for key in pend:
-                pend[key] = np.concatenate([pend[key], arrays[key]])
-        else:
-            self._create(arrays)
+        ids = self._create(self._arrays(positions, velocities, masses, fixed))
+        if self._world is not None:
             self._changed()
-        return np.arange(start, start + n)
+        return np.arange(start, start + len(ids))
 
     def remove_rows(self, indices: Any) -> None:
         """Remove particles by index; relations attached to them go with them."""
         idx = np.unique(np.asarray(indices, dtype=np.int64))
         if idx.size and (idx.min() < 0 or idx.max() >= len(self)):
             raise IndexError(f"{self.label}: index out of range 0..{len(self) - 1}")
-        if self._world is None:
-            keep = np.ones(len(self), bool)
-            keep[idx] = False
-            for key, arr in self._pending_arrays.items():
-                self._pending_arrays[key] = arr[keep]
-            return
         ids = self._ids[idx]
-        self._world.remove_bodies(ids)
+        if self._world is None:
+            self._table.remove(ids)
+        else:
+            self._world.remove_bodies(ids)
         self._forget(ids)
 
     def _forget(self, ids: np.ndarray) -> None:
@@ -369,8 +356,6 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     def keys(self) -> np.ndarray:
         """(N,) the members' keys, ascending (read-only; it stays as it was when later
         edits change the group)."""
-        if self._pending_arrays is not None:
-            return np.arange(len(self), dtype=np.int64)
         view = self._keys.view()
         view.flags.writeable = False
         return view
@@ -378,8 +363,6 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     def indices_of(self, keys: Any) -> np.ndarray:
         """The current index of each member named by key (``KeyError`` if one is gone)."""
         keys = np.asarray(keys, dtype=np.int64)
-        if self._pending_arrays is not None:
-            raise ValueError(f"{self.label} is not in a model yet")
         have = self._keys
         index = have.searchsorted(keys)
         if keys.size and (index.max() >= len(have) or (have[index] != keys).any()):
@@ -414,8 +397,6 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     # -- access -------------------------------------------------------------------------------
 
     def __len__(self) -> int:
-        if self._pending_arrays is not None:
-            return len(self._pending_arrays["pos"])
         return int(self._ids.size)
 
     def __getitem__(self, index: int) -> Particle:
@@ -444,30 +425,15 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
     def _prop_get(self, prop: Property) -> Any:
         if prop.kind != "array":
             return super()._prop_get(prop)
-        if self._pending_arrays is not None:
-            return self._pending_arrays[prop.field].copy()
         if prop.field == "flags":
-            return (self._world.bodies.col("flags")[self._rows()] & FIXED) != 0
-        return self._world.bodies.col(prop.field)[self._rows()]
+            return (self._table.col("flags")[self._rows()] & FIXED) != 0
+        return self._table.col(prop.field)[self._rows()]
 
     def _prop_set(self, prop: Property, value: Any) -> None:
         if prop.kind != "array":
             super()._prop_set(prop, value)
             return
-        value = prop.fit(value, len(self), self)
-        if self._pending_arrays is not None:
-            self._pending_arrays[prop.field] = value
-            return
-        b = self._world.bodies
-        rows = self._rows()
-        if prop.field == "mass":
-            self._world.set_mass(rows, value)
-        elif prop.field == "flags":
-            flags = b.col("flags")
-            flags[rows] = np.where(value, flags[rows] | FIXED, flags[rows] & ~FIXED)
-            b.col("vel")[rows[value]] = 0.0
-        else:
-            b.col(prop.field)[rows] = value
+        write_bodies(self._table, self._rows(), prop.field, prop.fit(value, len(self), self))
 
 
 def body_ids(target: Component) -> np.ndarray:

@@ -133,16 +133,16 @@ class LocalRelation(Relation):
     def __init__(self, a: Component, b: Component, name: str | None = None,
                  **props: Any) -> None:
         self._row_ids = np.zeros(0, dtype=np.int64)
-        self._pending: dict[str, Any] = {}
+        self._params: dict[str, Any] = {}  # the parameters every new row gets
         self._stale = False
         self._unsubscribe: list[Any] = []
         self._table: Table | None = None
         for prop in self._props.values():
             if prop.field is not None and prop.default is not None:
-                self._pending[prop.name] = prop.validate(prop.default, type(self).__name__)
+                self._params[prop.name] = prop.validate(prop.default, type(self).__name__)
         super().__init__(name, a=a, b=b, **props)
 
-    # -- storage: parameters live in the rows once attached -----------------------------------
+    # -- storage: the parameters, and the rows made from them once attached ------------------
 
     def _prop_get(self, prop: Property) -> Any:
         if prop.field is None:
@@ -160,7 +160,7 @@ class LocalRelation(Relation):
             return _readonly(float(value) if value.ndim == 0 else value.copy())
         if self._removed:
             raise StaleHandleError(f"{self.label} was removed from its model")
-        return _readonly(self._pending.get(prop.name))
+        return _readonly(self._params.get(prop.name))
 
     def _prop_set(self, prop: Property, value: Any) -> None:
         if prop.field is None:
@@ -175,7 +175,7 @@ class LocalRelation(Relation):
             self._table.write(prop.field, self._table.rows(self._row_ids),
                               prop.fit(value, len(self._row_ids), self))
             return
-        self._pending[prop.name] = value
+        self._params[prop.name] = value
         if self._table is not None and self._row_ids.size:
             self._table.write(prop.field, self._table.rows(self._row_ids), value)
 
@@ -231,7 +231,7 @@ class LocalRelation(Relation):
 
     def _add_rows(self, a_ids: np.ndarray, b_ids: np.ndarray) -> np.ndarray:
         """New rows for the pairs (a_ids[k], b_ids[k]) with the relation's values."""
-        values = {p.field: v for p, v in ((self._props[k], v) for k, v in self._pending.items())
+        values = {p.field: v for p, v in ((self._props[k], v) for k, v in self._params.items())
                   if v is not None}
         for key, endpoint in (("anchor_a", self._values["a"]), ("anchor_b", self._values["b"])):
             anchor = values.get(key)

@@ -225,7 +225,7 @@ class Spring(LocalRelation, type_name="zora.Spring"):
         """A handle to one row of a bulk group (e.g. ``edges[3]``)."""
         handle = cls.__new__(cls)
         handle._row_ids = np.array([row_id], dtype=np.int64)
-        handle._pending = {}
+        handle._params = {}
         handle._stale = False
         handle._unsubscribe = []
         handle._table = table
@@ -307,28 +307,41 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         for key in ("stiffness", "damping"):
             if not np.isfinite(arrays[key]).all() or (arrays[key] < 0).any():
                 raise ValueError(f"SpringGroup {name!r}: {key} must be finite and not negative")
-        self._pending_pairs: np.ndarray | None = pairs_arr
-        self._pending_arrays: dict[str, np.ndarray] | None = arrays
+        # the springs' rows: a table of the group's own, ends as node indices, until the
+        # group enters a model; then the world's Spring table, ends as body ids
+        self._world: World | None = None
+        self._table: Table = Table("springs", Spring.columns, capacity=max(len(pairs_arr), 1))
         self._ids = np.zeros(0, dtype=np.int64)
-        self._table: Table | None = None
         self._handles: dict[int, Spring] = {}
         self._pairs_cache: tuple[tuple[int, int], np.ndarray, np.ndarray] | None = None
         super().__init__(name, nodes=nodes, **props, **scalars)
+        self._create(pairs_arr, arrays)
 
     def _attach(self, model: Any) -> None:
         super()._attach(model)
-        self._table = self._world.table(Spring)
-        pairs, arrays = self._pending_pairs, self._pending_arrays
-        self._pending_pairs = self._pending_arrays = None
-        self._create(pairs, arrays)
+        own, world_table = self._table, self._world.table(Spring)
+        rows = own.rows(self._ids)
+        ends = self._node_ids(own.col("a")[rows], own.col("b")[rows])
+        self._ids = own.move(self._ids, world_table, a=ends[0], b=ends[1], owner=self._uid)
+        self._table = world_table
+        _fill_rest_lengths(self._world, world_table, world_table.rows(self._ids))
+
+    def _node_ids(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The body ids of nodes ``a`` and ``b`` (indices into ``nodes``)."""
+        ids = body_ids(self._values["nodes"])
+        for ends in (a, b):
+            if ends.size and (ends.min() < 0 or ends.max() >= len(ids)):
+                raise ValueError(f"{self.label}: pair indices must lie in 0..{len(ids) - 1}")
+        return ids[a], ids[b]
 
     def _create(self, pairs: np.ndarray, arrays: dict[str, np.ndarray]) -> np.ndarray:
-        ids = body_ids(self._values["nodes"])
-        if pairs.size and (pairs.min() < 0 or pairs.max() >= len(ids)):
-            raise ValueError(f"{self.label}: pair indices must lie in 0..{len(ids) - 1}")
-        new = self._table.add(len(pairs), a=ids[pairs[:, 0]], b=ids[pairs[:, 1]],
-                              owner=self._uid, **arrays)
-        _fill_rest_lengths(self._world, self._table, self._table.rows(new))
+        if self._world is None:  # ends as node indices until the group is in a model
+            a, b, owner = pairs[:, 0], pairs[:, 1], -1
+        else:
+            (a, b), owner = self._node_ids(pairs[:, 0], pairs[:, 1]), self._uid
+        new = self._table.add(len(pairs), a=a, b=b, owner=owner, **arrays)
+        if self._world is not None:
+            _fill_rest_lengths(self._world, self._table, self._table.rows(new))
         self._ids = np.concatenate([self._ids, new])
         return new
 
@@ -345,13 +358,7 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
                                          else self.rest_length), float),
         }
         start = len(self)
-        if self._table is None:
-            self._pending_pairs = np.concatenate([self._pending_pairs, pairs_arr])
-            for key in arrays:
-                self._pending_arrays[key] = np.concatenate([self._pending_arrays[key],
-                                                            arrays[key]])
-        else:
-            self._create(pairs_arr, arrays)
+        self._create(pairs_arr, arrays)
         return np.arange(start, start + m)
 
     def set_pairs(self, pairs: Any, stiffness: float | None = None,
@@ -367,7 +374,7 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         want = pairs_arr[:, 0] * n + pairs_arr[:, 1]  # one code per ordered pair
         if len(np.unique(want)) != len(want):
             raise ValueError(f"{self.label}: a pair is listed twice")
-        if self._table is None:
+        if self._world is None:
             self.disconnect(np.arange(len(self)))
             self.connect(pairs_arr, stiffness, damping, rest_length)
             return
@@ -402,7 +409,7 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         return self._ids
 
     def _detach(self) -> None:
-        if self._table is not None and self._ids.size:
+        if self._ids.size:
             self._table.remove(self._ids[self._table.alive(self._ids)])
         self._ids = np.zeros(0, dtype=np.int64)
         super()._detach()
@@ -412,8 +419,6 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
             return super()._prop_get(prop)
         if prop.name == "pairs":
             return self._pairs()
-        if self._table is None:
-            return self._pending_arrays[prop.field].copy()
         return self._table.col(prop.field)[self._table.rows(self._ids)]
 
     def _prop_set(self, prop: Property, value: Any) -> None:
@@ -426,17 +431,11 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
             super()._prop_set(prop, value)
             if prop.name not in ("stiffness", "damping", "rest_length") or value is None:
                 return
-        column = prop.field or prop.name
-        if self._table is not None:
-            self._table.write(column, self._table.rows(self._ids), value)
-        elif self._pending_arrays is not None:
-            self._pending_arrays[column][:] = value
+        self._table.write(prop.field or prop.name, self._table.rows(self._ids), value)
 
     # -- access -------------------------------------------------------------------------------
 
     def __len__(self) -> int:
-        if self._pending_pairs is not None:
-            return len(self._pending_pairs)
         return int(self._ids.size)
 
     def member_index(self, handle: Spring) -> int:
@@ -447,6 +446,8 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         n = len(self)
         if not -n <= index < n:
             raise IndexError(f"{self.label}: index {index} out of range 0..{n - 1}")
+        if self._world is None:
+            raise ValueError(f"{self.label} is not in a model yet")
         id_ = int(self._ids[index])
         handle = self._handles.get(id_)
         if handle is None:
@@ -457,8 +458,9 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
 
     def _pairs(self) -> np.ndarray:
         """(M, 2) indices into ``nodes`` of each spring's endpoints."""
-        if self._table is None:
-            return self._pending_pairs.copy()
+        if self._world is None:  # ends still node indices
+            rows = self._table.rows(self._ids)
+            return np.stack([self._table.col("a")[rows], self._table.col("b")[rows]], axis=1)
         # kept until the springs, the bodies or the group's order change (a view drawing
         # the springs reads them every frame; the searches cost milliseconds on big nets)
         key = (self._table.data_version, self._world.bodies.version)

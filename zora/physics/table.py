@@ -123,6 +123,18 @@ class Table:
         self.data_version += 1
         return new_ids
 
+    def move(self, ids: np.ndarray, into: Table, **values: Any) -> np.ndarray:
+        """Move rows ``ids`` (in that order) into table ``into``, which has the same columns
+        (or more); ``values`` fill or override columns there. Returns their new ids. A
+        component keeps its rows in a table of its own until it enters a model, then moves
+        them into the world's: one store before and after."""
+        rows = self.rows(ids)
+        moved = {key: self._data[key][: self.n][rows] for key in self.specs
+                 if key not in self.derived and key not in values and key in into.specs}
+        new = into.add(len(rows), **moved, **values)
+        self.remove(ids)
+        return new
+
     def _take_slots(self, count: int) -> np.ndarray:
         """``count`` slots: free ones first (in the order they were freed), then new ones."""
         reused = self._free[:count]

@@ -55,6 +55,19 @@ def _inverse(values: np.ndarray) -> np.ndarray:
 BODY_DERIVED = {"inv_mass": ("mass", _inverse), "inv_inertia": ("inertia", _inverse)}
 
 
+def body_table(name: str = "bodies", capacity: int = 64) -> Table:
+    """A table of bodies: the world's, or a component's own until it enters a model."""
+    return Table(name, BODY_COLUMNS, capacity=capacity, derived=BODY_DERIVED)
+
+
+def set_mass(bodies: Table, rows: Any, mass: Any, unit_inertia: np.ndarray | None = None) -> None:
+    """Set bodies' mass (kg) and, for rotating bodies (``unit_inertia``: principal moments
+    per kilogram, m^2), their inertia; the inverses are derived columns (BODY_DERIVED)."""
+    bodies.write("mass", rows, mass)
+    if unit_inertia is not None:
+        bodies.write("inertia", rows, unit_inertia * np.asarray(mass)[..., None])
+
+
 @njit(cache=True, parallel=True)
 def apply_fields(force, vel, mass, accel, accel_stride, drag, drag_stride):  # pragma: no cover
     """force += mass * accel - drag * vel, for every body (stride 0: one uniform value)."""
@@ -109,7 +122,7 @@ class World:
     """Every body and relation of one model, as arrays."""
 
     def __init__(self) -> None:
-        self.bodies = Table("bodies", BODY_COLUMNS, capacity=64, derived=BODY_DERIVED)
+        self.bodies = body_table()
         self.tables: dict[type, Table] = {}
         self.relations: list[Relation] = []  # every relation component, in tree order
         self.constraints: list[Relation] = []  # those with a hard limit (Constraining)
@@ -200,15 +213,6 @@ class World:
         ids = np.asarray(ids, dtype=np.int64)
         rows = b.rows(ids[b.alive(ids)])
         b.col("flags")[rows] &= ~HELD
-
-    def set_mass(self, rows: Any, mass: Any, unit_inertia: np.ndarray | None = None) -> None:
-        """Set bodies' mass (kg) and, for rotating bodies (``unit_inertia``: principal
-        moments per kilogram, m^2), their inertia; the inverses are derived columns of
-        the body table."""
-        b = self.bodies
-        b.write("mass", rows, mass)  # the inverses follow (BODY_DERIVED)
-        if unit_inertia is not None:
-            b.write("inertia", rows, unit_inertia * np.asarray(mass)[..., None])
 
     def fields_changed(self) -> None:
         """A linear field's parameters changed: rebuild the field arrays before the next step."""
