@@ -134,7 +134,8 @@ class Component:
         for key in values:
             if key not in self._props:
                 raise TypeError(self._unknown(key))
-        ready = self.__dict__.get("_ready", True)
+        # the rules between properties apply once all are set (and only if the class has any)
+        ready = self.__dict__.get("_ready", True) and type(self)._check is not Component._check
         old = {key: self._prop_get(self._props[key]) for key in values} if ready else {}
         for key, value in values.items():
             self.set_property(key, value, notify=notify, check=False)

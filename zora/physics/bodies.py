@@ -49,7 +49,7 @@ class Body(Component):
         self._id = int(self._table.add(1, flags=ROTATES if self._rotates else 0)[0])
         super().__init__(name)
         for prop in self._props.values():  # the defaults, by the same rules as any value
-            if prop.field is not None and prop.default is not None:
+            if prop.field is not None and prop.default is not None and prop.name not in props:
                 self._write(prop.field, 0, prop.validate(prop.default, type(self).__name__))
         self.set_properties(**props)
 
