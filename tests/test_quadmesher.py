@@ -593,20 +593,19 @@ def test_a_degenerate_mesh_stops_the_run_instead_of_settling():
         m.run(until_stable=True, max_steps=100)
 
 
-def test_quads_folded_onto_one_another_stop_the_run_as_degenerate(tmp_path):
-    """Six windows on a 3 m sphere at 0.35 m edges with a weaker field: the small starting
-    sphere collapses (the field's bands of 24 sides overlap there, README) and two quads
-    came to share a diagonal. That was an internal error ("a pair is listed twice");
-    it is the degenerate mesh it is, with a hint."""
+def test_quads_folded_onto_one_another_stop_the_run_as_degenerate():
+    """Two quads on the same four nodes (folded onto one another; a collapsing mesh made
+    them, and so can a faces array set by hand) share a diagonal. That was an internal
+    error ("a pair is listed twice"); it is the degenerate mesh it is, with a hint."""
     from zora.core.errors import ModelDegenerate
 
-    openings = [(60 * k + 10, 18 + 8 * (k % 2), 30, 28) for k in range(6)]
-    path = tmp_path / "six.json"
-    path.write_text(json.dumps(windows_spec(3.0, np.array([0.0, 0.0, 1.2]), 0.35, openings)))
-    m = quadmesher(scene=str(path))
-    m.find("shape").field_stiffness = 40.0
+    m = quadmesher()
+    m.step()
+    mesher = m.find("mesher")
+    faces = mesher.faces
+    mesher.faces = np.vstack([faces, faces[0][[0, 3, 2, 1]]])  # face 0 turned over
     with pytest.raises(ModelDegenerate, match=r"share the diagonal.*shape\.field_stiffness"):
-        m.run(until_stable=True, max_steps=1000)
+        mesher.rebuild_springs()
 
 
 def test_a_mesh_far_too_coarse_for_its_sphere_stops_the_run():
@@ -638,23 +637,23 @@ def test_the_start_is_made_at_the_targets_scale_and_a_fine_mesh_grows(edge, chec
     assert np.abs(off).mean() < 0.05, np.abs(off).mean()
 
 
-def test_six_openings_grow_with_bands_that_keep_their_angle(tmp_path):
+def test_six_openings_grow_with_a_field_that_pulls_as_the_sphere_grows(tmp_path):
     """Six windows on a 3 m sphere at 0.4 m edges (the same sphere without them grows
-    well) collapse by step 352 with the field's bands two edge lengths wide: on the small
-    starting sphere (1 m) the 24 sides' bands lie over one another and their crossing
-    directions shear every quad. With shape.field_reach=angle each band keeps the angle
-    it has on the full sphere, and the mesh grows, closed, to a settled mesh."""
-    from zora.core.errors import ModelDegenerate
-
+    well). The field's bands are two edge lengths wide in metres; at full pull from the
+    first step, on the small starting sphere (1 m), the 24 sides' bands lay over one
+    another, their crossing directions sheared and folded the young mesh, and it
+    collapsed to 9 faces by step 352. The pull now grows with the sphere, and the mesh
+    grows, closed, to a settled mesh. With shape.field_reach=angle (each band keeps its
+    angle on the full sphere) it grows even at three times the field's pull."""
     centre = np.array([0.0, 0.0, 1.2])
     openings = [(60 * k + 10, 18 + 8 * (k % 2), 30, 28) for k in range(6)]
     path = tmp_path / "six.json"
     path.write_text(json.dumps(windows_spec(3.0, centre, 0.4, openings)))
-    fixed = quadmesher(scene=str(path))
-    with pytest.raises(ModelDegenerate, match=r"shape\.field_reach=angle"):
-        fixed.run(steps=600)
+    strong = quadmesher(scene=str(path))
+    strong.find("shape").set_properties(field_reach="angle", field_stiffness=240.0)
+    strong.run(steps=600)
+    assert len(strong.find("mesher").mesh.faces) > 150  # it grew past the collapse
     m = quadmesher(scene=str(path))
-    m.find("shape").field_reach = "angle"
     assert m.run(until_stable=True, max_steps=8000).stable
     metrics = m.metrics()
     assert_mesh_topology(metrics, m.find("mesher").edge_length)

@@ -284,8 +284,9 @@ def test_a_body_is_a_group_of_one_with_the_same_rules_before_and_after_it_is_add
         block = zora.Block(size=(1.0, 2.0, 3.0), angular_velocity=(0.0, 0.0, 2.0))
         g = zora.ParticleGroup("g", positions=[[0, 0, 0], [1, 0, 0], [2, 0, 0]],
                                velocities=1.0)
-        net = zora.ParticleGroup("net", positions=[[0, 0, 0], [1, 0, 0], [3, 0, 0]])
-        springs = zora.SpringGroup("s", net, [[0, 1], [1, 2]], stiffness=3.0)
+        net = zora.ParticleGroup("net", positions=[[9, 9, 9], [0, 0, 0], [1, 0, 0],
+                                                   [3, 0, 0]])
+        springs = zora.SpringGroup("s", net, [[0, 1], [1, 2], [2, 3]], stiffness=3.0)
         parts = (p, block, g, net, springs)
         if add_first:
             for c in parts:
@@ -294,6 +295,7 @@ def test_a_body_is_a_group_of_one_with_the_same_rules_before_and_after_it_is_add
         block.mass = 4.0  # the momentum stays: the spin slows to a quarter
         g.remove_rows([0])
         g.append([[5.0, 0.0, 0.0]], masses=2.0)
+        net.remove_rows([0])  # its spring goes with it; the others keep their nodes
         springs.disconnect([0])
         springs.connect([[0, 2]], stiffness=7.0)
         if not add_first:

@@ -315,13 +315,40 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         self._handles: dict[int, Spring] = {}
         self._pairs_cache: tuple[tuple[int, int], np.ndarray, np.ndarray] | None = None
         super().__init__(name, nodes=nodes, **props, **scalars)
+        # before the model, the ends of springs over a particle group are its members'
+        # keys, so a member removed meanwhile takes its springs along, as it would after
+        self._by_key = isinstance(nodes, ParticleGroup)
+        self._unfollow = nodes.observe_members(self._nodes_changed) if self._by_key else None
         self._create(pairs_arr, arrays)
+
+    def _nodes_changed(self, nodes: ParticleGroup) -> None:
+        """Before the model: drop the springs of members that left (ends are keys)."""
+        if self._world is not None:
+            return
+        rows = self._table.rows(self._ids)
+        keys = nodes.keys
+        gone = ~(np.isin(self._table.col("a")[rows], keys)
+                 & np.isin(self._table.col("b")[rows], keys))
+        if gone.any():
+            self._table.remove(self._ids[gone])
+            self._ids = self._ids[~gone]
+
+    def _ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """Before the model: the springs' ends as indices into ``nodes``."""
+        rows = self._table.rows(self._ids)
+        a, b = self._table.col("a")[rows], self._table.col("b")[rows]
+        if self._by_key:
+            nodes = self._values["nodes"]
+            return nodes.indices_of(a), nodes.indices_of(b)
+        return a.copy(), b.copy()
 
     def _attach(self, model: Any) -> None:
         super()._attach(model)
+        if self._unfollow is not None:
+            self._unfollow()
+            self._unfollow = None
         own, world_table = self._table, self._world.table(Spring)
-        rows = own.rows(self._ids)
-        ends = self._node_ids(own.col("a")[rows], own.col("b")[rows])
+        ends = self._node_ids(*self._ends())
         self._ids = own.move(self._ids, world_table, a=ends[0], b=ends[1], owner=self._uid)
         self._table = world_table
         _fill_rest_lengths(self._world, world_table, world_table.rows(self._ids))
@@ -335,8 +362,14 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         return ids[a], ids[b]
 
     def _create(self, pairs: np.ndarray, arrays: dict[str, np.ndarray]) -> np.ndarray:
-        if self._world is None:  # ends as node indices until the group is in a model
+        if self._world is None:  # ends as node keys or indices until the group is in a model
             a, b, owner = pairs[:, 0], pairs[:, 1], -1
+            if self._by_key:
+                keys = self._values["nodes"].keys
+                if pairs.size and (pairs.min() < 0 or pairs.max() >= len(keys)):
+                    raise ValueError(f"{self.label}: pair indices must lie in "
+                                     f"0..{len(keys) - 1}")
+                a, b = keys[a], keys[b]
         else:
             (a, b), owner = self._node_ids(pairs[:, 0], pairs[:, 1]), self._uid
         new = self._table.add(len(pairs), a=a, b=b, owner=owner, **arrays)
@@ -458,9 +491,8 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
 
     def _pairs(self) -> np.ndarray:
         """(M, 2) indices into ``nodes`` of each spring's endpoints."""
-        if self._world is None:  # ends still node indices
-            rows = self._table.rows(self._ids)
-            return np.stack([self._table.col("a")[rows], self._table.col("b")[rows]], axis=1)
+        if self._world is None:
+            return np.stack(self._ends(), axis=1)
         # kept until the springs, the bodies or the group's order change (a view drawing
         # the springs reads them every frame; the searches cost milliseconds on big nets)
         key = (self._table.data_version, self._world.bodies.version)

@@ -135,9 +135,13 @@ def add_alignment_forces(stiffness: float, edge_length: float, centre: np.ndarra
     Each side reaches ``SIDE_REACH`` edge lengths. With ``size`` (the growing sphere's
     radius over the scene's) the reach shrinks with the sphere, so each band keeps the
     angle it has on the full sphere, and the field is weak where the crosses disagree.
-    (Two edges on a sphere a third of the size laid the bands of every side over one
-    another; with six openings their crossing directions sheared the small mesh until
-    it collapsed.)"""
+    Without it, the bands are as wide in metres on the growing sphere as on the full one:
+    on a sphere a third of the size they lie over one another, and at full pull, with
+    several openings, their crossing directions shear and fold the coarse young mesh
+    until it shrinks into a crumpled patch whose edges are too short to split and
+    collapses; so the caller scales ``stiffness`` with the sphere while it grows (the
+    wide early bands are what aligns the rows; without a field while growing the shipped
+    scenes come out much less even)."""
     scale = 0.5 * stiffness * edge_length ** 2 / 4  # dE/dphi per unit w sin, half per quad
     reach = SIDE_REACH * edge_length * (1.0 if size is None else min(size, 1.0))
     _alignment_forces(state.pos, rows.astype(np.int64), np.asarray(centre, dtype=np.float64),

@@ -39,7 +39,8 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
     field_stiffness = zora.Property("float", 80.0, unit="N/m", min=0.0,
                                     doc="pull turning each edge towards the directions "
                                         "along and across the floor line and the "
-                                        "openings' sides (0: off)")
+                                        "openings' sides (0: off); while the sphere "
+                                        "grows, in proportion to its radius")
 
     fold_stiffness = zora.Property("float", 1500.0, unit="N/m", min=0.0,
                                    doc="once the grammar has stopped, push a corner that "
@@ -52,11 +53,11 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
 
     field_reach = zora.Property("choice", "edges", choices=("edges", "angle"),
                                 doc="how far the field turns edges along an opening's "
-                                    "side: two edge lengths at every size (edges), or "
-                                    "the angle two edges make on the full sphere, also "
-                                    "while it grows, and weak where sides disagree "
-                                    "(angle: grows scenes with many openings that "
-                                    "collapse otherwise)")
+                                    "side: two edge lengths at every size, pulling in "
+                                    "proportion to the growing sphere (edges), or the "
+                                    "angle two edges make on the full sphere, also while "
+                                    "it grows, at full pull and weak where sides "
+                                    "disagree (angle)")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
@@ -70,10 +71,15 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         quad_shape_forces(pos, rows, self._values["connection_stiffness"],
                           mesher.find("diagonals").stiffness, state.force)
         if self._values["field_stiffness"] > 0 and mesher.align_edges and not mesher.frozen():
-            add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
-                                 mesher.scene().centre, mesher.field_sides(), state, rows,
-                                 mesher.radius / mesher.target_radius
-                                 if self._values["field_reach"] == "angle" else None)
+            size = min(mesher.radius / mesher.target_radius, 1.0)
+            if self._values["field_reach"] == "angle":
+                add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
+                                     mesher.scene().centre, mesher.field_sides(), state,
+                                     rows, size)
+            else:  # bands in metres, the pull growing with the sphere (field.py)
+                add_alignment_forces(self._values["field_stiffness"] * size,
+                                     mesher.edge_length, mesher.scene().centre,
+                                     mesher.field_sides(), state, rows)
         anchored = mesher.anchor_rows()
         if anchored is not None:
             arows, points, normals = anchored
