@@ -320,7 +320,7 @@ def test_pavilion_mesh_files(pavilion_state, tmp_path, capsys):
     members = fi.by_type("IfcMember")
     assert len(members) == 4 * model.metrics()["frames"]
     assert {m.Name for m in members} >= {"F001-1", "F001-4"}
-    # the schema check, on the 12 frames of the start (the same writer; validating 852
+    # the schema check, on the 12 frames of the start (the same writer; validating 804
     # members takes half a minute)
     from zora.apps.quadmesher import quadmesher
 

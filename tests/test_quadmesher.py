@@ -93,10 +93,10 @@ def assert_mesh_topology(metrics, edge_length):
 
 
 # The targets: edge-length CV < 0.15, mean corner-angle deviation < 8 degrees,
-# alignment >= 90 %. The built-in pavilion at 0.4 m meets them all (CV 0.133, 6.6
+# alignment >= 90 %. The built-in pavilion at 0.4 m meets them all (CV 0.149, 6.8
 # degrees). The rules are chaotic: over the built-in at 0.35-0.45 m and the lantern at
-# 0.4-0.5 m (ten runs) CV spreads over 0.131-0.180 and the angle over 6.1-8.9 degrees, so
-# the lantern (0.45 m: CV 0.158, 7.4 degrees) and the built-in at 0.45 m, coarser than its
+# 0.4-0.5 m (ten runs) CV spreads over 0.126-0.187 and the angle over 6.2-8.8 degrees, so
+# the lantern (0.45 m: CV 0.130, 6.9 degrees) and the built-in at 0.45 m, coarser than its
 # small windows allow (sides of 1.4-1.9 edges), are held to the top of that spread:
 # (scene, edge length) -> bounds
 ALIGNED = {("", None): {"cv": 0.15, "angle": 8.0, "opening_min": 0.95},
