@@ -307,8 +307,9 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
         for key in ("stiffness", "damping"):
             if not np.isfinite(arrays[key]).all() or (arrays[key] < 0).any():
                 raise ValueError(f"SpringGroup {name!r}: {key} must be finite and not negative")
-        # the springs' rows: a table of the group's own, ends as node indices, until the
-        # group enters a model; then the world's Spring table, ends as body ids
+        # the springs' rows: a table of the group's own until the group enters a model
+        # (ends as the nodes' keys over a particle group, else as indices), then the
+        # world's Spring table (ends as body ids)
         self._world: World | None = None
         self._table: Table = Table("springs", Spring.columns, capacity=max(len(pairs_arr), 1))
         self._ids = np.zeros(0, dtype=np.int64)
@@ -356,19 +357,19 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
     def _node_ids(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The body ids of nodes ``a`` and ``b`` (indices into ``nodes``)."""
         ids = body_ids(self._values["nodes"])
-        for ends in (a, b):
-            if ends.size and (ends.min() < 0 or ends.max() >= len(ids)):
-                raise ValueError(f"{self.label}: pair indices must lie in 0..{len(ids) - 1}")
+        self._check_ends(np.concatenate([a, b]), len(ids))
         return ids[a], ids[b]
+
+    def _check_ends(self, ends: np.ndarray, count: int) -> None:
+        if ends.size and (ends.min() < 0 or ends.max() >= count):
+            raise ValueError(f"{self.label}: pair indices must lie in 0..{count - 1}")
 
     def _create(self, pairs: np.ndarray, arrays: dict[str, np.ndarray]) -> np.ndarray:
         if self._world is None:  # ends as node keys or indices until the group is in a model
             a, b, owner = pairs[:, 0], pairs[:, 1], -1
             if self._by_key:
                 keys = self._values["nodes"].keys
-                if pairs.size and (pairs.min() < 0 or pairs.max() >= len(keys)):
-                    raise ValueError(f"{self.label}: pair indices must lie in "
-                                     f"0..{len(keys) - 1}")
+                self._check_ends(pairs, len(keys))
                 a, b = keys[a], keys[b]
         else:
             (a, b), owner = self._node_ids(pairs[:, 0], pairs[:, 1]), self._uid
