@@ -155,3 +155,29 @@ def test_hostile_stylesheets_are_sandboxed(good, tmp_path, capsys):
                    "</xsl:stylesheet>")
     assert main(["export", str(good), "--xsl", str(bad), "-o", str(out)]) == 2
     assert "not a valid XSLT" in capsys.readouterr().err
+
+
+def test_mesh_faces_that_name_nodes_it_does_not_have_are_one_line(tmp_path, capsys):
+    """A mesh's faces are node indices: one beyond the nodes used to pass ``zora validate``
+    and fail at the first step as an internal error. The faces are set once the whole
+    model is built, so their rule sees the nodes."""
+    from zora.apps.quadmesher import quadmesher
+
+    m = quadmesher()
+    m.run(steps=5)
+    good = tmp_path / "mesh.xml"
+    zora.save(m, good)
+    nodes = len(m.find("mesher").nodes)
+    text = good.read_text()
+    start = text.index('<array name="faces"')
+    head, tail = text[: text.index(">", start) + 1], text[text.index(">", start) + 1:]
+    bad = tmp_path / "bad.xml"
+    bad.write_text(head + f"{nodes + 7} " + tail.split(" ", 1)[1])
+    out = tmp_path / "out.obj"
+    for argv in (["validate", str(bad)], ["export", str(bad), "--to", "obj", "-o", str(out)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert f"faces: node index {nodes + 7} is beyond its {nodes} nodes" in err
+        assert err.count("\n") == 1 and f"{bad}:" in err and "Traceback" not in err
+    assert not out.exists()
+    assert zora.load(good).find("mesher").faces.max() < nodes  # the good file still loads

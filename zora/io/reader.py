@@ -6,9 +6,10 @@ names. Every value is checked by its Property (kind, range, finiteness); any pro
 
 A component is rebuilt by calling its class with the saved properties and arrays that
 its constructor names (so constructor parameters are named like properties), then
-setting the remaining properties, adding it to its group at its saved place, and finally
-setting its array properties (``<array>`` elements: bulk state such as positions or
-faces) once it is in the model, in the order the class declares them.
+setting the remaining properties and adding it to its group at its saved place. Once
+every component is built, each one's array properties (``<array>`` elements: bulk state
+such as positions or faces) are set, so their rules may look at the others (a mesh's
+faces at its nodes).
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ class _Reader:
         self.path = path
         self.built: dict[int, Component] = {}
         self.order: dict[int, int] = {}  # uid -> document position, for member order
+        self.restoring: list[tuple] = []  # arrays to set once every component is built
 
     def fail(self, el: etree._Element, reason: str) -> FileFormatError:
         return FileFormatError(self.path, reason, el.sourceline)
@@ -189,7 +191,8 @@ class _Reader:
             parent.insert(bisect.bisect(siblings, self.order[uid]), component)
         except (ValueError, TypeError, KeyError) as exc:
             raise self.fail(el, str(exc)) from None
-        self.restore(el, component, arrays, taken)
+        if arrays:
+            self.restoring.append((el, component, arrays, taken))
         self.built[uid] = component
         return True
 
@@ -255,6 +258,8 @@ class _Reader:
             if len(left) == len(waiting):
                 raise self.fail(left[0][0], "circular references between components")
             waiting = left
+        for job in self.restoring:  # in document order, once every component is there
+            self.restore(*job)
         try:
             model.next_uid = max(int(model_el.get("next_id")), max(known) + 1)
         except ValueError:

@@ -312,6 +312,11 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
 
     def _check(self, name: str, value: Any) -> None:
         v = self._values
+        if name in ("faces", "anchor_nodes") and value is not None and len(value):
+            nodes = self.nodes
+            if nodes is not None and int(value.max()) >= len(nodes):
+                raise ValueError(f"{self.label}.{name}: node index {int(value.max())} is "
+                                 f"beyond its {len(nodes)} nodes")
         if name in ("anchor_nodes", "anchor_planes") and value is not None:
             other = self.get_property("anchor_planes" if name == "anchor_nodes"
                                       else "anchor_nodes")
