@@ -301,4 +301,6 @@ def test_a_file_array_the_class_does_not_have_or_does_not_fit_is_one_line(tmp_pa
         with pytest.raises(zora.io.FileFormatError) as info:
             zora.load(path)
         message = str(info.value)
-        assert message.startswith(f"{path}:") and reason in message and "\n" not in message
+        line = bad[: bad.index("<array")].count("\n") + 1  # the <array> element's line
+        assert message.startswith(f"{path}:{line}:") and reason in message
+        assert "\n" not in message

@@ -120,7 +120,10 @@ class _Reader:
                 continue
             child, value = arrays[prop.file_name]
             if not prop.readonly:
-                values[prop.name] = value
+                try:  # its own checks first, so a refusal names the <array> element's line
+                    values[prop.name] = prop.validate(value, component)
+                except ValueError as exc:
+                    raise self.fail(child, str(exc)) from None
             elif prop.file_name not in taken:
                 raise self.fail(child, f"array {prop.file_name!r} is read-only and not a "
                                        f"constructor parameter: it cannot be restored")
