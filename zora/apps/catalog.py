@@ -157,7 +157,7 @@ def _convert_property(component: Any, prop_name: str, text: str, what: str) -> A
         except ValueError:
             raise ModelSpecError(f"--set {what}={text}: expected x,y,z") from None
     if prop.kind == "array":
-        raise ModelSpecError(f"--set {what}: an array (bulk state, {prop.kind_text[6:]}) "
+        raise ModelSpecError(f"--set {what}: an array (bulk state, {prop.shape_text}) "
                              f"cannot be set from the command line; set it in Python or "
                              f"in a saved file")
     raise ModelSpecError(f"--set {what}: a {prop.kind} property cannot be set from the "

@@ -51,16 +51,10 @@ def describe_component(component: Component) -> dict[str, Any]:
             raw = component._prop_get(prop)
         except Exception:  # a value the component cannot give now (not attached)
             raw = None
-        if prop.kind == "array":
-            if raw is None:
-                continue  # bulk state the component does not have (per pair, no group)
-            out["properties"].append({"name": name, "kind": prop.kind_text,
-                                      "unit": prop.unit, "min": prop.min, "max": prop.max,
-                                      "choices": None, "value": array_summary(raw),
-                                      "doc": prop.doc, "readonly": prop.readonly})
-            continue
-        value = _value(raw)
-        out["properties"].append({"name": name, "kind": prop.kind, "unit": prop.unit,
+        if prop.kind == "array" and raw is None:
+            continue  # bulk state the component does not have (per pair, no group)
+        value = array_summary(raw) if prop.kind == "array" else _value(raw)
+        out["properties"].append({"name": name, "kind": prop.kind_text, "unit": prop.unit,
                                   "min": prop.min, "max": prop.max,
                                   "choices": list(prop.choices) or None, "value": value,
                                   "doc": prop.doc, "readonly": prop.readonly})

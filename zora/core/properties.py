@@ -98,12 +98,14 @@ class Property:
         return self._saved_as or self.name
 
     @property
+    def shape_text(self) -> str:
+        """An ``array`` property's shape and type as messages show it: ``N x 3 float64``."""
+        return " x ".join("N" if n is None else str(n) for n in self.shape) + f" {self.dtype}"
+
+    @property
     def kind_text(self) -> str:
         """The kind as docs show it (an array with its shape and type: ``array N x 3 float64``)."""
-        if self.kind != "array":
-            return self.kind
-        return "array " + " x ".join("N" if n is None else str(n) for n in self.shape) + \
-            f" {self.dtype}"
+        return f"array {self.shape_text}" if self.kind == "array" else self.kind
 
     def __repr__(self) -> str:
         unit = f" [{self.unit}]" if self.unit else ""
@@ -282,19 +284,21 @@ def _array(prop: Property, v: Any) -> np.ndarray:
     else:  # one row, or one value, for every row (``fit`` gives it to each)
         bad = arr.ndim != 0 and arr.shape != fixed
     if bad:
-        want = " x ".join("N" if s is None else str(s) for s in shape)
-        raise _Invalid(f"expected shape ({want}), got {arr.shape}")
+        raise _Invalid(f"expected shape ({prop.shape_text.rsplit(' ', 1)[0]}), got {arr.shape}")
     if dtype is np.float64 and not np.isfinite(arr).all():
         raise _Invalid("expected finite numbers (no NaN or infinity)")
     if dtype is not np.bool_ and arr.size:
-        for bound, worst, word in ((prop.min, arr.min(), "below the minimum"),
-                                   (prop.max, arr.max(), "above the maximum")):
-            if bound is not None and (worst < bound if word[0] == "b" else worst > bound):
-                at = np.unravel_index(int(np.argmin(arr) if word[0] == "b"
-                                          else np.argmax(arr)), arr.shape)
-                raise _Invalid(f"value {_fmt(worst.item())} at {list(map(int, at))} is {word} "
-                               f"{_fmt(bound)}{prop._u()}")
+        if prop.min is not None and arr.min() < prop.min:
+            _out_of_range(prop, arr, int(np.argmin(arr)), "below the minimum", prop.min)
+        if prop.max is not None and arr.max() > prop.max:
+            _out_of_range(prop, arr, int(np.argmax(arr)), "above the maximum", prop.max)
     return arr
+
+
+def _out_of_range(prop: Property, arr: np.ndarray, flat: int, word: str, bound: float) -> None:
+    at = [int(i) for i in np.unravel_index(flat, arr.shape)]
+    raise _Invalid(f"value {_fmt(arr.flat[flat].item())} at {at} is {word} "
+                   f"{_fmt(bound)}{prop._u()}")
 
 
 _VALIDATORS = {

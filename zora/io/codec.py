@@ -100,8 +100,6 @@ def parse_ref(text: str) -> tuple[int, int | None]:
     return uid, index
 
 
-
-
 def encode_array(arr: np.ndarray) -> tuple[dict[str, str], str]:
     """Attributes and text of an array element."""
     arr = np.asarray(arr)

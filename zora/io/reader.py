@@ -120,17 +120,18 @@ class _Reader:
                 continue
             child, value = arrays[prop.file_name]
             if not prop.readonly:
-                try:  # its own checks first, so a refusal names the <array> element's line
-                    values[prop.name] = prop.validate(value, component)
-                except ValueError as exc:
-                    raise self.fail(child, str(exc)) from None
+                values[prop.name] = value
             elif prop.file_name not in taken:
                 raise self.fail(child, f"array {prop.file_name!r} is read-only and not a "
                                        f"constructor parameter: it cannot be restored")
         try:
             component.set_properties(notify=False, **values)
         except (ValueError, TypeError, KeyError) as exc:
-            raise self.fail(el, str(exc)) from None
+            # an array that fails its own checks is named by its <array> element's line
+            props = component.properties()
+            child = next((arrays[props[name].file_name][0] for name, value in values.items()
+                          if not _valid(props[name], value)), el)
+            raise self.fail(child, str(exc)) from None
 
     def resolve(self, el: etree._Element, refs: dict) -> dict[str, Any] | None:
         """Refs as components, or ``None`` if one of them is not built yet."""
@@ -268,6 +269,14 @@ class _Reader:
         except ValueError:
             raise self.fail(model_el, "bad next_id") from None
         return model
+
+
+def _valid(prop: Any, value: Any) -> bool:
+    try:
+        prop.validate(value)
+    except ValueError:
+        return False
+    return True
 
 
 def load(path: str | os.PathLike[str]) -> Model:

@@ -128,7 +128,10 @@ def display(prop: Property, value: Any, widget: str = "") -> Any:
 
 def field(component: Component, prop: Property) -> Field:
     """The editor row for one property of ``component``."""
-    raw = component.get_property(prop.name)
+    return _row(prop, component.get_property(prop.name))
+
+
+def _row(prop: Property, raw: Any) -> Field:
     widget, step = _WIDGETS[prop.kind], _step(prop, raw)
     slide = slider_step(prop, raw)
     if slide is not None:
@@ -145,9 +148,12 @@ def field(component: Component, prop: Property) -> Field:
 def fields(component: Component) -> list[Field]:
     """Every property of ``component``'s class as an editor row, in declaration order
     (bulk state, ``array`` properties, as its shape and range, if the component has it)."""
-    props = component.properties().values()
-    return [field(component, prop) for prop in props
-            if prop.kind != "array" or component.get_property(prop.name) is not None]
+    rows = []
+    for prop in component.properties().values():
+        raw = component.get_property(prop.name)  # read once: an array may be large
+        if prop.kind != "array" or raw is not None:
+            rows.append(_row(prop, raw))
+    return rows
 
 
 def parse(prop: Property, shown: Any) -> Any:

@@ -125,24 +125,27 @@ def cross_field(centre: np.ndarray, normals: np.ndarray, arc_tests: np.ndarray,
 
 def add_alignment_forces(stiffness: float, edge_length: float, centre: np.ndarray,
                          sides: tuple[np.ndarray, np.ndarray], state: State,
-                         rows: np.ndarray, size: float | None = None) -> None:
+                         rows: np.ndarray, size: float = 1.0, keep_angle: bool = False) -> None:
     """Forces turning every side of the quads with body rows ``rows`` (F, 4) towards the
     field: energy -k h^2 w cos(4 (phi - theta)) / 16 per side, with k the stiffness
     (N/m), h the edge length (m), phi the side's angle and theta, w the field's angle and
     strength at its midpoint (``sides`` = (normals, arc_tests)). Each side is in two
     quads, so each adds half.
 
-    Each side reaches ``SIDE_REACH`` edge lengths. With ``size`` (the growing sphere's
-    radius over the scene's) the reach shrinks with the sphere, so each band keeps the
-    angle it has on the full sphere, and the field is weak where the crosses disagree.
-    Without it, the bands are as wide in metres on the growing sphere as on the full one:
-    on a sphere a third of the size they lie over one another, and at full pull, with
-    several openings, their crossing directions shear and fold the coarse young mesh
-    until it shrinks into a crumpled patch whose edges are too short to split and
-    collapses; so the caller scales ``stiffness`` with the sphere while it grows (the
-    wide early bands are what aligns the rows; without a field while growing the shipped
-    scenes come out much less even)."""
+    Each side reaches ``SIDE_REACH`` edge lengths; ``size`` is the growing sphere's radius
+    over the scene's. The bands are as wide in metres on the growing sphere as on the full
+    one, and the pull grows with the sphere: on a sphere a third of the size the bands lie
+    over one another, and at full pull, with several openings, their crossing directions
+    sheared and folded the coarse young mesh until it shrank into a crumpled patch whose
+    edges were too short to split, and collapsed (the wide early bands are what aligns
+    the rows; without a field while growing the shipped scenes come out much less even).
+    With ``keep_angle`` the reach shrinks with the sphere instead, so each band keeps the
+    angle it has on the full sphere, at full pull, and the field is weak where the
+    crosses disagree."""
+    size = min(size, 1.0)
+    if not keep_angle:
+        stiffness = stiffness * size
     scale = 0.5 * stiffness * edge_length ** 2 / 4  # dE/dphi per unit w sin, half per quad
-    reach = SIDE_REACH * edge_length * (1.0 if size is None else min(size, 1.0))
+    reach = SIDE_REACH * edge_length * (size if keep_angle else 1.0)
     _alignment_forces(state.pos, rows.astype(np.int64), np.asarray(centre, dtype=np.float64),
-                      sides[0], sides[1], reach, scale, size is not None, state.force)
+                      sides[0], sides[1], reach, scale, keep_angle, state.force)

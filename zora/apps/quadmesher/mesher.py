@@ -149,14 +149,16 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     def _prop_get(self, prop: zora.Property) -> Any:
         # node indices: as saved until the nodes are there (a file's nodes come after it)
         if prop.name == "faces":
-            if self._mesh is None and (self._saved_faces is not None or self.nodes is None):
-                return np.zeros((0, 4), np.int64) if self._saved_faces is None else \
-                    self._saved_faces.copy()
+            if self._mesh is None and self._saved_faces is not None:
+                return self._saved_faces.copy()
+            if self.nodes is None:
+                return np.zeros((0, 4), np.int64)
             return self.nodes.indices_of(self.mesh.face_array())
         if prop.name == "anchor_nodes":
-            saved = self.__dict__.get("_saved_anchors")
-            if saved is not None or self.nodes is None:
-                return np.zeros(0, np.int64) if saved is None else saved.copy()
+            if self._saved_anchors is not None:
+                return self._saved_anchors.copy()
+            if self.nodes is None:
+                return np.zeros(0, np.int64)
             return self.nodes.indices_of(self._anchor_nodes)
         if prop.name == "anchor_planes":
             return self._anchor_planes.copy()
@@ -167,7 +169,7 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             self._saved_faces = value.reshape(-1, 4)
             self._mesh = None
         elif prop.name == "anchor_nodes":
-            self._saved_anchors = value.reshape(-1)  # node indices; keys once the nodes are
+            self._saved_anchors = value.reshape(-1)  # node indices until the nodes are there
             self._anchor_rows = None
         elif prop.name == "anchor_planes":
             self._anchor_planes = value.reshape(-1)
@@ -178,7 +180,7 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     @property
     def _anchor_nodes(self) -> np.ndarray:
         """Keys of the anchored nodes (one per entry of ``_anchor_planes``)."""
-        saved = self.__dict__.get("_saved_anchors")
+        saved = self._saved_anchors
         if saved is not None:
             keys = self.nodes.keys
             if len(saved) and saved.max() >= len(keys):

@@ -71,15 +71,10 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
         quad_shape_forces(pos, rows, self._values["connection_stiffness"],
                           mesher.find("diagonals").stiffness, state.force)
         if self._values["field_stiffness"] > 0 and mesher.align_edges and not mesher.frozen():
-            size = min(mesher.radius / mesher.target_radius, 1.0)
-            if self._values["field_reach"] == "angle":
-                add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
-                                     mesher.scene().centre, mesher.field_sides(), state,
-                                     rows, size)
-            else:  # bands in metres, the pull growing with the sphere (field.py)
-                add_alignment_forces(self._values["field_stiffness"] * size,
-                                     mesher.edge_length, mesher.scene().centre,
-                                     mesher.field_sides(), state, rows)
+            add_alignment_forces(self._values["field_stiffness"], mesher.edge_length,
+                                 mesher.scene().centre, mesher.field_sides(), state, rows,
+                                 mesher.radius / mesher.target_radius,
+                                 keep_angle=self._values["field_reach"] == "angle")
         anchored = mesher.anchor_rows()
         if anchored is not None:
             arows, points, normals = anchored
