@@ -37,8 +37,10 @@ GOLDEN = {
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when
-    # mend_share became 0.1 (a property in the state: with 0.05 set back, the old digest)
-    "twister": (1500, "148360436a09219d"),
+    # mend_share became 0.1 (a property in the state: with 0.05 set back, the old digest);
+    # and when the pull to the cells became a force that goes on after the thinning, with
+    # cell_pull 4, and a move off a hard limit back over another went where the two meet
+    "twister": (1500, "b6c0399066451b5f"),
 }
 
 

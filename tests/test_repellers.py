@@ -154,6 +154,25 @@ def test_a_body_where_two_clearances_meet_is_put_clear_of_both():
     assert p.position[:2] == pytest.approx([1.0, 1.0], abs=1e-5)
 
 
+def test_a_body_in_a_narrow_wedge_of_two_clearances_is_put_clear_of_both():
+    # two paths meeting at 15 degrees: a move off one lands inside the other, and each
+    # round of moves takes off only cos^2(15 deg) of what is left; the body pressed into
+    # the wedge ends clear of both where the wedge is wide enough (1/sin(7.5 deg) m in)
+    m = zora.Model(dt=0.01)
+    p = m.add(zora.Particle(position=(12.0, 0.0, 0)))
+    m.add(zora.Gravity(p, acceleration=(-5.0, 0.3, 0)))
+    m.add(zora.ViscousDrag(p, coefficient=1.0))
+    rise = 20 * math.tan(math.radians(7.5))
+    m.add(LineRepeller(p, [[0, 0], [20, rise], [0, 0], [20, -rise]], [0, 2], reach=0.0,
+                       stiffness=0.0, clearance=[1.0, 1.0]))
+    ux, uy = math.cos(math.radians(7.5)), math.sin(math.radians(7.5))
+    for _ in range(400):
+        m.step()
+        x, y = p.position[:2]
+        assert abs(x * uy - y * ux) >= 1.0 and abs(x * uy + y * ux) >= 1.0  # off both
+    assert p.position[0] == pytest.approx(1 / uy, abs=1e-3)
+
+
 def test_a_clearance_is_saved_and_checked(tmp_path):
     m = zora.Model()
     p = m.add(zora.Particle(position=(0, 0.1, 0), name="p"))

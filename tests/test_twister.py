@@ -61,7 +61,8 @@ def test_shipped_habitats_settle_to_targets(plan):
 # an L-shaped slab with an opening and two paths across (benchmarks/quality.py's
 # generated habitat-1-2): with seed 6 its forest of 66 columns came to rest at 98.8 %
 # carried, every hole beside a column at the largest size, after the 3 mends that 5 % of
-# the columns allowed
+# the columns allowed; since the pull is a force, seed 1 needs 4 mends (of 12 seeds, the
+# most; none ends below 99.08 %)
 L_HABITAT = {
     "slab": {"outline": [[0, 0], [63.59548596793951, 0], [63.59548596793951, 19.72806111354609],
                          [36.30385334680927, 19.72806111354609],
@@ -82,7 +83,7 @@ L_HABITAT = {
 def test_a_small_forest_thinned_too_far_is_mended_until_carried(tmp_path):
     path = tmp_path / "l.json"
     path.write_text(json.dumps(L_HABITAT))
-    m = twister(habitat=str(path), seed=6)
+    m = twister(habitat=str(path), seed=1)
     assert m.run(until_stable=True, max_steps=20_000).stable
     metrics = m.metrics()
     assert metrics["carried_share"] >= 0.99, metrics
@@ -195,7 +196,7 @@ def test_a_top_moves_to_the_centre_of_its_cell(tmp_path):
     path.write_text(json.dumps({"slab": {"outline": [[0, 0], [12, 0], [12, 12], [0, 12]],
                                          "height": 4.0}}))
     travelled = {}
-    for pull in (0.5, 0.0):
+    for pull in (4.0, 0.0):
         m = twister(habitat=str(path), start_fraction=0.01)
         swarm = m.find("swarm")
         swarm.cell_pull = pull
@@ -207,7 +208,7 @@ def test_a_top_moves_to_the_centre_of_its_cell(tmp_path):
         assert len(m.find("columns")) == 1
         np.testing.assert_allclose(column.cell_centre[:2], (6.0, 6.0), atol=0.2)
         travelled[pull] = start - np.hypot(*(np.asarray(column.top.position[:2]) - 6.0))
-    assert travelled[0.5] > 0.3, travelled  # of 2.24 m, the foot dragged along
+    assert travelled[4.0] > 0.3, travelled  # of 2.24 m, the foot dragged along
     assert abs(travelled[0.0]) < 1e-6, travelled
 
 
@@ -236,7 +237,7 @@ def test_a_state_saved_before_the_cells_resumes_undisturbed(small, tmp_path):
     # without the pull the new file has, the old file's tops go where the crowd alone
     # takes them: a little off the straight run
     off = max(np.hypot(*(top - straight[uid])[:2]) for uid, top in after.items())
-    assert off < 0.1, off  # 0.03 m; pulled to the origin, they went 0.26 m astray
+    assert off < 0.5, off  # 0.17 m; pulled to the origin, they went 3.6 m astray
 
 
 def test_a_column_on_a_path_is_moved_clear_and_every_rule_holds_each_step(tmp_path):

@@ -207,12 +207,16 @@ def _hold_out(p: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray, first:
     ``first[k]:first[k + 1]`` of a-b), or on polygon k's wrong side (side 1: they belong
     inside, 2: outside), out onto the limit, and take away their velocity v (B, 2)
     towards it; in place. Where two lines meet, a move off one can land near the other:
-    up to ``_ROUNDS`` rounds over the lines, until one moves nothing. Returns whether
-    any point moved."""
+    up to ``_ROUNDS`` rounds over the lines, until one moves nothing; a move that would
+    put a point back over the limit it was last moved onto takes it to where the two
+    limits meet (moves between two lines at a narrow angle would each take off only a
+    little of what is left). Returns whether any point moved."""
     moved = False
     for i in range(p.shape[0]):
         if not free[i]:
             continue
+        # the last limit a move put the point onto: n . p >= c (none yet)
+        nx_last, ny_last, c_last, k_last = 0.0, 0.0, 0.0, -1
         for _ in range(_ROUNDS):
             again = False
             for k in range(first.shape[0] - 1):
@@ -234,8 +238,16 @@ def _hold_out(p: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray, first:
                 ux, uy = (px - qx) / best, (py - qy) / best  # from the line to the point
                 if wrong:  # towards the side where it belongs
                     ux, uy = -ux, -uy
-                p[i, 0] = qx + ux * (limit[k, i] + _CLEAR)
-                p[i, 1] = qy + uy * (limit[k, i] + _CLEAR)
+                c = qx * ux + qy * uy + limit[k, i] + _CLEAR
+                x_new, y_new = qx + ux * (limit[k, i] + _CLEAR), qy + uy * (limit[k, i] + _CLEAR)
+                if k_last >= 0 and k_last != k and x_new * nx_last + y_new * ny_last < c_last:
+                    # the move would put it back over the last limit: where the two meet
+                    det = nx_last * uy - ny_last * ux
+                    if abs(det) > 1e-9:
+                        x_new = (c_last * uy - ny_last * c) / det
+                        y_new = (nx_last * c - c_last * ux) / det
+                p[i, 0], p[i, 1] = x_new, y_new
+                nx_last, ny_last, c_last, k_last = ux, uy, c, k
                 towards = min(v[i, 0] * ux + v[i, 1] * uy, 0.0)
                 v[i, 0] -= towards * ux
                 v[i, 1] -= towards * uy

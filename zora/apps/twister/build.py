@@ -10,6 +10,7 @@ import numpy as np
 import zora
 from zora.apps.twister import habitat as habitats
 from zora.apps.twister.metrics import COVERING_DENSITY
+from zora.apps.twister.pull import CellPull
 from zora.apps.twister.swarm import ColumnSwarm
 from zora.physics.repellers import LineRepeller, PairRepeller
 
@@ -115,6 +116,7 @@ def twister(habitat: str = "", path_width: float = 3.0, seed: int = 0, dt: float
         model.add(LineRepeller(tops, pts, st, line_reach=top_reach, stiffness=push,
                                clearance=np.maximum(half - lean + margin, 0.0),
                                clearance_factor=half_d, name="paths-under"))
+    model.add(CellPull(swarm))
     model.add(zora.ViscousDrag(tops, coefficient=drag, name="tops-drag"))
     model.add(zora.ViscousDrag(feet, coefficient=drag, name="feet-drag"))
     r_max = cols["bearing_radius_per_diameter"] * cols["max_diameter"]

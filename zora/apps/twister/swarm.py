@@ -25,9 +25,10 @@ held in place:
   both go, only one goes at a time.
 
 A column with some of its cell bare, but no more than the tolerance, keeps its size: it
-neither grows nor shrinks, so it does not dither at the edge of coping. Every top also
-moves towards the middle of its cell (``cell_pull``): the cells even out, as in Lloyd's
-relaxation, so no column carries a long cell while its neighbour carries a short one.
+neither grows nor shrinks, so it does not dither at the edge of coping. Every top is also
+drawn towards the middle of its cell by a force (``cell_pull``, applied by ``CellPull``):
+the cells even out, as in Lloyd's relaxation, so no column carries a long cell while its
+neighbour carries a short one.
 
 Those rules alone leave more columns than the slab needs: a crowded forest squeezes every
 column to a middle size, and none reaches the smallest size at which it would die (163
@@ -42,9 +43,8 @@ of its cell bare grow (the tolerance no longer excuses it), none shrinks, and a 
 that cannot grow further moves towards its bare slab. A round removes no more columns
 than the slab above ``thin_carried`` could lose, were no loss closed. Near a column that
 had to split since the thinning began the forest is as thin as it can be, and nothing
-there is removed; when no column could go and the forest is calm, the thinning is done,
-and the tops stop moving to their cells' centres, so the forest comes to rest under its
-pushes alone.
+there is removed; when no column could go and the forest is calm, the thinning is done.
+The pull goes on: the forest comes to rest where it and the pushes balance.
 
 A forest thinned too far can come to rest short of cover, its last holes each beside a
 column at the largest size: no move closes one without opening another. It is then
@@ -70,6 +70,7 @@ from zora.physics.alignment import AxisSpring
 
 NEAR_LIMIT = 0.002  # share of the slab above thin_carried within which a thinning with
 # no column left to remove is done even if not calm (the last bare bits keep it restless)
+_NO_PULL = (np.zeros(0, np.int64), np.zeros((0, 2)), 0.0)
 SENSING_MARGIN = 0.0005  # the columns sense the slab on a coarser grid than the metrics
 # (0.35 m, not 0.25 m), which reads up to this much higher: a thinned forest is mended
 # until it carries thin_carried plus this
@@ -213,15 +214,17 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    "runaway; 5 % left a forest of 66 columns at 98.8 %)")
     mends = zora.Property("int", 0, min=0, readonly=True,
                           doc="columns split so far to mend a forest thinned too far")
-    cell_pull = zora.Property("float", 0.5, unit="1/s^2", min=0.0, max=100.0,
-                              doc="a top's velocity gains this times its offset from the "
-                                  "centre of its cell per second: the cells even out")
+    cell_pull = zora.Property("float", 4.0, unit="1/s^2", min=0.0, max=100.0,
+                              doc="a top is drawn towards the centre of its cell with this "
+                                  "acceleration per metre of offset (CellPull): the cells "
+                                  "even out")
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "swarm", **props)
         self._cache: tuple[int, list[Column], np.ndarray, np.ndarray] | None = None
         self._samples: tuple[float, np.ndarray] | None = None
         self._resized = 0
+        self._goals: tuple | None = None
 
     # -- structure ----------------------------------------------------------------------------
 
@@ -309,8 +312,6 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         ratio = v["bearing_radius_per_diameter"]
         bodies.col("radius")[top_rows] = ratio * d_new
         bodies.col("radius")[foot_rows] = d_new / 2
-        stuck = short & stuck_columns(uncovered, d_new, dmax)
-        self._pull_to_cells(cols, top_rows, held, stuck, dt)
         model.world.hold_limits()  # the clearances grew with the diameters
         self._limit_tilt(top_rows, foot_rows, held)
         split = (d_new >= dmax) & lacking & ~held
@@ -417,22 +418,32 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         uncovered = np.array([c._values["uncovered"] for c in cols])
         return self._room_to_mend(cols) and bool(self._stuck(cols, uncovered).any())
 
-    def _pull_to_cells(self, cols: list[Column], top_rows: np.ndarray, held: np.ndarray,
-                       stuck: np.ndarray, dt: float) -> None:
-        """Draw every free top towards the centre of its cell (Lloyd's relaxation); the
-        ``stuck`` ones (the slab short of cover, their cell bare and they at the largest
-        size) towards their bare slab instead."""
+    def pull_goals(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Where ``CellPull`` draws the tops: the body rows of the free tops, their goals
+        (plan x, y, m) and the pull (1/s^2) on each. A top is drawn towards the centre of
+        its cell (Lloyd's relaxation); a stuck one (the slab short of cover, some of its
+        cell bare, and it at the largest size) towards its bare slab instead. No top is
+        drawn anywhere before the cells are measured (a state saved before they were)."""
         v = self._values
-        pull = v["cell_pull"]
-        if not pull or v["thinning"] == "done" or v["cells_sensed"] != v["last_sense"]:
-            return
-        bodies = self.model.world.bodies
-        centre = np.array([c._values["cell_centre"][:2] for c in cols])
-        for k in np.flatnonzero(stuck).tolist():
-            centre[k] = cols[k]._values["hole"][:2]
-        dv = pull * dt * (centre - bodies.col("pos")[top_rows, :2])
-        dv[held] = 0.0
-        bodies.col("vel")[top_rows, :2] += dv
+        cols, top_rows, _ = self.column_list()
+        if not v["cell_pull"] or not cols or v["cells_sensed"] != v["last_sense"]:
+            return _NO_PULL
+        key = (self._version, v["last_sense"])
+        if self._goals is None or self._goals[0] != key:
+            cell = np.array([c._values["cell_centre"][:2] for c in cols])
+            hole = np.array([c._values["hole"][:2] for c in cols])
+            uncovered = np.array([c._values["uncovered"] for c in cols])
+            held = np.array([c._values["fixed"] for c in cols])
+            self._goals = (key, cell, hole, uncovered, held)
+        _, cell, hole, uncovered, held = self._goals
+        short = v["thinning"] != "waiting" and v["carried"] < v["thin_carried"]
+        goals = cell
+        if short:
+            d = np.array([c._values["diameter"] for c in cols])
+            stuck = stuck_columns(uncovered, d, v["max_diameter"])
+            goals = np.where(stuck[:, None], hole, cell)
+        free = ~held
+        return top_rows[free], goals[free], v["cell_pull"]
 
     def _largest_radius(self) -> float:
         """The bearing radius (m) of a column of the largest diameter."""

@@ -1,0 +1,31 @@
+"""The pull that draws every column's top towards the centre of its cell (Lloyd's step)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import zora
+from zora.physics.relations import GlobalRelation
+from zora.physics.world import State, World
+
+
+class CellPull(GlobalRelation, type_name="twister.CellPull"):
+    """A force on every free top of ``swarm`` towards the goal the swarm names for it (the
+    centre of its cell, or its bare slab): mass times the swarm's ``cell_pull`` (1/s^2)
+    times the offset (m). A force, not a change of velocity between steps, so a top
+    that the pull and the pushes hold in balance is at rest."""
+
+    swarm = zora.Property("ref", None, ref_type=zora.Group,
+                          doc="the column swarm whose tops it pulls")
+
+    def __init__(self, swarm: zora.Group, name: str | None = None, **props: Any) -> None:
+        super().__init__(swarm.find("tops"), name or "cell-pull", swarm=swarm, **props)
+
+    def add_forces(self, world: World, state: State) -> None:
+        swarm = self._values["swarm"]
+        if swarm is None or swarm.removed:
+            return
+        rows, goals, gain = swarm.pull_goals()
+        if rows.size:
+            offset = goals - state.pos[rows, :2]
+            state.force[rows, :2] += gain * state.mass[rows][:, None] * offset
