@@ -48,11 +48,12 @@ def test_shipped_habitats_settle_to_targets(plan):
     result = m.run(until_stable=True, max_steps=20_000)
     metrics = m.metrics()
     assert result.stable
-    # thinned out: at most the top of 64 runs' spread (32 seeds x 2 plans: 1.19-1.28x;
-    # 1.22-1.40x before the tops moved to their cells' centres, 1.37x without the
-    # thinning), and carried as required (all 64 runs >= 99.03 % since the mending)
+    # thinned out: at most the top of 64 runs' spread (32 seeds x 2 plans: 1.149-1.225x
+    # since the pull is a force that goes on after the thinning, 51 of 64 at <= 1.2x;
+    # 1.19-1.28x before, 1.22-1.40x before the tops moved to their cells' centres, 1.37x
+    # without the thinning), and carried as required (all 64 runs >= 99.19 %)
     assert m.find("swarm").thinning == "done"
-    assert_targets(metrics, economy=1.29)
+    assert_targets(metrics, economy=1.23)
     assert metrics["carried_share"] >= 0.99, metrics
     if plan == "builtin":
         assert 120 <= metrics["columns"] <= 180  # "roughly 150"
