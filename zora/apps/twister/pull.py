@@ -5,20 +5,23 @@ from __future__ import annotations
 from typing import Any
 
 import zora
+from zora.apps.twister.swarm import ColumnSwarm
 from zora.physics.relations import GlobalRelation
 from zora.physics.world import State, World
 
 
 class CellPull(GlobalRelation, type_name="twister.CellPull"):
-    """A force on every free top of ``swarm`` towards the goal the swarm names for it (the
-    centre of its cell, or its bare slab): mass times the swarm's ``cell_pull`` (1/s^2)
-    times the offset (m). A force, not a change of velocity between steps, so a top
-    that the pull and the pushes hold in balance is at rest."""
+    """Draws every free top of a column swarm towards the centre of its cell (N).
 
-    swarm = zora.Property("ref", None, ref_type=zora.Group,
+    The goal is the one the swarm names (``ColumnSwarm.pull_goals``: the centre of the
+    top's cell, or its bare slab); the force is mass times the swarm's ``cell_pull``
+    (1/s^2) times the offset (m). A force, not a change of velocity between steps, so a
+    top that the pull and the pushes hold in balance is at rest."""
+
+    swarm = zora.Property("ref", None, ref_type=ColumnSwarm,
                           doc="the column swarm whose tops it pulls")
 
-    def __init__(self, swarm: zora.Group, name: str | None = None, **props: Any) -> None:
+    def __init__(self, swarm: ColumnSwarm, name: str | None = None, **props: Any) -> None:
         super().__init__(swarm.find("tops"), name or "cell-pull", swarm=swarm, **props)
 
     def add_forces(self, world: World, state: State) -> None:
