@@ -70,10 +70,10 @@ from zora.physics.alignment import AxisSpring
 
 NEAR_LIMIT = 0.002  # share of the slab above thin_carried within which a thinning with
 # no column left to remove is done even if not calm (the last bare bits keep it restless)
-_NO_PULL = (np.zeros(0, np.int64), np.zeros((0, 2)), 0.0)
 SENSING_MARGIN = 0.0005  # the columns sense the slab on a coarser grid than the metrics
 # (0.35 m, not 0.25 m), which reads up to this much higher: a thinned forest is mended
 # until it carries thin_carried plus this
+_NO_PULL = (np.zeros(0, np.int64), np.zeros((0, 2)), 0.0)  # no top is pulled
 
 
 class Column(zora.Group, type_name="twister.Column"):
@@ -295,7 +295,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         spare = np.array([c._values["sole_load"] for c in cols]) <= v["tolerance"]
         dmin, dmax = v["min_diameter"], v["max_diameter"]
         bare = lacking
-        short = v["thinning"] != "waiting" and v["carried"] < v["thin_carried"]
+        short = self._short()
         if short:  # the slab is short of cover: no column may leave any bare, none shrinks
             bare = uncovered > 0.0
         grow = (bare | (pressure < v["grow_below"])) & (d < dmax) & ~held
@@ -420,7 +420,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def pull_goals(self) -> tuple[np.ndarray, np.ndarray, float]:
         """Where ``CellPull`` draws the tops: the body rows of the free tops, their goals
-        (plan x, y, m) and the pull (1/s^2) on each. A top is drawn towards the centre of
+        (plan x, y, m) and the pull (1/s^2). A top is drawn towards the centre of
         its cell (Lloyd's relaxation); a stuck one (the slab short of cover, some of its
         cell bare, and it at the largest size) towards its bare slab instead. No top is
         drawn anywhere before the cells are measured (a state saved before they were)."""
@@ -436,14 +436,18 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             held = np.array([c._values["fixed"] for c in cols])
             self._goals = (key, cell, hole, uncovered, held)
         _, cell, hole, uncovered, held = self._goals
-        short = v["thinning"] != "waiting" and v["carried"] < v["thin_carried"]
         goals = cell
-        if short:
+        if self._short():
             d = np.array([c._values["diameter"] for c in cols])
             stuck = stuck_columns(uncovered, d, v["max_diameter"])
             goals = np.where(stuck[:, None], hole, cell)
         free = ~held
         return top_rows[free], goals[free], v["cell_pull"]
+
+    def _short(self) -> bool:
+        """Whether the thinning has begun and the slab is carried less than it must be."""
+        v = self._values
+        return v["thinning"] != "waiting" and v["carried"] < v["thin_carried"]
 
     def _largest_radius(self) -> float:
         """The bearing radius (m) of a column of the largest diameter."""
