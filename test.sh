@@ -14,5 +14,9 @@ for a in "$@"; do
   if [ "$a" = "--fast" ]; then args+=(-m "not slow"); else args+=("$a"); fi
 done
 # tests spread one by one over the workers; those sharing a module fixture are grouped
-# (xdist_group marks) so it is made once; settled models are shared through conftest
+# (xdist_group marks) so it is made once; settled models are shared through conftest.
+# One numba thread per worker: the workers already fill the cores, and two workers of two
+# threads each on two cores took 5:07 where 4:11 did; test_any_thread_count_gives_the_same_bits
+# runs the shipped models with every thread count in a process of its own
+export NUMBA_NUM_THREADS=1
 exec .venv/bin/python -m pytest -n auto --dist loadgroup "${args[@]}"

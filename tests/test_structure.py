@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -264,15 +267,31 @@ def test_a_group_relation_keeps_its_rows_when_members_come_and_go():
     assert len(spring) == 3 and m.world.tables[zora.Spring].slots == 4
 
 
-def test_any_thread_count_gives_the_same_bits():
-    """Model.threads changes speed only: one thread and all threads step alike."""
-    runs = []
+_THREADS_SCRIPT = """
+import hashlib, numba
+from zora.apps.catalog import build_model
+assert numba.config.NUMBA_NUM_THREADS >= 2, numba.config.NUMBA_NUM_THREADS
+for name, steps in (("hanging-net", 300), ("quadmesher", 300), ("twister", 300)):
+    digests = set()
     for threads in (1, 0, 2):
-        m = hanging_net(rows=12, cols=12)
+        _, m = build_model(name)
         m.threads = threads
-        m.run(steps=300)
-        runs.append(m.world.bodies.col("pos").copy())
-    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+        m.run(steps=steps)
+        digests.add(hashlib.sha256(m.world.bodies.col("pos").tobytes()).hexdigest())
+    print(name, len(digests))
+"""
+
+
+@pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="one core: one thread only")
+def test_any_thread_count_gives_the_same_bits():
+    """Model.threads changes speed only: one thread and all threads step alike, for every
+    shipped model. In a process of its own with numba free to use every core, because
+    ./test.sh gives each of its workers one thread (NUMBA_NUM_THREADS=1)."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env, text=True,
+                         capture_output=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["hanging-net", "1", "quadmesher", "1", "twister", "1"]
 
 
 def test_a_body_is_a_group_of_one_with_the_same_rules_before_and_after_it_is_added():

@@ -117,3 +117,17 @@ def test_dask_gives_the_same_results_as_the_local_pool(tmp_path):
         cluster.close()
     assert (tmp_path / "local" / "results.csv").read_text() == \
         (tmp_path / "dask" / "results.csv").read_text()
+
+
+def test_a_pool_runs_where_the_user_limits_numba_threads(monkeypatch):
+    """A worker takes its share of the cores, but never more threads than numba may use:
+    with NUMBA_NUM_THREADS=1 in the environment one worker on two cores failed to start
+    (numba refused two threads) and every run of a sweep failed."""
+    import math
+
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "1")
+    pool = LocalPool(1)
+    try:
+        assert list(pool.map_unordered(math.sqrt, [4.0, 9.0])) in ([2.0, 3.0], [3.0, 2.0])
+    finally:
+        pool.close()

@@ -30,10 +30,11 @@ class Executor(Protocol):
 def _share_cores(threads: int) -> None:
     """Worker start-up: the numba kernels of each worker use its share of the cores, so
     workers do not oversubscribe the machine (two workers of two threads on two cores run
-    slower than one)."""
+    slower than one); no more than numba may use (``NUMBA_NUM_THREADS`` in the user's
+    environment can set that lower)."""
     import numba
 
-    numba.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
 
 
 class LocalPool:
