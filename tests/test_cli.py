@@ -117,3 +117,15 @@ def test_info_says_which_of_the_models_targets_are_met(tmp_path, capsys):
                        "economy <= 1.2": True}
     code, out, _ = run(capsys, "info", "hanging-net")  # no targets stated: none printed
     assert code == 0 and "targets:" not in out
+
+
+def test_a_reader_that_goes_away_is_not_an_error():
+    """`zora info twister | head -1`: the pipe closes before zora has written; zora stops
+    quietly with exit 0 (it printed "zora: error: [Errno 32] Broken pipe" and exit 2, the
+    OSError handler catching BrokenPipeError before its own)."""
+    proc = subprocess.Popen([sys.executable, "-m", "zora", "info", "twister"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the first line
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 0, err
+    assert "error" not in err, err

@@ -502,6 +502,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"{prefix} {exc} (--traceback for the whole trace)", file=sys.stderr)
         return EXIT_CODE
+    except BrokenPipeError:  # the reader of our output went away (| head): not an error
+        # (before OSError, which it is a kind of)
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115
+        return 0
     except (UsageError, ZoraError, ValueError, OSError) as exc:
         if debug:
             raise
@@ -510,9 +514,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("zora: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # the reader of our output went away (| head): not an error
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115
-        return 0
     except Exception as exc:  # a bug: zora's or in code it runs
         if debug:
             raise
