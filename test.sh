@@ -15,8 +15,9 @@ for a in "$@"; do
 done
 # tests spread one by one over the workers; those sharing a module fixture are grouped
 # (xdist_group marks) so it is made once; settled models are shared through conftest.
-# One numba thread per worker: the workers already fill the cores, and two workers of two
-# threads each on two cores took 5:07 where 4:11 did; test_any_thread_count_gives_the_same_bits
-# runs the shipped models with every thread count in a process of its own
+# One numba thread per worker: the workers already fill the cores (with two threads each the
+# fine QuadMesher test took 116 s beside the other worker, with one 76-81 s; the suite in a
+# fresh clone 5:07, now 4:45); test_any_thread_count_gives_the_same_bits runs the shipped
+# models with every thread count in a process of its own
 export NUMBA_NUM_THREADS=1
 exec .venv/bin/python -m pytest -n auto --dist loadgroup "${args[@]}"
