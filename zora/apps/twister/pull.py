@@ -20,6 +20,8 @@ class CellPull(GlobalRelation, type_name="twister.CellPull"):
 
     swarm = zora.Property("ref", None, ref_type=ColumnSwarm,
                           doc="the column swarm whose tops it pulls")
+    target = zora.Property("ref", None, ref_type=zora.Group, readonly=True,
+                           doc="the swarm's tops, the bodies it acts on (set by the swarm)")
 
     def __init__(self, swarm: ColumnSwarm, name: str | None = None, **props: Any) -> None:
         super().__init__(swarm.find("tops"), name or "cell-pull", swarm=swarm, **props)
