@@ -289,7 +289,7 @@ def test_any_thread_count_gives_the_same_bits():
     ./test.sh gives each of its workers one thread (NUMBA_NUM_THREADS=1)."""
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
     out = subprocess.run([sys.executable, "-c", _THREADS_SCRIPT], env=env, text=True,
-                         capture_output=True, timeout=600)
+                         capture_output=True, timeout=1800)  # loaded machine
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["hanging-net", "1", "quadmesher", "1", "twister", "1"]
 

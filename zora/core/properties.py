@@ -100,7 +100,7 @@ class Property:
     @property
     def shape_text(self) -> str:
         """An ``array`` property's shape and type as messages show it: ``N x 3 float64``."""
-        return " x ".join("N" if n is None else str(n) for n in self.shape) + f" {self.dtype}"
+        return f"{_dims_text(self.shape)} {self.dtype}"
 
     @property
     def kind_text(self) -> str:
@@ -284,7 +284,7 @@ def _array(prop: Property, v: Any) -> np.ndarray:
     else:  # one row, or one value, for every row (``fit`` gives it to each)
         bad = arr.ndim != 0 and arr.shape != fixed
     if bad:
-        raise _Invalid(f"expected shape ({prop.shape_text.rsplit(' ', 1)[0]}), got {arr.shape}")
+        raise _Invalid(f"expected shape ({_dims_text(shape)}), got {arr.shape}")
     if dtype is np.float64 and not np.isfinite(arr).all():
         raise _Invalid("expected finite numbers (no NaN or infinity)")
     if dtype is not np.bool_ and arr.size:
@@ -293,6 +293,11 @@ def _array(prop: Property, v: Any) -> np.ndarray:
         if prop.max is not None and arr.max() > prop.max:
             _out_of_range(prop, arr, int(np.argmax(arr)), "above the maximum", prop.max)
     return arr
+
+
+def _dims_text(shape: tuple) -> str:
+    """An array shape as messages show it, ``N`` where its length varies: ``N x 3``."""
+    return " x ".join("N" if n is None else str(n) for n in shape)
 
 
 def _out_of_range(prop: Property, arr: np.ndarray, flat: int, word: str, bound: float) -> None:

@@ -438,9 +438,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         _, cell, hole, uncovered, held = self._goals
         goals = cell
         if self._short():
-            d = np.array([c._values["diameter"] for c in cols])
-            stuck = stuck_columns(uncovered, d, v["max_diameter"])
-            goals = np.where(stuck[:, None], hole, cell)
+            goals = np.where(self._stuck(cols, uncovered)[:, None], hole, cell)
         free = ~held
         return top_rows[free], goals[free], v["cell_pull"]
 
