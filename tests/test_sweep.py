@@ -73,7 +73,8 @@ def test_sweep_of_the_net_with_a_failure_and_resume(tmp_path, capsys):
     assert rows[0][:2] == ["in:rows", "in:dt"] and "out:kinetic_energy [J]" in rows[0]
     states = {r[0]: r[1] for r in status}
     assert sorted(states.values()) == ["done", "done", "failed", "failed"]
-    assert all("diverged" in r[2] for r in status if r[1] == "failed")
+    # a step too long for the net's springs is refused before the run, with what to set
+    assert all("refused" in r[2] and "too long" in r[2] for r in status if r[1] == "failed")
     assert "2 failed" in capsys.readouterr().out
     # a run that never finished (its record lost) and the failed ones run again; not the rest
     done = [k for k, v in states.items() if v == "done"]

@@ -232,11 +232,20 @@ def test_reset_goes_back_to_the_first_state_exactly():
                                   m2.find("net").positions)
 
 
+class Runaway(zora.Relation, type_name="test.Runaway"):
+    """A push of 1e308 N: no stiffness to refuse the step for, and in two steps the
+    velocity is not finite."""
+
+    per_instance = True
+
+    def add_forces(self, world, state):
+        state.force[:, 0] += 1e308
+
+
 def test_divergence_pauses_with_the_message():
     m = zora.Model(dt=1.0)
-    a = m.add(zora.Particle(position=(0, 0, 0), fixed=True))
-    b = m.add(zora.Particle(position=(2, 0, 0)))
-    m.add(zora.Spring(a, b, stiffness=1e9, rest_length=1.0))
+    m.add(zora.Particle(position=(2, 0, 0)))
+    m.add(Runaway("runaway"))
     session = Session(m, paused=True)
     assert not session.step(200)
     assert not session.playing

@@ -20,6 +20,7 @@ from zora.core import (
     Property,
     SimulationDiverged,
     StaleHandleError,
+    UnstableStep,
     ZoraError,
     bind,
 )
@@ -84,6 +85,7 @@ __all__ = [
     "StaleHandleError",
     "State",
     "Target",
+    "UnstableStep",
     "ViscousDrag",
     "World",
     "ZoraError",

@@ -294,15 +294,20 @@ def cmd_info(args: argparse.Namespace) -> int:
         metrics = model.metrics()
         targets = model.targets()
         tree = describe_component(model)
+        step = model.step_summary()
         if args.json:
             key = "file" if args.model.endswith(".xml") else "spec"
             print(json.dumps({key: args.model, "model": model.name,
                               **{k: _json_safe(v) for k, v in metrics.items()},
+                              "time_step": {k: _json_safe(v) for k, v in step.items()},
                               "targets": [{"target": str(t), "met": t.met(metrics)}
                                           for t in targets],
                               "components": tree}))
         else:
             _print_summary(f"{name}: {model.name}", metrics)
+            print("time step (s, per substep):")
+            for key, value in step.items():
+                print(f"  {key:19} {value if isinstance(value, str) else f'{value:.4g}'}")
             if targets:
                 print("targets:")
                 for t in targets:

@@ -14,6 +14,7 @@ A step is deterministic: randomness comes only from ``model.rng``, seeded by ``s
 
 from __future__ import annotations
 
+import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,15 +23,16 @@ from typing import Any
 import numpy as np
 
 from zora.core.component import Component
-from zora.core.errors import SimulationDiverged
+from zora.core.errors import SimulationDiverged, UnstableStep
 from zora.core.events import Change
 from zora.core.group import Group
 from zora.core.hooks import Advising, Agent, Measured, Phased, Settling, Target, Targeted
-from zora.core.properties import Property
+from zora.core.properties import Property, properties_of
 from zora.physics.integrators import INTEGRATORS
+from zora.physics.stability import GROUND, StepLimit, StepLimits, step_limits
 from zora.physics.step import advance
 from zora.physics.threads import ThreadTuner
-from zora.physics.world import World
+from zora.physics.world import FIXED, HELD, World
 
 
 @dataclass
@@ -184,6 +186,87 @@ class Model(Group, type_name="zora.Model"):
             f"(try a smaller dt, more substeps or more damping)",
             step=step, component=where)
 
+    def step_limits(self) -> StepLimits:
+        """Bounds on a stable substep (s) for the relations as they are now, and the
+        pairs of bodies that set them (``physics/stability.py``)."""
+        self.world.compile()
+        return step_limits(self.world, self._values["integrator"])
+
+    def check_step(self) -> None:
+        """Raise ``UnstableStep`` (one line: what limits it, and what to set) if a step of
+        ``dt / substeps`` is longer than one relation allows on its own: the run would
+        shake apart for certain."""
+        values = self._values
+        limit = self.step_limits().unstable_above
+        if limit is not None and values["dt"] / values["substeps"] > limit.seconds:
+            raise UnstableStep(f"{self._step_text()} is too long: {values['integrator']} "
+                               f"is stable only below {limit.seconds:.3g} s with "
+                               f"{self._limit_text(limit)}; {self._step_fix(limit)}")
+
+    def step_summary(self) -> dict[str, float | str]:
+        """The substep (s) and its bounds (``step_limits``), with what sets each."""
+        values = self._values
+        limits = self.step_limits()
+        out: dict[str, float | str] = {"substep": values["dt"] / values["substeps"]}
+        if limits.stable_below is not None:
+            out["stable_below"] = limits.stable_below.seconds
+            out["stable_below_by"] = self._limit_text(limits.stable_below, at_once=True)
+        if limits.unstable_above is not None:
+            out["unstable_above"] = limits.unstable_above.seconds
+            out["unstable_above_by"] = self._limit_text(limits.unstable_above)
+        return out
+
+    def _step_note(self) -> list[str]:
+        """A note if the step is longer than every body's relations at once allow."""
+        values = self._values
+        h = values["dt"] / values["substeps"]
+        limits = self.step_limits()
+        limit = limits.stable_below
+        if limit is None or h <= limit.seconds or (
+                limits.unstable_above is not None and h > limits.unstable_above.seconds):
+            return []  # short enough, or refused by check_step
+        return [f"{self._step_text()} may be too long: with every relation on "
+                f"{self._limit_text(limit, at_once=True)} at once, "
+                f"{values['integrator']} is stable for certain only below "
+                f"{limit.seconds:.3g} s; {self._step_fix(limit)} if the run shakes or "
+                f"diverges"]
+
+    def _step_text(self) -> str:
+        dt, substeps = self._values["dt"], self._values["substeps"]
+        return f"dt = {dt:g} s" + ("" if substeps == 1 else f" / {substeps} substeps")
+
+    def _step_fix(self, limit: StepLimit) -> str:
+        dt, substeps = self._values["dt"], self._values["substeps"]
+        fix = f"set dt to at most {_round_down(limit.seconds * substeps):g} s"
+        more = int(dt / limit.seconds) + 1
+        if more <= properties_of(type(self))["substeps"].max:
+            fix += f" or substeps to at least {more}"
+        return fix
+
+    def _limit_text(self, limit: StepLimit, at_once: bool = False) -> str:
+        """What sets ``limit``: the relation, its stiffness and the bodies, for messages
+        (``at_once``: a body under all its relations, ``stable_below``)."""
+        world = self.world
+        mass = world.bodies.col("mass")
+        free = world.bodies.col("flags") & (FIXED | HELD) == 0
+
+        def body(row: int) -> str:
+            return world.describe_row(row) + ("" if free[row] else " (fixed)")
+
+        owner = world.owners.get(limit.owner)
+        if owner is None:
+            return (f"the drag on {body(limit.a)} ({_figure(limit.drag_rate)} N s/m per kg of "
+                    f"its {_figure(mass[limit.a])} kg)")
+        if at_once:
+            return (f"{body(limit.a)} ({_figure(limit.stiffness)} N/m in all, most from "
+                    f"{owner.label}; {_figure(mass[limit.a])} kg)")
+        if limit.b == GROUND:
+            return f"{owner.label} ({_figure(limit.stiffness)} N/m on {body(limit.a)}, " \
+                   f"{_figure(mass[limit.a])} kg)"
+        kg = " and ".join(_figure(mass[r]) for r in (limit.a, limit.b) if free[r])
+        return (f"{owner.label} ({_figure(limit.stiffness)} N/m between {body(limit.a)} and "
+                f"{body(limit.b)}, {kg} kg)")
+
     def run(self, steps: int | None = None, *, until_stable: bool = False,
             tolerance: float | None = None, window: int = 100, max_steps: int = 1_000_000,
             progress: Callable[[int], None] | None = None,
@@ -194,7 +277,8 @@ class Model(Group, type_name="zora.Model"):
         the model's ``tolerance`` property) for
         ``window`` consecutive steps and every component with a ``settled()`` method (an
         agent population that still grows or splits, say) says it has settled; at most
-        ``max_steps`` steps are taken. ``progress``
+        ``max_steps`` steps are taken. A ``dt`` too long for the model's stiffest
+        relation is refused before the first step (``check_step``). ``progress``
         is called with the number of steps done so far; ``stop()`` returning true ends the
         run early, between two steps.
         """
@@ -203,6 +287,8 @@ class Model(Group, type_name="zora.Model"):
         if steps is not None and steps < 0:
             raise ValueError("steps must not be negative")
         limit = steps if steps is not None else max_steps
+        if limit:
+            self.check_step()
         if tolerance is None:
             tolerance = self._values["tolerance"]
         calm = 0
@@ -240,7 +326,8 @@ class Model(Group, type_name="zora.Model"):
     def notes(self) -> list[str]:
         """Advice on the model as set up, one line each, from every component that has a
         ``notes()`` method (a scene whose openings are too small for its mesh, say)."""
-        return [line for node in self._offering(Advising) for line in node.notes()]
+        return [*self._step_note(),
+                *(line for node in self._offering(Advising) for line in node.notes())]
 
     def targets(self) -> list[Target]:
         """The figures the model's components aim for (metrics at most or at least a
@@ -276,3 +363,14 @@ class Model(Group, type_name="zora.Model"):
         for node in self._offering(Measured):
             out.update(node.metrics())
         return out
+
+
+def _round_down(seconds: float) -> float:
+    """``seconds`` to two significant digits, rounded down (a step that is stable)."""
+    scale = 10.0 ** (math.floor(math.log10(seconds)) - 1)
+    return math.floor(seconds / scale * (1 - 1e-12)) * scale
+
+
+def _figure(value: float) -> str:
+    """A figure for messages: four significant digits, no exponent (10000, 0.0125)."""
+    return np.format_float_positional(float(value), precision=4, fractional=False, trim="-")

@@ -5,7 +5,7 @@ This layer knows nothing of physics, files or screens.
 
 from zora.core.binding import Binding, bind
 from zora.core.component import Component
-from zora.core.errors import SimulationDiverged, StaleHandleError, ZoraError
+from zora.core.errors import SimulationDiverged, StaleHandleError, UnstableStep, ZoraError
 from zora.core.events import Change, Subscription
 from zora.core.group import Group
 from zora.core.properties import Property, properties_of
@@ -19,6 +19,7 @@ __all__ = [
     "SimulationDiverged",
     "StaleHandleError",
     "Subscription",
+    "UnstableStep",
     "ZoraError",
     "bind",
     "properties_of",

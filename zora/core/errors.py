@@ -38,6 +38,11 @@ class ModelDegenerate(_AtStep, RuntimeError):
     collapsed): the run stops instead of reporting the wreck as settled."""
 
 
+class UnstableStep(ZoraError, ValueError):
+    """The time step is longer than the model's stiffest relation allows: a run would
+    shake itself apart (``physics/stability.py``), so it is refused before it starts."""
+
+
 class UserCodeError(ZoraError):
     """Python code the user gave (a model file, a component) raised: the message names the
     file, line and exception; exit status 3."""

@@ -27,6 +27,7 @@ from lxml import etree
 
 from zora.core import registry
 from zora.core.component import Component
+from zora.core.errors import UnstableStep
 from zora.core.group import Group
 from zora.io.codec import DecodeError, decode, decode_array, parse_ref
 from zora.io.errors import FileFormatError
@@ -301,12 +302,15 @@ def _read_tree(tree: etree._ElementTree, path: str | os.PathLike[str]) -> Model:
 
 
 def validate_file(path: str | os.PathLike[str]) -> list[str]:
-    """Every problem found in the file (schema, then content), one line each."""
+    """Every problem found in the file (schema, then content, then a time step too long
+    to run: ``Model.check_step``), one line each."""
     try:
         tree = parse_file(path)
         problems = check_document(tree, path)
         if not problems:
-            _Reader(path).read(tree)
+            _Reader(path).read(tree).check_step()
     except FileFormatError as exc:
         problems = [exc]
+    except UnstableStep as exc:
+        problems = [f"{path}: {exc}"]
     return [str(p) for p in problems]

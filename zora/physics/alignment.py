@@ -18,6 +18,7 @@ from zora.core.component import Component
 from zora.core.properties import Property
 from zora.physics.numerics import dot, norm
 from zora.physics.relations import LocalRelation
+from zora.physics.stability import Stiffness
 from zora.physics.table import Table
 from zora.physics.world import State, World
 
@@ -86,6 +87,13 @@ class AxisSpring(LocalRelation, type_name="zora.AxisSpring"):
         n = t.col("axis")[row]
         along = float(dot(d, n))
         return math.degrees(math.atan2(float(norm(d - along * n)), abs(along)))
+
+    @classmethod
+    def table_stiffness(cls, world: World, table: Table,
+                        plan: tuple[np.ndarray, np.ndarray]) -> Stiffness:
+        """Stiffness plus limit stiffness: beyond the tilt both pull."""
+        return Stiffness(*plan, table.col("stiffness") + table.col("limit_stiffness"),
+                         table.col("owner"))
 
     @classmethod
     def batch_forces(cls, world: World, table: Table, plan: tuple[np.ndarray, np.ndarray],

@@ -15,6 +15,7 @@ from zora.core.component import Component
 from zora.core.properties import Property
 from zora.physics.pairs import anchored_pair
 from zora.physics.relations import LocalRelation
+from zora.physics.stability import Stiffness
 from zora.physics.table import Table
 from zora.physics.world import ROTATES, State, World
 
@@ -57,6 +58,18 @@ class Magnet(LocalRelation, type_name="zora.Magnet"):
     def __init__(self, a: Component, b: Component, strength: float = 1.0,
                  min_distance: float = 1e-3, name: str | None = None, **props: Any) -> None:
         super().__init__(a, b, name, strength=strength, min_distance=min_distance, **props)
+
+    @classmethod
+    def table_stiffness(cls, world: World, table: Table,
+                        plan: tuple[np.ndarray, np.ndarray]) -> Stiffness:
+        """A repelling magnet's stiffness 2 |strength| / d^3 at the distance now (an
+        attracting one pushes back less the closer the bodies come: no stiffness)."""
+        a_rows, b_rows = plan
+        pos = world.bodies.col("pos")
+        d = np.maximum(np.linalg.norm(pos[b_rows] - pos[a_rows], axis=1),
+                       table.col("min_distance"))
+        k = 2.0 * np.maximum(-table.col("strength"), 0.0) / d ** 3
+        return Stiffness(a_rows, b_rows, k, table.col("owner"))
 
     @classmethod
     def batch_forces(cls, world: World, table: Table, plan: tuple[np.ndarray, np.ndarray],

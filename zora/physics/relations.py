@@ -24,6 +24,7 @@ from zora.core.errors import StaleHandleError
 from zora.core.group import Group
 from zora.core.properties import Property, properties_of
 from zora.physics.bodies import Body, ParticleGroup, RigidBody, body_ids
+from zora.physics.stability import Stiffness
 from zora.physics.table import ColumnSpec, Table
 from zora.physics.world import State, World
 
@@ -58,6 +59,12 @@ class Relation(Component):
     def add_forces(self, world: World, state: State) -> None:
         """Per-instance relations add their forces to ``state.force`` here."""
         raise NotImplementedError(f"{type(self).__name__} must implement add_forces")
+
+    def stiffness_pairs(self, world: World) -> list[Stiffness]:
+        """A per-instance relation's largest stiffness (N/m) between the bodies it acts on,
+        or between each and a fixed point, while it acts, one record per force law: what
+        limits the time step (``physics/stability.py``). None for gravity, say."""
+        return []
 
     def _bodies_removed(self, table: Table, row_ids: np.ndarray) -> None:
         table.remove(row_ids)
@@ -279,6 +286,12 @@ class LocalRelation(Relation):
         the terms ``fused_terms`` gives (the integration kernel sums those). Every
         table-backed relation class defines it: the base has no force law to apply."""
         raise NotImplementedError(f"{cls.__name__} must implement batch_forces")
+
+    @classmethod
+    def table_stiffness(cls, world: World, table: Table, plan: Any) -> Stiffness | None:
+        """The largest stiffness (N/m) each row can put between its two bodies while it
+        acts, for the time step's limit (``physics/stability.py``); None: none."""
+        return None
 
     @classmethod
     def fuses(cls, plan: Any) -> bool:

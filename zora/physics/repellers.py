@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from zora.core.component import Component, _readonly
 from zora.core.properties import Property
 from zora.physics.relations import GlobalRelation
+from zora.physics.stability import Stiffness
 from zora.physics.world import FIXED, HELD, State, World
 
 # a body put back onto a hard limit lands this far (m) on the allowed side of it, so that
@@ -272,7 +273,19 @@ def inside_polygons(p: np.ndarray, a: np.ndarray, b: np.ndarray, owner: np.ndarr
     return out
 
 
-class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
+class Repeller(GlobalRelation):
+    """Base of the relations that push bodies away by ``stiffness`` (N/m) per metre."""
+
+    pushes = True
+
+    def stiffness_pairs(self, world: World) -> list[Stiffness]:
+        """The push per metre on every body it acts on, towards a fixed line or point, or
+        from another of its bodies (counted as if that one were fixed, so the step's
+        limit is never shorter than the true one)."""
+        return [Stiffness.grounded(self._rows, self._values["stiffness"], self._uid)]
+
+
+class LineRepeller(Repeller, type_name="zora.LineRepeller"):
     """Pushes the bodies of ``target`` away from polylines (in plan).
 
     ``points`` (P, 2) holds every vertex, ``starts`` the index where each polyline begins;
@@ -282,7 +295,6 @@ class LineRepeller(GlobalRelation, type_name="zora.LineRepeller"):
     the wrong side is pulled back across. ``side="both"`` pushes from either side (a joint).
     """
 
-    pushes = True
     stiffness = Property("float", 10.0, unit="N/m", min=0.0, doc="push per metre inside reach")
     reach = Property("float", 1.0, unit="m", min=0.0, doc="distance below which it pushes")
     radius_factor = Property("float", 0.0, min=0.0, max=100.0,
@@ -414,10 +426,9 @@ def _per_line(values: Any, count: int, name: str) -> np.ndarray:
     return out
 
 
-class PointRepeller(GlobalRelation, type_name="zora.PointRepeller"):
+class PointRepeller(Repeller, type_name="zora.PointRepeller"):
     """Pushes the bodies of ``target`` away from fixed points (in plan)."""
 
-    pushes = True
     stiffness = Property("float", 10.0, unit="N/m", min=0.0, doc="push per metre inside reach")
     reach = Property("float", 1.0, unit="m", min=0.0, doc="distance below which it pushes")
     radius_factor = Property("float", 0.0, min=0.0, max=100.0,
@@ -455,7 +466,7 @@ class PointRepeller(GlobalRelation, type_name="zora.PointRepeller"):
         world.bodies.col("pressure")[rows] += np.linalg.norm(f, axis=1)
 
 
-class PairRepeller(GlobalRelation, type_name="zora.PairRepeller"):
+class PairRepeller(Repeller, type_name="zora.PairRepeller"):
     """Bodies of a group push each other apart (in plan) when closer than their reach.
 
     Two bodies i, j push while ``distance < scale * (radius_i + radius_j) + reach``, each
@@ -463,7 +474,6 @@ class PairRepeller(GlobalRelation, type_name="zora.PairRepeller"):
     testing all pairs.
     """
 
-    pushes = True
     stiffness = Property("float", 10.0, unit="N/m", min=0.0, doc="push per metre of overlap")
     scale = Property("float", 1.0, min=0.0, max=100.0,
                      doc="the reach of a pair is scale times the sum of the radii (+ reach)")

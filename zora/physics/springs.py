@@ -32,6 +32,7 @@ from zora.physics.csr import build_adjacency, gather_forces
 from zora.physics.numerics import HOT_MATH, norm
 from zora.physics.pairs import anchored_pair
 from zora.physics.relations import LocalRelation, Relation
+from zora.physics.stability import Stiffness
 from zora.physics.table import Table
 from zora.physics.world import ROTATES, State, World
 
@@ -207,6 +208,11 @@ class Spring(LocalRelation, type_name="zora.Spring"):
     @classmethod
     def fuses(cls, plan: SpringPlan) -> bool:
         return plan.plain.size > 0
+
+    @classmethod
+    def table_stiffness(cls, world: World, table: Table, plan: SpringPlan) -> Stiffness:
+        """Each spring's stiffness between its two bodies."""
+        return Stiffness(plan.a_rows, plan.b_rows, table.col("stiffness"), table.col("owner"))
 
     @classmethod
     def fused_terms(cls, world: World, table: Table, plan: SpringPlan, pos: np.ndarray,

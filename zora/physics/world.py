@@ -21,6 +21,7 @@ from zora.physics.table import Table
 
 if TYPE_CHECKING:
     from zora.physics.relations import Relation
+    from zora.physics.stability import Stiffness
 
 FIXED = np.uint8(1)
 HELD = np.uint8(2)
@@ -347,6 +348,20 @@ class World:
                 relation.add_forces(self, state)
         if not fused:
             apply_fields(state.force, state.vel, state.mass, *self._fields)
+
+    def stiffness(self) -> list[Stiffness]:
+        """What each relation class's table and each per-instance relation report as the
+        stiffness they can put between bodies (``physics/stability.py``); compiled world."""
+        out = []
+        for cls, table in self.tables.items():
+            if table.n:
+                found = cls.table_stiffness(self, table, self.compiled[cls])
+                if found is not None:
+                    out.append(found)
+        for relation in self.relations:
+            if relation.per_instance:
+                out.extend(relation.stiffness_pairs(self))
+        return out
 
     def fused_terms(self, pos: np.ndarray,
                     vel: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

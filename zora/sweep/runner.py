@@ -39,7 +39,7 @@ def overrides_for(fixed: dict[str, str], params: dict[str, Any]) -> dict[str, st
 def run_variant(spec: RunSpec) -> dict[str, Any]:
     """Run one variant; returns (and writes) its result record. Never raises."""
     from zora.apps.catalog import build_model
-    from zora.core.errors import ModelDegenerate, SimulationDiverged
+    from zora.core.errors import ModelDegenerate, SimulationDiverged, UnstableStep
     from zora.io import save
     from zora.io.atomic import write_text_atomic
     from zora.io.exporters import export
@@ -76,6 +76,8 @@ def run_variant(spec: RunSpec) -> dict[str, Any]:
         record["error"] = f"diverged: {exc}"
     except ModelDegenerate as exc:
         record["error"] = f"degenerate: {exc}"
+    except UnstableStep as exc:
+        record["error"] = f"refused: {exc}"
     except Exception as exc:  # a failed run is recorded, never fatal to the sweep
         last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
         where = f" ({Path(last.filename).name}:{last.lineno})" if last else ""

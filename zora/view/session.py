@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from zora.core.errors import ModelDegenerate, SimulationDiverged
+from zora.core.errors import ModelDegenerate, SimulationDiverged, UnstableStep
 from zora.core.hooks import Bulk
 from zora.io import loads, to_bytes
 from zora.model import Model
@@ -167,9 +167,24 @@ class Session:
         return self._playing.is_set() and not self._stop.is_set()
 
     def play(self) -> None:
+        """Run; refused (``error`` says why, an "error" event) if the step is too long."""
         self.error = None
+        if not self._step_ok():
+            return
         self._playing.set()
         self._emit("playing")
+
+    def _step_ok(self) -> bool:
+        """Whether the model's time step is short enough to run (``Model.check_step``);
+        if not, ``error`` says why and listeners hear "error"."""
+        with self.lock:
+            try:
+                self.model.check_step()
+            except UnstableStep as exc:
+                self.error = str(exc)
+                self._emit("error")
+                return False
+        return True
 
     def pause(self) -> None:
         self._playing.clear()
@@ -181,6 +196,8 @@ class Session:
         """Pause, then take ``steps`` steps; false if the model diverged."""
         if self.playing:
             self.pause()
+        if not self._step_ok():
+            return False
         ok = self._advance(steps)
         self.record_metrics()
         self._emit("step")
@@ -221,9 +238,15 @@ class Session:
             prop = component.property_meta(name)
             if prop.readonly:
                 return f"{component.label}: property {name!r} is read-only"
+            old = component.get_property(name)
             try:
                 setattr(component, name, value)
             except (ValueError, TypeError, AttributeError) as exc:
+                return str(exc)
+            try:  # a dt or a stiffness the model cannot be stepped with is put back
+                self.model.check_step()
+            except UnstableStep as exc:
+                setattr(component, name, old)
                 return str(exc)
             # a tree component's edit is kept for a restart (a bulk member's is not: its
             # index may name another body by then)

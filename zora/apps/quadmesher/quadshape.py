@@ -17,6 +17,7 @@ import numpy as np
 import zora
 from zora.apps.quadmesher.field import add_alignment_forces
 from zora.apps.quadmesher.shape import fold_forces, plane_forces, quad_shape_forces
+from zora.physics.stability import Stiffness
 from zora.physics.world import State, World
 
 
@@ -61,6 +62,20 @@ class QuadShape(zora.Relation, type_name="quadmesher.QuadShape"):
 
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "shape", **props)
+
+    def stiffness_pairs(self, world: World) -> list[Stiffness]:
+        """The pulls of the anchors onto their planes, of the fold barrier and of the
+        magnetic planes (N/m), each towards a fixed place and counted on every node (any
+        node may come to be anchored or near a fold); the diagonals' pull and the field
+        are soft beside them."""
+        rows = self._parent.face_rows()
+        if rows is None or len(rows) == 0:
+            return []
+        v = self._values
+        nodes = np.unique(rows)
+        anchors = v["anchor_stiffness"] if self._parent.scene().planes() else 0.0
+        return [Stiffness.grounded(nodes, k, self._uid)
+                for k in (v["fold_stiffness"], v["plane_stiffness"], anchors) if k > 0]
 
     def add_forces(self, world: World, state: State) -> None:
         mesher = self._parent

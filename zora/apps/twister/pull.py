@@ -7,6 +7,7 @@ from typing import Any
 import zora
 from zora.apps.twister.swarm import ColumnSwarm
 from zora.physics.relations import GlobalRelation
+from zora.physics.stability import Stiffness
 from zora.physics.world import State, World
 
 
@@ -25,6 +26,13 @@ class CellPull(GlobalRelation, type_name="twister.CellPull"):
 
     def __init__(self, swarm: ColumnSwarm, name: str | None = None, **props: Any) -> None:
         super().__init__(swarm.find("tops"), name or "cell-pull", swarm=swarm, **props)
+
+    def stiffness_pairs(self, world: World) -> list[Stiffness]:
+        """Mass times ``cell_pull`` (N/m) on every top, towards its goal."""
+        swarm = self._values["swarm"]
+        gain = 0.0 if swarm is None or swarm.removed else swarm.cell_pull
+        return [Stiffness.grounded(self._rows, gain * world.bodies.col("mass")[self._rows],
+                                   self._uid)]
 
     def add_forces(self, world: World, state: State) -> None:
         swarm = self._values["swarm"]
