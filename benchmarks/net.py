@@ -10,7 +10,11 @@ for three baselines of the same step, and zora's ratio to each:
   the extensions, one for the sums), the strongest plain-Python baseline;
 * taichi (when installed: ``pip install zora-toolbox[bench]``): a CPU kernel per body that
   gathers its springs over a CSR adjacency, as taichi's own examples write a mass-spring
-  step; the strongest peer we could install.
+  step; the strongest peer we could install;
+* grid bound: numba kernels that know the net is a grid (positions as three arrays, each
+  spring found by a fixed index offset, no index arrays, forces summed by a stencil, so
+  the loops vectorise). Not a general engine: a bound on what this machine gives for this
+  step, beside which zora's and taichi's figures can be read.
 
 Each runs ``--repeats`` times for ``--seconds``, interleaved, and the median counts.
 With ``--busy`` a third process spins on one core the whole time, as a browser beside the
@@ -29,6 +33,7 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit, prange
 
 from zora.apps.examples.hanging_net import grid, hanging_net
 
@@ -84,6 +89,63 @@ class SparseNet(NumpyNet):
         f[:, 2] -= G
         v += f * DT * self.free
         x += v * DT
+
+
+@njit(parallel=True, error_model="numpy", cache=True)
+def _offset_springs(x, y, z, u, v, w, offset, fx, fy, fz):  # pragma: no cover
+    """f[t] = force of the spring from body t to body t + offset on body t, every t."""
+    count = x.shape[0] - offset
+    for block in prange((count + 2047) // 2048):
+        for t in range(block * 2048, min(count, block * 2048 + 2048)):
+            dx, dy, dz = x[t + offset] - x[t], y[t + offset] - y[t], z[t + offset] - z[t]
+            length = np.sqrt(dx * dx + dy * dy + dz * dz)
+            inv = 1.0 / length
+            vrel = ((u[t + offset] - u[t]) * dx + (v[t + offset] - v[t]) * dy
+                    + (w[t + offset] - w[t]) * dz) * inv
+            mag = (K * (length - 1.0) + C * vrel) * inv
+            fx[t], fy[t], fz[t] = mag * dx, mag * dy, mag * dz
+
+
+@njit(parallel=True, error_model="numpy", cache=True)
+def _grid_euler(n, x, y, z, u, v, w, h, vert, xo, yo, zo, uo, vo, wo):  # pragma: no cover
+    """Semi-implicit Euler with the forces of the row springs h and column springs vert."""
+    for r in prange(n):
+        for col in range(n):
+            i = r * n + col
+            fx, fy, fz = -DRAG * u[i], -DRAG * v[i], -G - DRAG * w[i]
+            if col < n - 1:
+                fx, fy, fz = fx + h[0, i], fy + h[1, i], fz + h[2, i]
+            if col > 0:
+                fx, fy, fz = fx - h[0, i - 1], fy - h[1, i - 1], fz - h[2, i - 1]
+            if r < n - 1:
+                fx, fy, fz = fx + vert[0, i], fy + vert[1, i], fz + vert[2, i]
+            if r > 0:
+                fx, fy, fz = fx - vert[0, i - n], fy - vert[1, i - n], fz - vert[2, i - n]
+            if i == 0 or i == n * n - 1:
+                fx = fy = fz = 0.0
+            uo[i], vo[i], wo[i] = u[i] + fx * DT, v[i] + fy * DT, w[i] + fz * DT
+            xo[i], yo[i], zo[i] = x[i] + uo[i] * DT, y[i] + vo[i] * DT, z[i] + wo[i] * DT
+
+
+class GridNet:
+    """The same step by kernels that know the net is a grid (the bound; see module)."""
+
+    def __init__(self, n: int) -> None:
+        positions, _ = grid(n, n, 1.0)
+        self.n = n
+        self.state = np.zeros((2, 6, n * n))
+        self.state[0, :3] = positions.T
+        self.h = np.zeros((3, n * n))
+        self.vert = np.zeros((3, n * n))
+
+    def step(self) -> None:
+        now, new = self.state
+        # the row springs at offset 1 include each row's last body to the next row's
+        # first, whose force the stencil never reads: a few extra, as a bound may
+        _offset_springs(*now, 1, *self.h)
+        _offset_springs(*now, self.n, *self.vert)
+        _grid_euler(self.n, *now, self.h, self.vert, *new)
+        self.state = self.state[::-1]
 
 
 def taichi_net(n: int) -> Callable[[], None] | None:
@@ -183,6 +245,7 @@ def main() -> None:
     taichi = taichi_net(n)
     if taichi is not None:
         runs["taichi"] = taichi
+    runs["grid bound"] = GridNet(n).step
     stop = multiprocessing.Event()
     busy = multiprocessing.Process(target=spin, args=(stop,), daemon=True)
     if args.busy:
@@ -206,6 +269,8 @@ def main() -> None:
     for name in median:
         if name not in ("zora", "zora 1 thread"):
             print(f"ratio: zora / {name} = {median['zora'] / median[name]:.2f}x")
+    if taichi is not None:
+        print(f"ratio: taichi / grid bound = {median['taichi'] / median['grid bound']:.2f}x")
     print(f"zora kept {median['zora'] / median['zora 1 thread']:.2f}x of its single-thread "
           f"speed" + (" with one core busy" if args.busy else ""))
     if taichi is None:
