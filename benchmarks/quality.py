@@ -15,7 +15,7 @@ generated from the same seed (an L- or plain rectangle of 40-90 x 30-50 m, 0-2 o
 the slab carried, rule violations, columns per covering bound (the fewest circles of the
 largest bearing radius that can cover the area; target <= 1.2), then the spread.
 
-    python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1]
+    python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials 0]
 """
 
 from __future__ import annotations
@@ -113,10 +113,12 @@ def generated_habitats(count: int, seed: int, folder: Path) -> list[Path]:
     return out
 
 
-def twister_row(job: tuple[str, str]) -> dict:
-    """Run one habitat ('' for the built-in plan) to its stable state; its figures."""
-    name, habitat = job
+def twister_row(job: tuple[str, str, int]) -> dict:
+    """Run one habitat ('' for the built-in plan) to its stable state, with ``trials``
+    trials after the thinning (``swarm.thin_trials``); its figures."""
+    name, habitat, trials = job
     _, model = build_model("twister", {"habitat": habitat} if habitat else None)
+    model.find("swarm").thin_trials = trials
     start = time.perf_counter()
     result = model.run(until_stable=True, max_steps=20_000)
     m = model.metrics()
@@ -153,6 +155,8 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=6, help="generated scenes")
     parser.add_argument("--habitats", type=int, default=4, help="generated habitats")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--trials", type=int, default=0,
+                        help="the Twister's trials after the thinning (swarm.thin_trials)")
     args = parser.parse_args()
     print("QuadMesher (targets: CV <= 0.12, angle <= 5.9 deg, edge within 5 %, 100 % followed)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -171,10 +175,11 @@ def main() -> None:
         print(f"{'targets met':>22}: {meets} of {len(scenes)} scenes")
     print("Twister (targets: >= 99 % carried, no violations, <= 1.2 x the covering bound)")
     with tempfile.TemporaryDirectory() as tmp:
-        jobs = [("built-in plan", ""),
-                ("courtyard", str(ROOT / "examples" / "habitats" / "courtyard.json"))]
-        jobs += [(p.stem, str(p)) for p in generated_habitats(args.habitats, args.seed,
-                                                                Path(tmp))]
+        jobs = [("built-in plan", "", args.trials),
+                ("courtyard", str(ROOT / "examples" / "habitats" / "courtyard.json"),
+                 args.trials)]
+        jobs += [(p.stem, str(p), args.trials)
+                 for p in generated_habitats(args.habitats, args.seed, Path(tmp))]
         with multiprocessing.get_context("spawn").Pool(2) as pool:
             plans = pool.map(twister_row, jobs)
     for r in plans:

@@ -39,8 +39,10 @@ GOLDEN = {
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when
     # mend_share became 0.1 (a property in the state: with 0.05 set back, the old digest);
     # and when the pull to the cells became a force that goes on after the thinning, with
-    # cell_pull 4, and a move off a hard limit back over another went where the two meet
-    "twister": (1500, "b6c0399066451b5f"),
+    # cell_pull 4, and a move off a hard limit back over another went where the two meet;
+    # and when the trials after the thinning came in (off by default: their properties
+    # are in the state, the positions and velocities after 1500 steps are the old bits)
+    "twister": (1500, "b622fd35b42c1f05"),
 }
 
 

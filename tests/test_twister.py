@@ -261,3 +261,65 @@ def test_a_column_on_a_path_is_moved_clear_and_every_rule_holds_each_step(tmp_pa
         assert metrics["path_violations"] == 0 and metrics["tilt_violations"] == 0, metrics
     foot = np.asarray(column.foot.position)
     assert abs(foot[1] - 8.0) >= 1.5 + column.diameter / 2
+
+
+def _forest(model):
+    """(top x, y, foot x, y, diameter) of every column, sorted: the forest as it stands."""
+    swarm = model.find("swarm")
+    cols, top_rows, foot_rows = swarm.column_list()
+    pos = model.world.bodies.col("pos")
+    rows = np.hstack([pos[top_rows, :2], pos[foot_rows, :2],
+                      np.array([[c.diameter] for c in cols])])
+    return rows[np.lexsort(rows.T[::-1])]
+
+
+@pytest.mark.slow
+def test_trials_take_columns_out_and_put_a_failed_one_back_exactly(settled, tmp_path):
+    path, _ = settled_small_twister(settled, tmp_path)
+    model = zora.load(path)
+    before = model.metrics()
+    swarm = model.find("swarm")
+    swarm.thin_trials = 2
+    seen = {"failures": 0, "restored": []}
+
+    def watch(m):
+        checkpoint = swarm.checkpoint
+        if len(checkpoint):
+            seen["checkpoint"] = checkpoint.copy()
+        if swarm.trials_failed > seen["failures"]:  # a failure was put back this step
+            c = seen["checkpoint"]
+            want = np.hstack([c[:, 1:3], c[:, 7:9], c[:, 13:14]])
+            seen["restored"].append(np.array_equal(_forest(m),
+                                                   want[np.lexsort(want.T[::-1])]))
+        seen["failures"] = swarm.trials_failed
+
+    model.on_step(watch)
+    result = model.run(until_stable=True, max_steps=40_000)
+    after = model.metrics()
+    assert result.stable
+    assert swarm.trials_failed == 2 and swarm.trial_started < 0  # the trials are over
+    assert seen["restored"] and all(seen["restored"])  # every failure put back to the bit
+    assert after["columns"] <= before["columns"]
+    assert after["violations"] == 0 and after["carried_share"] >= 0.99, after
+    assert sum(c.tried for c in model.find("columns")) >= 1  # a put-back column is marked
+
+
+@pytest.mark.slow
+def test_a_state_saved_during_a_trial_resumes_exactly(settled, tmp_path):
+    path, _ = settled_small_twister(settled, tmp_path)
+    model = zora.load(path)
+    swarm = model.find("swarm")
+    swarm.thin_trials = 3
+    for _ in range(20_000):
+        model.step()
+        if swarm.trial_started >= 0:
+            break
+    assert swarm.trial_started >= 0 and len(swarm.checkpoint)
+    zora.save(model, tmp_path / "trial.xml")
+    resumed = zora.load(tmp_path / "trial.xml")
+    assert np.array_equal(resumed.find("swarm").checkpoint, swarm.checkpoint)
+    model.run(steps=400)
+    resumed.run(steps=400)
+    for key in ("pos", "vel"):
+        assert np.array_equal(model.world.bodies.col(key), resumed.world.bodies.col(key))
+    assert resumed.find("swarm").trials_failed == swarm.trials_failed

@@ -51,6 +51,15 @@ column at the largest size: no move closes one without opening another. It is th
 **mended**: the column with the most bare slab of those splits, one at a time, until the
 slab is carried (up to ``mend_share`` of the columns in all).
 
+With ``thin_trials`` (0, off, by default) the thinned forest then tries to do with
+fewer: at rest (calm, kinetic energy under the model's tolerance, no column still
+changing size or waiting to split) and carrying the slab, it saves itself in
+``checkpoint`` and takes the column of least loss out. If it comes to rest again
+carrying the slab with fewer columns, the column stays gone (and the checkpoint stays
+to go back to, should the forest drift short of cover or want to split later);
+otherwise every column is put back as the checkpoint holds it, that column marked
+``tried``. The trials end after ``thin_trials`` failures in a row.
+
 The pushes are soft, so the rules are also hard limits (``LineRepeller`` clearances, held
 after every step): a top stays half its diameter inside the slab edge, off openings and
 joints, a foot off a path by half its diameter, and a top far enough from a path that its
@@ -74,6 +83,12 @@ SENSING_MARGIN = 0.0005  # the columns sense the slab on a coarser grid than the
 # (0.35 m, not 0.25 m), which reads up to this much higher: a thinned forest is mended
 # until it carries thin_carried plus this
 _NO_PULL = (np.zeros(0, np.int64), np.zeros((0, 2)), 0.0)  # no top is pulled
+#: the columns of ``ColumnSwarm.checkpoint``: a column's uid, its top's and foot's
+#: position and velocity, then its properties
+CHECKPOINT_PROPS = ("diameter", "waiting", "uncovered", "sole_load", "born", "loss", "tried")
+CHECKPOINT = ("uid", "top_x", "top_y", "top_z", "top_vx", "top_vy", "top_vz",
+              "foot_x", "foot_y", "foot_z", "foot_vx", "foot_vy", "foot_vz",
+              *CHECKPOINT_PROPS, "hole_x", "hole_y", "cell_x", "cell_y")
 
 
 class Column(zora.Group, type_name="twister.Column"):
@@ -101,6 +116,9 @@ class Column(zora.Group, type_name="twister.Column"):
     loss = zora.Property("float", 1e9, unit="m^2", min=0.0, readonly=True,
                          doc="slab nearest to this column that its neighbours could not "
                              "carry without it, even grown to the largest size")
+    tried = zora.Property("bool", False, readonly=True,
+                          doc="taken out on trial once the thinning was done, and put "
+                              "back: the slab was not carried without it")
 
     def __init__(self, top: zora.Particle | None = None, foot: zora.Particle | None = None,
                  diameter: float = 0.25, fixed: bool = False, name: str | None = None,
@@ -214,6 +232,25 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    "runaway; 5 % left a forest of 66 columns at 98.8 %)")
     mends = zora.Property("int", 0, min=0, readonly=True,
                           doc="columns split so far to mend a forest thinned too far")
+    thin_trials = zora.Property("int", 0, min=0, max=1000,
+                                doc="once the thinning is done and the forest carries "
+                                    "the slab at rest, take out the column of least loss "
+                                    "on trial: it stays gone if the forest comes to rest "
+                                    "carrying the slab with fewer columns, else the forest "
+                                    "is put back as it stood; the trials end after this "
+                                    "many failures in a row (0: none; 3 took 1-2 columns "
+                                    "off six of eight plans, none more, in two to three "
+                                    "times as long)")
+    trials_failed = zora.Property("int", 0, min=0, readonly=True,
+                                  doc="trials failed in a row since one last succeeded")
+    trial_started = zora.Property("float", -1.0, unit="s", readonly=True,
+                                  doc="when the trial under way began (-1: none)")
+    checkpoint = zora.Property("array", np.zeros((0, len(CHECKPOINT))), dtype="float64",
+                               shape=(None, len(CHECKPOINT)),
+                               doc="the swarm's own: the forest as it stood before the "
+                                   "last trial (a row per column: uid, top and foot "
+                                   "position and velocity, diameter and sensed state), "
+                                   "or empty; saved so a trial resumes exactly")
     cell_pull = zora.Property("float", 4.0, unit="1/s^2", min=0.0, max=100.0,
                               doc="a top is drawn towards the centre of its cell with this "
                                   "acceleration per metre of offset (CellPull): the cells "
@@ -314,7 +351,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         bodies.col("radius")[foot_rows] = d_new / 2
         model.world.hold_limits()  # the clearances grew with the diameters
         self._limit_tilt(top_rows, foot_rows, held)
-        split = (d_new >= dmax) & lacking & ~held
+        # during a trial and after it succeeded, a column that cannot cover its cell is
+        # the trial's answer (the forest goes back to the checkpoint)
+        split = (d_new >= dmax) & lacking & ~held & (len(v["checkpoint"]) == 0)
         die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
         gone: list[np.ndarray] = []
         tops = bodies.col("pos")[top_rows, :2]
@@ -345,11 +384,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 self.set_property("thin_started", model.time)
             elif self._calm() and not self._mend(cols, top_rows, foot_rows):
                 self.set_property("thinning", "done")  # short, calm, and nothing to mend
-        elif (v["thinning"] == "done" and not gone and model.time == v["last_sense"]
-              and v["carried"] < v["thin_carried"] + SENSING_MARGIN
-              and self._calm(v["patience"])):
-            # the forest came to rest short of cover after the thinning: mend it
-            self._mend(cols, top_rows, foot_rows)
+        elif v["thinning"] == "done" and not gone and model.time == v["last_sense"]:
+            self._after_thinning(cols, top_rows, foot_rows, held)
 
     def _thin(self, cols: list[Column], tops: np.ndarray, held: np.ndarray) -> None:
         """Remove the columns whose slab their neighbours could carry at the largest size
@@ -386,6 +422,114 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             gone.append(tops[k])
             self.remove_column(cols[k])
         self.set_property("last_event", model.time)
+
+    def _after_thinning(self, cols: list[Column], top_rows: np.ndarray,
+                        foot_rows: np.ndarray, held: np.ndarray) -> None:
+        """Once thinned: judge the trial under way when the forest is at rest (or after
+        three calm times); mend a forest at rest short of cover; or, at rest and carrying
+        the slab, take the column of least loss out on trial (``thin_trials``)."""
+        v = self._values
+        now = self.model.time
+        enough = v["carried"] >= v["thin_carried"] + SENSING_MARGIN
+        world = self.model.world
+        ke = world.kinetic_energy() / max(world.free_count(), 1)
+        # at rest as a settled run is, no column still changing size, and none at the
+        # largest size that cannot cover its cell (it would split)
+        d = np.array([c._values["diameter"] for c in cols])
+        uncovered = np.array([c._values["uncovered"] for c in cols])
+        splits = (d >= v["max_diameter"]) & (uncovered > v["tolerance"]) & ~held
+        at_rest = (self._calm() and self._resized == 0 and ke <= self.model.tolerance
+                   and not splits.any())
+        trial = v["trial_started"] >= 0
+        fallback = len(v["checkpoint"]) > 0  # the forest before the last trial succeeded
+        if trial and (at_rest or now - v["trial_started"] >= 3 * v["calm_time"]):
+            # judged at rest (or after three calm times, a failure)
+            if at_rest and enough and len(cols) < len(v["checkpoint"]):
+                self.set_property("trials_failed", 0)  # the checkpoint stays to go back to
+            else:
+                self._put_back()
+            self.set_property("trial_started", -1.0)
+            self.set_property("last_event", now)
+        elif trial:
+            return
+        elif fallback and ((not enough and self._calm(v["patience"])) or (
+                splits & (np.array([c._values["waiting"] for c in cols]) >= v["patience"])
+        ).any()):
+            # the forest a trial left drifted short of cover or wants to split: back
+            self._put_back()
+            self.set_property("last_event", now)
+        elif not enough:
+            if self._calm(v["patience"]):  # at rest short of cover: mend it
+                self._mend(cols, top_rows, foot_rows)
+        elif self._trials_left(cols) and at_rest:
+            loss = np.array([c._values["loss"] for c in cols])
+            untried = np.array([not c._values["tried"] for c in cols]) & ~held
+            k = int(np.argmin(np.where(untried, loss, np.inf)))
+            checkpoint = self._checkpoint(cols, top_rows, foot_rows)
+            checkpoint[k, CHECKPOINT.index("tried")] = 1.0  # not tried again if put back
+            self.set_property("checkpoint", checkpoint)
+            self.set_property("trial_started", now)
+            self.set_property("last_event", now)
+            self.remove_column(cols[k])
+
+    def _put_back(self) -> None:
+        """The trial failed: the forest as the checkpoint holds it, one failure more."""
+        self._restore(self._values["checkpoint"])
+        self.set_property("checkpoint", np.zeros((0, len(CHECKPOINT))))
+        self.set_property("trials_failed", self._values["trials_failed"] + 1)
+        # sensed again at once: the carried share of the failed forest would set the
+        # restored one growing towards its old holes for a second
+        self.set_property("last_sense", -1e9)
+
+    def _trials_left(self, cols: list[Column]) -> bool:
+        """Whether a column may still go on trial (``thin_trials``)."""
+        v = self._values
+        return (v["trials_failed"] < v["thin_trials"] and v["thinning"] != "waiting"
+                and any(not (c._values["tried"] or c._values["fixed"]) for c in cols))
+
+    def _checkpoint(self, cols: list[Column], top_rows: np.ndarray,
+                    foot_rows: np.ndarray) -> np.ndarray:
+        """The forest as it stands, a row of ``CHECKPOINT`` per column."""
+        bodies = self.model.world.bodies
+        pos, vel = bodies.col("pos"), bodies.col("vel")
+        props = np.array([[c._values[key] for key in CHECKPOINT_PROPS] for c in cols],
+                         dtype=np.float64).reshape(len(cols), -1)
+        hole = np.array([c._values["hole"][:2] for c in cols]).reshape(-1, 2)
+        cell = np.array([c._values["cell_centre"][:2] for c in cols]).reshape(-1, 2)
+        uid = np.array([c.uid for c in cols], dtype=np.float64)[:, None]
+        return np.hstack([uid, pos[top_rows], vel[top_rows], pos[foot_rows], vel[foot_rows],
+                          props, hole, cell])
+
+    def _restore(self, checkpoint: np.ndarray) -> None:
+        """Put the forest back as ``checkpoint`` holds it: the columns that went since
+        come back, every column's top and foot, size and sensed state as they were."""
+        cols, top_rows, foot_rows = self.column_list()
+        recorded = {int(uid) for uid in checkpoint[:, 0]}
+        at = {key: CHECKPOINT.index(key) for key in CHECKPOINT}
+        top, foot = slice(at["top_x"], at["top_x"] + 3), slice(at["foot_x"], at["foot_x"] + 3)
+        top_v = slice(at["top_vx"], at["top_vx"] + 3)
+        foot_v = slice(at["foot_vx"], at["foot_vx"] + 3)
+        bodies = self.model.world.bodies
+        pos, vel = bodies.col("pos"), bodies.col("vel")
+        by_uid = {}
+        for k, col in enumerate(cols):
+            if col.uid in recorded:
+                by_uid[col.uid] = (col, top_rows[k], foot_rows[k])
+            else:
+                self.remove_column(col)
+        for row in checkpoint:
+            found = by_uid.get(int(row[0]))
+            if found is None:  # gone since: it comes back (as a new column)
+                col = self.add_column(row[top][:2], float(row[at["diameter"]]), row[foot][:2])
+                col.top.velocity, col.foot.velocity = row[top_v], row[foot_v]
+            else:
+                col, t, f = found
+                pos[t], vel[t], pos[f], vel[f] = row[top], row[top_v], row[foot], row[foot_v]
+            for key in CHECKPOINT_PROPS:
+                value = float(row[at[key]])
+                col.set_property(key, bool(value) if key == "tried" else value)
+            col.set_property("hole", (row[at["hole_x"]], row[at["hole_y"]], 0.0))
+            col.set_property("cell_centre", (row[at["cell_x"]], row[at["cell_y"]], 0.0))
 
     def _mend(self, cols: list[Column], top_rows: np.ndarray, foot_rows: np.ndarray) -> bool:
         """Split the column with the most bare slab of those that cannot grow, if the
@@ -560,10 +704,11 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def phase(self) -> str:
         """settling (columns still split, die or change size), thinning (removing the
-        columns the slab does not need) or settled."""
+        columns the slab does not need, or one on trial) or settled."""
         if self.settled():
             return "settled"
-        return "thinning" if self._values["thinning"] == "on" else "settling"
+        thinning = self._values["thinning"] == "on" or self._values["trial_started"] >= 0
+        return "thinning" if thinning else "settling"
 
     def settled(self) -> bool:
         """Nobody split or died for ``calm_time``, hardly anyone still changes size, and
@@ -575,11 +720,13 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             return False
         if not v["thin_out"]:
             return True
-        if v["thinning"] == "waiting":
+        if v["thinning"] == "waiting" or v["trial_started"] >= 0:
             return False
+        cols = self.column_list()[0]
+        if v["carried"] >= v["thin_carried"] + SENSING_MARGIN:
+            return not self._trials_left(cols)  # carried: settled once no trial is left
         # a thinned forest short of cover has settled once it has nothing left to mend
-        return (v["carried"] >= v["thin_carried"] + SENSING_MARGIN
-                or (v["thinning"] == "done" and not self._mendable(self.column_list()[0])))
+        return v["thinning"] == "done" and not self._mendable(cols)
 
     def _calm(self, wait: float | None = None) -> bool:
         """Hardly anyone changes size, and nobody split or died for ``wait`` seconds
