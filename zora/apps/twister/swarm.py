@@ -238,9 +238,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                     "on trial: it stays gone if the forest comes to rest "
                                     "carrying the slab with fewer columns, else the forest "
                                     "is put back as it stood; the trials end after this "
-                                    "many failures in a row (0: none; 3 took 1-2 columns "
-                                    "off six of eight plans, none more, in two to three "
-                                    "times as long)")
+                                    "many failures in a row (0: none; 3 took 1-4 columns "
+                                    "off 11 of 14 plans and put one on one, in two to "
+                                    "three times as long)")
     trials_failed = zora.Property("int", 0, min=0, readonly=True,
                                   doc="trials failed in a row since one last succeeded")
     trial_started = zora.Property("float", -1.0, unit="s", readonly=True,
