@@ -452,9 +452,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             self.set_property("last_event", now)
         elif trial:
             return
-        elif fallback and ((not enough and self._calm(v["patience"])) or (
-                splits & (np.array([c._values["waiting"] for c in cols]) >= v["patience"])
-        ).any()):
+        elif fallback and ((not enough and self._calm(v["patience"]))
+                           or (splits & self._waited(cols)).any()):
             # the forest a trial left drifted short of cover or wants to split: back
             self._put_back()
             self.set_property("last_event", now)
@@ -471,6 +470,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             self.set_property("trial_started", now)
             self.set_property("last_event", now)
             self.remove_column(cols[k])
+
+    def _waited(self, cols: list[Column]) -> np.ndarray:
+        """Per column: its split or die condition has held for ``patience`` seconds."""
+        return np.array([c._values["waiting"] for c in cols]) >= self._values["patience"]
 
     def _put_back(self) -> None:
         """The trial failed: the forest as the checkpoint holds it, one failure more."""
