@@ -18,7 +18,7 @@ from zora.core.errors import StaleHandleError
 from zora.core.group import Group
 from zora.core.properties import Property
 from zora.physics.rotation import box_inertia, momentum_from_omega, omega_from_momentum
-from zora.physics.table import Table
+from zora.physics.table import RowHandles, Table
 from zora.physics.world import FIXED, ROTATES, World, body_table, set_mass
 
 _MIN_MASS = 1e-9
@@ -229,7 +229,7 @@ class Plane(RigidBody, type_name="zora.Plane"):
         return np.maximum(box_inertia(1.0, np.array([sx, sy, 0.0])), 1e-12)
 
 
-class ParticleGroup(Group, type_name="zora.ParticleGroup"):
+class ParticleGroup(RowHandles, Group, type_name="zora.ParticleGroup"):
     """Many particles created in one call and kept as arrays.
 
     ``group[i]`` gives a ``Particle`` handle to row ``i`` (created on first access);
@@ -396,21 +396,12 @@ class ParticleGroup(Group, type_name="zora.ParticleGroup"):
 
     # -- access -------------------------------------------------------------------------------
 
-    def __len__(self) -> int:
-        return int(self._ids.size)
+    def _make_handle(self, id_: int, name: str) -> Particle:
+        return Particle._handle(self._world, id_, self, name)
 
     def __getitem__(self, index: int) -> Particle:
-        n = len(self)
-        if not -n <= index < n:
-            raise IndexError(f"{self.label}: index {index} out of range 0..{n - 1}")
-        if self._world is None:
-            raise ValueError(f"{self.label} is not in a model yet")
-        id_ = int(self._ids[index])
-        handle = self._handles.get(id_)
-        if handle is None:
-            handle = Particle._handle(self._world, id_, self, f"{self.name}[{index % n}]")
-            self._handles[id_] = handle
-        return handle
+        """The handle of particle ``index`` (the same one every time)."""
+        return super().__getitem__(index)
 
     def __iter__(self) -> Iterator[Particle]:
         return (self[i] for i in range(len(self)))

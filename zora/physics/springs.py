@@ -33,7 +33,7 @@ from zora.physics.numerics import HOT_MATH, norm
 from zora.physics.pairs import anchored_pair
 from zora.physics.relations import LocalRelation, Relation
 from zora.physics.stability import Stiffness
-from zora.physics.table import Table
+from zora.physics.table import RowHandles, Table
 from zora.physics.world import ROTATES, State, World
 
 _SPRING_COLUMNS = {
@@ -269,7 +269,7 @@ def _fill_rest_lengths(world: World, table: Table, rows: np.ndarray) -> None:
             table.write("rest_length", r, float(norm(pb[0] - pa[0])))
 
 
-class SpringGroup(Relation, type_name="zora.SpringGroup"):
+class SpringGroup(RowHandles, Relation, type_name="zora.SpringGroup"):
     """Many springs between members of ``nodes`` made in one call.
 
     ``pairs`` is an (M, 2) array of indices into ``nodes``. ``stiffness``, ``damping`` and
@@ -475,26 +475,16 @@ class SpringGroup(Relation, type_name="zora.SpringGroup"):
 
     # -- access -------------------------------------------------------------------------------
 
-    def __len__(self) -> int:
-        return int(self._ids.size)
-
     def member_index(self, handle: Spring) -> int:
         """The index of a spring's handle (``group[i]``) in the group now."""
         return int(np.flatnonzero(self._ids == handle._row_ids[0])[0])
 
+    def _make_handle(self, id_: int, name: str) -> Spring:
+        return Spring._row_handle(self._world, self._table, id_, self, name)
+
     def __getitem__(self, index: int) -> Spring:
-        n = len(self)
-        if not -n <= index < n:
-            raise IndexError(f"{self.label}: index {index} out of range 0..{n - 1}")
-        if self._world is None:
-            raise ValueError(f"{self.label} is not in a model yet")
-        id_ = int(self._ids[index])
-        handle = self._handles.get(id_)
-        if handle is None:
-            handle = Spring._row_handle(self._world, self._table, id_, self,
-                                        f"{self.name}[{index % n}]")
-            self._handles[id_] = handle
-        return handle
+        """The handle of spring ``index`` (the same one every time)."""
+        return super().__getitem__(index)
 
     def _pairs(self) -> np.ndarray:
         """(M, 2) indices into ``nodes`` of each spring's endpoints."""

@@ -256,3 +256,30 @@ class Table:
         assert np.array_equal(self._gen[slots], ids >> SLOT_BITS), f"{self.name}: bad generation"
         assert int((self._row_of >= 0).sum()) == self.n, f"{self.name}: dangling rows"
         assert self._slots == self.n + self._free.size, f"{self.name}: lost slots"
+
+
+class RowHandles:
+    """``len(group)`` and ``group[i]`` for a component whose members are rows of a table
+    (``_ids``, in the group's order, with ``_handles`` to keep them): the handle of a row
+    is made once, by ``_make_handle``, and the same one is returned after."""
+
+    _ids: np.ndarray
+    _handles: dict[int, Any]
+
+    def _make_handle(self, id_: int, name: str) -> Any:
+        raise NotImplementedError
+
+    def __len__(self) -> int:
+        return int(self._ids.size)
+
+    def __getitem__(self, index: int) -> Any:
+        n = len(self)
+        if not -n <= index < n:
+            raise IndexError(f"{self.label}: index {index} out of range 0..{n - 1}")
+        if self._world is None:
+            raise ValueError(f"{self.label} is not in a model yet")
+        id_ = int(self._ids[index])
+        handle = self._handles.get(id_)
+        if handle is None:
+            handle = self._handles[id_] = self._make_handle(id_, f"{self.name}[{index % n}]")
+        return handle
