@@ -26,12 +26,10 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from zora.physics.world import World
+from zora.physics.world import FIXED, HELD, World
 
 GROUND = -1  # the b row of a pair whose other end is a fixed point
 
@@ -153,8 +151,6 @@ class StepLimits:
 def step_limits(world: World, integrator: str) -> StepLimits:
     """Both bounds over every pair the relations report (see the module); None where
     nothing limits the step. The world must be compiled."""
-    from zora.physics.world import FIXED, HELD
-
     records = world.stiffness()
     a, b, owners = (np.concatenate([np.zeros(0, np.int64), *(getattr(r, key) for r in records)])
                     for key in ("a", "b", "owners"))

@@ -265,9 +265,7 @@ class RowHandles:
 
     _ids: np.ndarray
     _handles: dict[int, Any]
-
-    def _make_handle(self, id_: int, name: str) -> Any:
-        raise NotImplementedError
+    _make_handle: Callable[[int, str], Any]  # the class's: a new handle of row id_, name
 
     def __len__(self) -> int:
         return int(self._ids.size)

@@ -353,7 +353,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         self._limit_tilt(top_rows, foot_rows, held)
         # during a trial and after it succeeded, a column that cannot cover its cell is
         # the trial's answer (the forest goes back to the checkpoint)
-        split = (d_new >= dmax) & lacking & ~held & (len(v["checkpoint"]) == 0)
+        wants_split = (d_new >= dmax) & lacking & ~held
+        split = wants_split & (len(v["checkpoint"]) == 0)
         die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
         gone: list[np.ndarray] = []
         tops = bodies.col("pos")[top_rows, :2]
@@ -385,7 +386,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             elif self._calm() and not self._mend(cols, top_rows, foot_rows):
                 self.set_property("thinning", "done")  # short, calm, and nothing to mend
         elif v["thinning"] == "done" and not gone and model.time == v["last_sense"]:
-            self._after_thinning(cols, top_rows, foot_rows, held)
+            self._after_thinning(cols, top_rows, foot_rows, held, wants_split)
 
     def _thin(self, cols: list[Column], tops: np.ndarray, held: np.ndarray) -> None:
         """Remove the columns whose slab their neighbours could carry at the largest size
@@ -424,25 +425,19 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         self.set_property("last_event", model.time)
 
     def _after_thinning(self, cols: list[Column], top_rows: np.ndarray,
-                        foot_rows: np.ndarray, held: np.ndarray) -> None:
+                        foot_rows: np.ndarray, held: np.ndarray,
+                        wants_split: np.ndarray) -> None:
         """Once thinned: judge the trial under way when the forest is at rest (or after
         three calm times); mend a forest at rest short of cover; or, at rest and carrying
-        the slab, take the column of least loss out on trial (``thin_trials``)."""
+        the slab, take the column of least loss out on trial (``thin_trials``).
+        ``wants_split``: the columns at the largest size that cannot cover their cell."""
         v = self._values
         now = self.model.time
         enough = v["carried"] >= v["thin_carried"] + SENSING_MARGIN
-        world = self.model.world
-        ke = world.kinetic_energy() / max(world.free_count(), 1)
-        # at rest as a settled run is, no column still changing size, and none at the
-        # largest size that cannot cover its cell (it would split)
-        d = np.array([c._values["diameter"] for c in cols])
-        uncovered = np.array([c._values["uncovered"] for c in cols])
-        splits = (d >= v["max_diameter"]) & (uncovered > v["tolerance"]) & ~held
-        at_rest = (self._calm() and self._resized == 0 and ke <= self.model.tolerance
-                   and not splits.any())
-        trial = v["trial_started"] >= 0
-        fallback = len(v["checkpoint"]) > 0  # the forest before the last trial succeeded
-        if trial and (at_rest or now - v["trial_started"] >= 3 * v["calm_time"]):
+        if v["trial_started"] >= 0:
+            at_rest = self._at_rest(wants_split)
+            if not at_rest and now - v["trial_started"] < 3 * v["calm_time"]:
+                return
             # judged at rest (or after three calm times, a failure)
             if at_rest and enough and len(cols) < len(v["checkpoint"]):
                 self.set_property("trials_failed", 0)  # the checkpoint stays to go back to
@@ -450,17 +445,16 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 self._put_back()
             self.set_property("trial_started", -1.0)
             self.set_property("last_event", now)
-        elif trial:
-            return
-        elif fallback and ((not enough and self._calm(v["patience"]))
-                           or (splits & self._waited(cols)).any()):
-            # the forest a trial left drifted short of cover or wants to split: back
+        elif len(v["checkpoint"]) and ((not enough and self._calm(v["patience"]))
+                                       or (wants_split & self._waited(cols)).any()):
+            # the forest a trial left (its checkpoint the forest before) drifted short
+            # of cover or wants to split: back
             self._put_back()
             self.set_property("last_event", now)
         elif not enough:
             if self._calm(v["patience"]):  # at rest short of cover: mend it
                 self._mend(cols, top_rows, foot_rows)
-        elif self._trials_left(cols) and at_rest:
+        elif self._trials_left(cols) and self._at_rest(wants_split):
             loss = np.array([c._values["loss"] for c in cols])
             untried = np.array([not c._values["tried"] for c in cols]) & ~held
             k = int(np.argmin(np.where(untried, loss, np.inf)))
@@ -470,6 +464,14 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             self.set_property("trial_started", now)
             self.set_property("last_event", now)
             self.remove_column(cols[k])
+
+    def _at_rest(self, wants_split: np.ndarray) -> bool:
+        """At rest as a settled run is (calm, kinetic energy per free body under the
+        model's tolerance), no column still changing size and none wanting to split."""
+        if not self._calm() or self._resized or wants_split.any():
+            return False
+        world = self.model.world
+        return world.kinetic_energy() / max(world.free_count(), 1) <= self.model.tolerance
 
     def _waited(self, cols: list[Column]) -> np.ndarray:
         """Per column: its split or die condition has held for ``patience`` seconds."""
