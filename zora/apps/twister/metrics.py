@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from zora.apps.twister.nearest import k_nearest
 from zora.physics.repellers import nearest_on_segments
 
 COVERING_DENSITY = 1.2092  # thinnest covering of the plane by equal circles (Kershner)
@@ -28,9 +29,7 @@ def nearest_centres(points: np.ndarray, centres: np.ndarray,
                     k: int) -> tuple[np.ndarray, np.ndarray]:
     """For plan points (N, 2): the distances (N, k) in metres to the k nearest centres and
     their indices (N, k), nearest first."""
-    k = min(k, len(centres))
-    dist, idx = cKDTree(centres).query(points, k=k, workers=-1)  # every core (same result)
-    return dist.reshape(len(points), k), idx.reshape(len(points), k)
+    return k_nearest(points, centres, min(k, len(centres)))
 
 
 def circles_over(points: np.ndarray, centres: np.ndarray, radii: np.ndarray,

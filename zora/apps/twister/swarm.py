@@ -614,52 +614,33 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         return self._samples[1]
 
     def _sense(self, cols: list[Column], tops: np.ndarray, d: np.ndarray) -> None:
-        """Measure every column's uncovered load (m^2) from the slab samples."""
-        from zora.apps.twister.metrics import nearest_centres
+        """Measure every column's cell of the slab from the slab samples: its uncovered
+        load, sole load and loss (m^2), its centre and the centre of its bare part."""
+        from zora.apps.twister.cells import cell_sums
 
+        v = self._values
         self.set_property("last_sense", self.model.time)
         self.set_property("cells_sensed", self.model.time)
         samples = self.slab_samples()
-        radius = self._values["bearing_radius_per_diameter"] * d
-        dist, idx = nearest_centres(samples, tops, 8)
-        inside = dist <= radius[idx]
-        by_others = np.any(inside[:, 1:], axis=1)
-        bare = ~inside[:, 0] & ~by_others
-        sole = inside[:, 0] & ~by_others
-        cell = self._values["sample_spacing"] ** 2
-        self.set_property("carried", 1.0 - float(bare.mean()) if len(bare) else 0.0)
-        owner = idx[:, 0]
-        count = np.bincount(owner[bare], minlength=len(cols))
-        uncovered = count * cell
-        sole_load = np.bincount(owner[sole], minlength=len(cols)) * cell
-        hx = np.bincount(owner[bare], weights=samples[bare, 0], minlength=len(cols))
-        hy = np.bincount(owner[bare], weights=samples[bare, 1], minlength=len(cols))
         # the slab each column carries that no neighbour could, grown to its largest
         # and moved in by what it spares: the largest radius less the farthest slab that
         # only it carries
-        reach = self._values["thin_reach"] * self._largest_radius()
-        carriers = inside.sum(axis=1)
-        alone = carriers == 1
-        carrier = idx[alone, np.argmax(inside[alone], axis=1)]
-        needed = np.zeros(len(cols))
-        np.maximum.at(needed, carrier, np.hypot(*(samples[alone] - tops[carrier]).T))
-        reach = reach + np.clip(reach - needed, 0.0, self._values["thin_slack"] * reach)
-        orphan = ~np.any(dist[:, 1:] <= reach[idx[:, 1:]], axis=1)
-        loss = np.bincount(owner[orphan], minlength=len(cols)) * cell
-        size = np.bincount(owner, minlength=len(cols))
-        cx = np.bincount(owner, weights=samples[:, 0], minlength=len(cols))
-        cy = np.bincount(owner, weights=samples[:, 1], minlength=len(cols))
+        sums = cell_sums(samples, tops, v["bearing_radius_per_diameter"] * d,
+                         v["thin_reach"] * self._largest_radius(), v["thin_slack"])
+        self.set_property("carried", 1.0 - sums.bare_total / len(samples)
+                          if len(samples) else 0.0)
+        cell = v["sample_spacing"] ** 2
         for k, col in enumerate(cols):
-            if col._values["loss"] != loss[k]:
-                col.set_property("loss", float(loss[k]))
-            if col._values["uncovered"] != uncovered[k]:
-                col.set_property("uncovered", float(uncovered[k]))
-            if col._values["sole_load"] != sole_load[k]:
-                col.set_property("sole_load", float(sole_load[k]))
-            if count[k]:
-                col.set_property("hole", (hx[k] / count[k], hy[k] / count[k], 0.0))
-            if size[k]:
-                col.set_property("cell_centre", (cx[k] / size[k], cy[k] / size[k], 0.0))
+            values = col._values
+            for key, count in (("loss", sums.loss[k]), ("uncovered", sums.bare[k]),
+                               ("sole_load", sums.sole[k])):
+                if values[key] != count * cell:
+                    col.set_property(key, float(count * cell))
+            for key, there, point in (("hole", sums.bare[k], sums.hole[k]),
+                                      ("cell_centre", sums.size[k], sums.centre[k])):
+                was = values[key]
+                if there and (was[0] != point[0] or was[1] != point[1]):
+                    col.set_property(key, (point[0], point[1], 0.0))
 
     def _split(self, col: Column, bodies: Any, top_row: int, foot_row: int) -> None:
         """Two columns of the smallest size: one in its place, one towards its hole."""
