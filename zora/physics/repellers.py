@@ -155,40 +155,112 @@ def _corner_fade(px: float, py: float, vx: float, vy: float, along: float,
 
 
 @njit(cache=True)
+def _line_push(px: float, py: float, reach: float, a: np.ndarray, b: np.ndarray,
+               before: np.ndarray, after: np.ndarray, free_end: np.ndarray,
+               band: np.ndarray, length: np.ndarray, t: np.ndarray, lo: int, hi: int,
+               out: np.ndarray, i: int) -> None:  # pragma: no cover
+    """Add to out[i] the pushes on point (px, py) of segments lo:hi (one polyline; their
+    ``before`` and ``after`` index the same arrays). ``t`` is scratch space."""
+    for s in range(lo, hi):
+        abx, aby = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
+        denom = max(abx * abx + aby * aby, 1e-300)
+        t[s] = ((px - a[s, 0]) * abx + (py - a[s, 1]) * aby) / denom  # unclamped
+    for s in range(lo, hi):
+        ts = t[s]
+        if 0.0 < ts < 1.0:  # the foot of the perpendicular lies on the segment
+            weight = 1.0
+            if after[s] >= 0 and t[after[s]] > 0.0:  # in the wedge of its end corner
+                weight *= _corner_fade(px, py, b[s, 0], b[s, 1], (1.0 - ts) * length[s],
+                                       band[s])
+            if before[s] >= 0 and t[before[s]] < 1.0:  # and of its start corner
+                weight *= _corner_fade(px, py, a[s, 0], a[s, 1], ts * length[s],
+                                       band[before[s]])
+            abx, aby = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
+            _push(out, i, px - (a[s, 0] + ts * abx), py - (a[s, 1] + ts * aby), reach,
+                  weight)
+        elif ts <= 0.0:  # the vertex at its start, shared with the segment before
+            t_before = t[before[s]] if before[s] >= 0 else np.inf
+            if t_before >= 1.0:
+                _push(out, i, px - a[s, 0], py - a[s, 1], reach)
+        if ts >= 1.0 and free_end[s]:
+            _push(out, i, px - b[s, 0], py - b[s, 1], reach)
+
+
+@njit(cache=True)
+def _lengths(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover
+    length = np.empty(a.shape[0])
+    for s in range(a.shape[0]):
+        length[s] = math.hypot(b[s, 0] - a[s, 0], b[s, 1] - a[s, 1])
+    return length
+
+
+@njit(cache=True)
 def _line_pushes(p: np.ndarray, a: np.ndarray, b: np.ndarray, before: np.ndarray,
                  after: np.ndarray, free_end: np.ndarray, band: np.ndarray,
                  reach: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover
     """``pushes_from_lines`` for points p (B, 2) and segments a-b (S, 2), into ``out``."""
-    ns = a.shape[0]
-    t = np.empty(ns)
-    length = np.empty(ns)
-    for s in range(ns):
-        length[s] = math.hypot(b[s, 0] - a[s, 0], b[s, 1] - a[s, 1])
+    t = np.empty(a.shape[0])
+    length = _lengths(a, b)
     for i in range(p.shape[0]):
-        px, py = p[i, 0], p[i, 1]
-        for s in range(ns):
-            abx, aby = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
-            denom = max(abx * abx + aby * aby, 1e-300)
-            t[s] = ((px - a[s, 0]) * abx + (py - a[s, 1]) * aby) / denom  # unclamped
-        for s in range(ns):
-            ts = t[s]
-            if 0.0 < ts < 1.0:  # the foot of the perpendicular lies on the segment
-                weight = 1.0
-                if after[s] >= 0 and t[after[s]] > 0.0:  # in the wedge of its end corner
-                    weight *= _corner_fade(px, py, b[s, 0], b[s, 1], (1.0 - ts) * length[s],
-                                           band[s])
-                if before[s] >= 0 and t[before[s]] < 1.0:  # and of its start corner
-                    weight *= _corner_fade(px, py, a[s, 0], a[s, 1], ts * length[s],
-                                           band[before[s]])
-                abx, aby = b[s, 0] - a[s, 0], b[s, 1] - a[s, 1]
-                _push(out, i, px - (a[s, 0] + ts * abx), py - (a[s, 1] + ts * aby),
-                      reach[i], weight)
-            elif ts <= 0.0:  # the vertex at its start, shared with the segment before
-                t_before = t[before[s]] if before[s] >= 0 else np.inf
-                if t_before >= 1.0:
-                    _push(out, i, px - a[s, 0], py - a[s, 1], reach[i])
-            if ts >= 1.0 and free_end[s]:
-                _push(out, i, px - b[s, 0], py - b[s, 1], reach[i])
+        _line_push(p[i, 0], p[i, 1], reach[i], a, b, before, after, free_end, band,
+                   length, t, 0, a.shape[0], out, i)
+
+
+@njit(cache=True)
+def _line_forces(rows: np.ndarray, pos: np.ndarray, radius: np.ndarray, a: np.ndarray,
+                 b: np.ndarray, first: np.ndarray, before: np.ndarray, after: np.ndarray,
+                 free_end: np.ndarray, band: np.ndarray, length: np.ndarray,
+                 line_reach: np.ndarray, reach0: float, radius_factor: float, side: int,
+                 stiffness: float, force: np.ndarray,
+                 pressure: np.ndarray) -> None:  # pragma: no cover
+    """``LineRepeller.add_forces`` for body ``rows``: per polyline k (segments
+    ``first[k]:first[k + 1]``, ``before`` and ``after`` indexing all of them), the pushes
+    within reach, or for a polygon's wrong side (side 1: bodies belong inside, 2:
+    outside) a pull back across its nearest edge; summed per body over the polylines in
+    order, times ``stiffness``, into ``force`` and (its length) ``pressure``."""
+    t = np.empty(a.shape[0])
+    acc = np.zeros((1, 2))
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        px, py = pos[r, 0], pos[r, 1]
+        fx, fy = 0.0, 0.0
+        for k in range(first.shape[0] - 1):
+            reach = reach0 + line_reach[k] + radius_factor * radius[r]
+            wrong = False
+            if side != 0:
+                crossings = 0
+                for s in range(first[k], first[k + 1]):
+                    ax, ay, bx, by = a[s, 0], a[s, 1], b[s, 0], b[s, 1]
+                    if (ay > py) != (by > py) and px < ax + (py - ay) * (bx - ax) / (by - ay):
+                        crossings += 1
+                inside = crossings % 2 == 1
+                wrong = not inside if side == 1 else inside
+            if not wrong:
+                acc[0, 0], acc[0, 1] = 0.0, 0.0
+                _line_push(px, py, reach, a, b, before, after, free_end, band, length, t,
+                           first[k], first[k + 1], acc, 0)
+                fx += acc[0, 0]
+                fy += acc[0, 1]
+                continue
+            # on the wrong side: pulled back across the nearest edge
+            best, qx, qy = np.inf, 0.0, 0.0
+            for s in range(first[k], first[k + 1]):
+                ax, ay = a[s, 0], a[s, 1]
+                abx, aby = b[s, 0] - ax, b[s, 1] - ay
+                ts = ((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-300)
+                ts = min(max(ts, 0.0), 1.0)
+                nx, ny = ax + ts * abx, ay + ts * aby
+                d = math.sqrt((px - nx) * (px - nx) + (py - ny) * (py - ny))
+                if d < best:
+                    best, qx, qy = d, nx, ny
+            if best > 1e-12:
+                fx += (reach + best) * ((qx - px) / best)
+                fy += (reach + best) * ((qy - py) / best)
+        fx *= stiffness
+        fy *= stiffness
+        force[r, 0] += fx
+        force[r, 1] += fy
+        pressure[r] += math.sqrt(fx * fx + fy * fy)
 
 
 def nearest_on_segments(p: np.ndarray, a: np.ndarray,
@@ -202,20 +274,28 @@ def nearest_on_segments(p: np.ndarray, a: np.ndarray,
 
 
 @njit(cache=True)
-def _hold_out(p: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray, first: np.ndarray,
-              side: int, limit: np.ndarray, free: np.ndarray) -> bool:  # pragma: no cover
-    """Move points p (B, 2) closer than ``limit[k, i]`` to polyline k (segments
-    ``first[k]:first[k + 1]`` of a-b), or on polygon k's wrong side (side 1: they belong
-    inside, 2: outside), out onto the limit, and take away their velocity v (B, 2)
-    towards it; in place. Where two lines meet, a move off one can land near the other:
-    up to ``_ROUNDS`` rounds over the lines, until one moves nothing; a move that would
-    put a point back over the limit it was last moved onto takes it to where the two
-    limits meet (moves between two lines at a narrow angle would each take off only a
-    little of what is left). Returns whether any point moved."""
+def _hold_out(rows: np.ndarray, pos: np.ndarray, vel: np.ndarray, flags: np.ndarray,
+              radius: np.ndarray, a: np.ndarray, b: np.ndarray, first: np.ndarray, side: int,
+              clearance: np.ndarray, factor: float) -> bool:  # pragma: no cover
+    """Move the bodies ``rows`` (not fixed or held) closer in plan than
+    ``clearance[k] + factor * radius`` to polyline k (segments ``first[k]:first[k + 1]``
+    of a-b), or on polygon k's wrong side (side 1: they belong inside, 2: outside), out
+    onto that limit, and take away their velocity towards it; in place. Where two lines
+    meet, a move off one can land near the other: up to ``_ROUNDS`` rounds over the
+    lines, until one moves nothing; a move that would put a body back over the limit it
+    was last moved onto takes it to where the two limits meet (moves between two lines
+    at a narrow angle would each take off only a little of what is left). Returns
+    whether any body moved."""
     moved = False
-    for i in range(p.shape[0]):
-        if not free[i]:
+    p = pos  # positions and velocities, read and written at a body's row
+    v = vel
+    limit = np.empty(first.shape[0] - 1)
+    for n in range(rows.shape[0]):
+        i = rows[n]
+        if flags[i] & (FIXED | HELD):
             continue
+        for k in range(first.shape[0] - 1):
+            limit[k] = clearance[k] + factor * radius[i]
         # the last limit a move put the point onto: n . p >= c (none yet)
         nx_last, ny_last, c_last, k_last = 0.0, 0.0, 0.0, -1
         for _ in range(_ROUNDS):
@@ -234,13 +314,13 @@ def _hold_out(p: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray, first:
                     if (ay > py) != (by > py) and px < ax + (py - ay) * abx / aby:
                         crossings += 1
                 wrong = (side == 1 and crossings % 2 == 0) or (side == 2 and crossings % 2 == 1)
-                if best <= 1e-12 or not (wrong or best < limit[k, i]):
+                if best <= 1e-12 or not (wrong or best < limit[k]):
                     continue
                 ux, uy = (px - qx) / best, (py - qy) / best  # from the line to the point
                 if wrong:  # towards the side where it belongs
                     ux, uy = -ux, -uy
-                c = qx * ux + qy * uy + limit[k, i] + _CLEAR
-                x_new, y_new = qx + ux * (limit[k, i] + _CLEAR), qy + uy * (limit[k, i] + _CLEAR)
+                c = qx * ux + qy * uy + limit[k] + _CLEAR
+                x_new, y_new = qx + ux * (limit[k] + _CLEAR), qy + uy * (limit[k] + _CLEAR)
                 if k_last >= 0 and k_last != k and x_new * nx_last + y_new * ny_last < c_last:
                     # the move would put it back over the last limit: where the two meet
                     det = nx_last * uy - ny_last * ux
@@ -256,21 +336,6 @@ def _hold_out(p: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray, first:
             if not again:
                 break
     return moved
-
-
-def inside_polygons(p: np.ndarray, a: np.ndarray, b: np.ndarray, owner: np.ndarray,
-                    count: int) -> np.ndarray:
-    """(B, count) booleans: is each point inside each closed polygon (even-odd rule)."""
-    px, py = p[:, 0:1], p[:, 1:2]
-    ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
-    straddle = (ay > py) != (by > py)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        x_cross = ax + (py - ay) * (bx - ax) / (by - ay)
-    crossing = straddle & (px < x_cross)
-    out = np.zeros((len(p), count), dtype=bool)
-    for k in range(count):
-        out[:, k] = (crossing[:, owner == k].sum(axis=1) % 2) == 1
-    return out
 
 
 class Repeller(GlobalRelation):
@@ -343,11 +408,20 @@ class LineRepeller(Repeller, type_name="zora.LineRepeller"):
         self._segments = segments(self._points, self._starts, closed)
         self._first = np.searchsorted(self._segments[2], np.arange(len(self._starts) + 1))
         a, b, _, before = self._segments
-        self._lines = []  # per polyline: its segments' line_geometry
+        # every polyline's line_geometry, one after the other (before and after index
+        # all the segments), for the kernels
+        parts = []
         for k in range(len(self._starts)):
             seg = slice(self._first[k], self._first[k + 1])
             local = np.where(before[seg] >= 0, before[seg] - self._first[k], -1)
-            self._lines.append(line_geometry(a[seg], b[seg], local))
+            _, _, _, after, free_end, band = line_geometry(a[seg], b[seg], local)
+            parts.append((np.where(after >= 0, after + self._first[k], -1), free_end, band))
+        after, free_end, band = ((np.concatenate([q[j] for q in parts]) if parts
+                                  else np.zeros(0, dtype=dt))
+                                 for j, dt in enumerate((np.int64, np.bool_, np.float64)))
+        a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+        self._kernel_lines = (a, b, self._first.astype(np.int64), before.astype(np.int64),
+                              after, free_end, band, _lengths(a, b))
 
     def _prop_get(self, prop: Property) -> Any:
         if prop.kind == "array":  # the polylines, fixed when the repeller is made
@@ -361,38 +435,22 @@ class LineRepeller(Repeller, type_name="zora.LineRepeller"):
 
     def add_forces(self, world: World, state: State) -> None:
         rows = self._rows
-        a, b, owner, _ = self._segments
-        if rows.size == 0 or a.size == 0:
+        if rows.size == 0 or self._segments[0].size == 0:
             return
-        p = state.pos[rows, :2]
         v = self._values
-        count = len(self._starts)
-        radius = world.bodies.col("radius")[rows]
-        wrong = np.zeros((len(rows), count), dtype=bool)
-        if v["closed"] and v["side"] != "both":
-            inside = inside_polygons(p, a, b, owner, count)
-            wrong = ~inside if v["side"] == "inside" else inside
-        f = np.zeros((len(rows), 2))
-        for k in range(count):
-            seg = slice(self._first[k], self._first[k + 1])
-            reach = v["reach"] + self._line_reach[k] + v["radius_factor"] * radius
-            ok = ~wrong[:, k]
-            if ok.all():
-                f += _pushes(p, self._lines[k], reach)
-            elif ok.any():
-                f[ok] += _pushes(p[ok], self._lines[k], reach[ok])
-            if (~ok).any():  # on the wrong side: pulled back across the nearest edge
-                dist, near = nearest_on_segments(p[~ok], a[seg], b[seg])
-                best = np.argmin(dist, axis=1)
-                idx = np.arange(len(best))
-                d = dist[idx, best]
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    unit = np.where(d[:, None] > 1e-12, (near[idx, best] - p[~ok]) / d[:, None],
-                                    0.0)
-                f[~ok] += (reach[~ok] + d)[:, None] * unit
-        f *= v["stiffness"]
-        state.force[rows, :2] += f
-        world.bodies.col("pressure")[rows] += np.linalg.norm(f, axis=1)
+        a, b, first, before, after, free_end, band, length = self._kernel_lines
+        bodies = world.bodies
+        _line_forces(rows, state.pos, bodies.col("radius"), a, b, first, before, after,
+                     free_end, band, length, self._line_reach, v["reach"],
+                     v["radius_factor"], self._side_code(), v["stiffness"], state.force,
+                     bodies.col("pressure"))
+
+    def _side_code(self) -> int:
+        """Where the bodies belong, for the kernels: 0 either side (or not a polygon),
+        1 inside, 2 outside."""
+        if not self._values["closed"]:
+            return 0
+        return {"both": 0, "inside": 1, "outside": 2}[self._values["side"]]
 
     def project(self, world: World) -> bool:
         """Hold the hard limit (``clearance``): move the bodies inside it, or on a
@@ -403,19 +461,9 @@ class LineRepeller(Repeller, type_name="zora.LineRepeller"):
         if self._clearance is None or rows.size == 0 or a.size == 0:
             return False
         bodies = world.bodies
-        pos, vel = bodies.col("pos"), bodies.col("vel")
-        free = (bodies.col("flags")[rows] & (FIXED | HELD)) == 0
-        limit = (self._clearance[:, None]
-                 + self._values["clearance_factor"] * bodies.col("radius")[rows][None])
-        side = {"both": 0, "inside": 1, "outside": 2}[self._values["side"]]
-        if not self._values["closed"]:
-            side = 0
-        p, v = pos[rows, :2], vel[rows, :2]
-        if not _hold_out(p, v, a, b, self._first, side, limit, free):
-            return False
-        pos[rows, :2] = p
-        vel[rows, :2] = v
-        return True
+        return _hold_out(rows, bodies.col("pos"), bodies.col("vel"), bodies.col("flags"),
+                         bodies.col("radius"), a, b, self._first, self._side_code(),
+                         self._clearance, self._values["clearance_factor"])
 
 
 def _per_line(values: Any, count: int, name: str) -> np.ndarray:
@@ -492,19 +540,46 @@ class PairRepeller(Repeller, type_name="zora.PairRepeller"):
         pairs = cKDTree(p).query_pairs(cutoff, output_type="ndarray")
         if len(pairs) == 0:
             return
-        i, j = pairs[:, 0], pairs[:, 1]
-        away = p[i] - p[j]
-        d = np.linalg.norm(away, axis=1)
-        target = v["scale"] * (radius[i] + radius[j]) + v["reach"]
-        push = v["stiffness"] * np.maximum(target - d, 0.0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            unit = np.where(d[:, None] > 1e-12, away / d[:, None], 0.0)
-        f = push[:, None] * unit
-        total = np.zeros((len(rows), 2))
-        np.add.at(total, i, f)
-        np.add.at(total, j, -f)
-        state.force[rows, :2] += total
-        pressure = np.zeros(len(rows))
-        np.add.at(pressure, i, push)
-        np.add.at(pressure, j, push)
-        world.bodies.col("pressure")[rows] += pressure
+        _pair_forces(pairs, rows, state.pos, radius, v["scale"], v["reach"], v["stiffness"],
+                     state.force, world.bodies.col("pressure"))
+
+
+@njit(cache=True)
+def _pair_forces(pairs: np.ndarray, rows: np.ndarray, pos: np.ndarray, radius: np.ndarray,
+                 scale: float, reach: float, stiffness: float, force: np.ndarray,
+                 pressure: np.ndarray) -> None:  # pragma: no cover
+    """``PairRepeller.add_forces`` for ``pairs`` (P, 2) of indices into ``rows`` (the
+    group's body rows; ``radius`` per group body): each pair's push, summed per body
+    over the a ends in pair order, then over the b ends, into ``force`` and ``pressure``."""
+    n = rows.shape[0]
+    total = np.zeros((n, 2))
+    load = np.zeros(n)
+    fx = np.empty(pairs.shape[0])
+    fy = np.empty(pairs.shape[0])
+    push = np.empty(pairs.shape[0])
+    for e in range(pairs.shape[0]):
+        i, j = pairs[e, 0], pairs[e, 1]
+        ax = pos[rows[i], 0] - pos[rows[j], 0]
+        ay = pos[rows[i], 1] - pos[rows[j], 1]
+        d = math.sqrt(ax * ax + ay * ay)
+        target = scale * (radius[i] + radius[j]) + reach
+        push[e] = stiffness * max(target - d, 0.0)
+        ux, uy = (ax / d, ay / d) if d > 1e-12 else (0.0, 0.0)
+        fx[e] = push[e] * ux
+        fy[e] = push[e] * uy
+    for e in range(pairs.shape[0]):
+        i = pairs[e, 0]
+        total[i, 0] += fx[e]
+        total[i, 1] += fy[e]
+    for e in range(pairs.shape[0]):
+        j = pairs[e, 1]
+        total[j, 0] += -fx[e]
+        total[j, 1] += -fy[e]
+    for e in range(pairs.shape[0]):
+        load[pairs[e, 0]] += push[e]
+    for e in range(pairs.shape[0]):
+        load[pairs[e, 1]] += push[e]
+    for k in range(n):
+        force[rows[k], 0] += total[k, 0]
+        force[rows[k], 1] += total[k, 1]
+        pressure[rows[k]] += load[k]

@@ -349,7 +349,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         ratio = v["bearing_radius_per_diameter"]
         bodies.col("radius")[top_rows] = ratio * d_new
         bodies.col("radius")[foot_rows] = d_new / 2
-        model.world.hold_limits()  # the clearances grew with the diameters
+        if len(changed):
+            model.world.hold_limits()  # the clearances grew with the diameters
         self._limit_tilt(top_rows, foot_rows, held)
         # during a trial and after it succeeded, a column that cannot cover its cell is
         # the trial's answer (the forest goes back to the checkpoint)
