@@ -79,6 +79,7 @@ class Model(Group, type_name="zora.Model"):
         self._edits: list[tuple[Callable[[Any], None], Any]] = []
         self._step_observers: list[Callable[[Model], None]] = []
         self._hooked: dict[tuple[type, ...], tuple[int, list[Component]]] = {}
+        self._hook_classes: dict[tuple[type, tuple[type, ...]], bool] = {}
         self._threads = ThreadTuner()  # speed only: results are the same bits either way
         super().__init__(name, dt=dt, integrator=integrator, substeps=substeps, seed=seed,
                          **props)
@@ -343,8 +344,16 @@ class Model(Group, type_name="zora.Model"):
         core/hooks), in tree order (found again only after the tree changed)."""
         cached = self._hooked.get(hooks)
         if cached is None or cached[0] != self._version:
-            found = [node for node in self.walk()
-                     if node is not self and all(isinstance(node, h) for h in hooks)]
+            # a protocol's isinstance is slow (it reads the class's attributes), and the
+            # tree changes often (a column splits): the answer is kept per class
+            offers = self._hook_classes
+            found = []
+            for node in self.walk():
+                key = (type(node), hooks)
+                if key not in offers:
+                    offers[key] = all(isinstance(node, h) for h in hooks)
+                if offers[key] and node is not self:
+                    found.append(node)
             cached = (self._version, found)
             self._hooked[hooks] = cached
         return cached[1]
