@@ -15,7 +15,7 @@ generated from the same seed (an L- or plain rectangle of 40-90 x 30-50 m, 0-2 o
 the slab carried, rule violations, columns per covering bound (the fewest circles of the
 largest bearing radius that can cover the area; target <= 1.2), then the spread.
 
-    python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials 0]
+    python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials N]
 """
 
 from __future__ import annotations
@@ -113,12 +113,13 @@ def generated_habitats(count: int, seed: int, folder: Path) -> list[Path]:
     return out
 
 
-def twister_row(job: tuple[str, str, int]) -> dict:
+def twister_row(job: tuple[str, str, int | None]) -> dict:
     """Run one habitat ('' for the built-in plan) to its stable state, with ``trials``
-    trials after the thinning (``swarm.thin_trials``); its figures."""
+    trials after the thinning (``swarm.thin_trials``; None: the model's own); its figures."""
     name, habitat, trials = job
     _, model = build_model("twister", {"habitat": habitat} if habitat else None)
-    model.find("swarm").thin_trials = trials
+    if trials is not None:
+        model.find("swarm").thin_trials = trials
     start = time.perf_counter()
     result = model.run(until_stable=True, max_steps=20_000)
     m = model.metrics()
@@ -155,8 +156,9 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=6, help="generated scenes")
     parser.add_argument("--habitats", type=int, default=4, help="generated habitats")
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--trials", type=int, default=0,
-                        help="the Twister's trials after the thinning (swarm.thin_trials)")
+    parser.add_argument("--trials", type=int, default=None,
+                        help="the Twister's trials after the thinning (swarm.thin_trials; "
+                             "default: the model's own, 3; 0: none)")
     args = parser.parse_args()
     print("QuadMesher (targets: CV <= 0.12, angle <= 5.9 deg, edge within 5 %, 100 % followed)")
     with tempfile.TemporaryDirectory() as tmp:

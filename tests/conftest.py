@@ -93,10 +93,16 @@ def settled_small_twister(settled, folder):
     """The small Twister habitat run until stable (the shared state file and its run)."""
     from zora.apps.twister import twister
 
-    habitat = folder / "small.json"
-    habitat.write_text(json.dumps(SMALL_HABITAT))
+    habitat = small_habitat(folder)
     return settled("small-twister", lambda: twister(habitat=str(habitat), seed=2),
                    until_stable=True, max_steps=20_000)
+
+
+def small_habitat(folder):
+    """The small Twister habitat (``SMALL_HABITAT``) as a file in ``folder``."""
+    habitat = folder / "small.json"
+    habitat.write_text(json.dumps(SMALL_HABITAT))
+    return habitat
 
 
 @pytest.fixture(scope="session")

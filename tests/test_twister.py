@@ -9,7 +9,7 @@ import ezdxf
 import numpy as np
 import pytest
 import rhino3dm
-from conftest import SMALL_HABITAT, settled_small_twister
+from conftest import SMALL_HABITAT, settled_small_twister, small_habitat
 
 import zora
 from zora.apps.twister import twister
@@ -273,10 +273,22 @@ def _forest(model):
     return rows[np.lexsort(rows.T[::-1])]
 
 
+def _untried_twister(settled, folder) -> str:
+    """The small Twister habitat settled without trials (``thin_trials`` 0), saved once
+    per test run; set ``thin_trials`` on the loaded model to start them."""
+    from zora.apps.twister import twister
+
+    def build() -> zora.Model:
+        model = twister(habitat=str(small_habitat(folder)), seed=2)
+        model.find("swarm").thin_trials = 0
+        return model
+
+    return settled("small-twister-untried", build, until_stable=True, max_steps=20_000)[0]
+
+
 @pytest.mark.slow
 def test_trials_take_columns_out_and_put_a_failed_one_back_exactly(settled, tmp_path):
-    path, _ = settled_small_twister(settled, tmp_path)
-    model = zora.load(path)
+    model = zora.load(_untried_twister(settled, tmp_path))
     before = model.metrics()
     swarm = model.find("swarm")
     swarm.thin_trials = 2
@@ -306,8 +318,7 @@ def test_trials_take_columns_out_and_put_a_failed_one_back_exactly(settled, tmp_
 
 @pytest.mark.slow
 def test_a_state_saved_during_a_trial_resumes_exactly(settled, tmp_path):
-    path, _ = settled_small_twister(settled, tmp_path)
-    model = zora.load(path)
+    model = zora.load(_untried_twister(settled, tmp_path))
     swarm = model.find("swarm")
     swarm.thin_trials = 3
     for _ in range(20_000):
@@ -323,3 +334,28 @@ def test_a_state_saved_during_a_trial_resumes_exactly(settled, tmp_path):
     for key in ("pos", "vel"):
         assert np.array_equal(model.world.bodies.col(key), resumed.world.bodies.col(key))
     assert resumed.find("swarm").trials_failed == swarm.trials_failed
+
+
+@pytest.mark.slow
+def test_a_column_that_wants_to_split_after_a_trial_sends_the_forest_back(settled, tmp_path):
+    """After a trial that succeeded, its checkpoint stands and no column splits; one that
+    wants to (at the largest size, its cell bare) waits, and the forest goes back to the
+    checkpoint. (It used to wait unseen for ever: the run never settled.)"""
+    model = zora.load(_untried_twister(settled, tmp_path))
+    swarm = model.find("swarm")
+    swarm.thin_trials = 3
+    swarm.thin_carried = 0.5  # a hole never makes the slab short: only the wait can act
+    cols, top_rows, foot_rows = swarm.column_list()
+    swarm.set_property("checkpoint", swarm._checkpoint(cols, top_rows, foot_rows))
+    # a hole no neighbour can close: a column and its nearest neighbour gone
+    tops = model.world.bodies.col("pos")[top_rows, :2]
+    near = np.argsort(np.linalg.norm(tops - tops[0], axis=1))[:2]
+    for k in near.tolist():
+        swarm.remove_column(cols[k])
+    want = len(cols)
+    for _ in range(4000):  # 200 s at most
+        model.step()
+        if swarm.trials_failed:
+            break
+    assert swarm.trials_failed == 1 and len(swarm.column_list()[0]) == want
+    assert len(swarm.checkpoint) == 0

@@ -21,7 +21,8 @@ PER_BUCKET = 2.0
 
 @njit(cache=True)
 def _buckets(centres, x0, y0, size, nx, ny):  # pragma: no cover
-    """Counting sort of the centres into an nx x ny grid: start offsets and the order."""
+    """Counting sort of the centres into an nx x ny grid: each bucket's start offset, the
+    centres' indices in bucket order and their coordinates in that order."""
     m = centres.shape[0]
     cell = np.empty(m, dtype=np.int64)
     count = np.zeros(nx * ny + 1, dtype=np.int64)
@@ -33,25 +34,31 @@ def _buckets(centres, x0, y0, size, nx, ny):  # pragma: no cover
     start = np.cumsum(count)
     fill = start[:-1].copy()
     order = np.empty(m, dtype=np.int64)
+    xy = np.empty((m, 2))
     for i in range(m):
-        order[fill[cell[i]]] = i
+        e = fill[cell[i]]
+        order[e] = i
+        xy[e, 0] = centres[i, 0]
+        xy[e, 1] = centres[i, 1]
         fill[cell[i]] += 1
-    return start, order
+    return start, order, xy
 
 
 @njit(cache=True, parallel=True)
-def _query(points, centres, k, x0, y0, size, nx, ny, start, order,
+def _query(points, m, k, x0, y0, size, nx, ny, start, order, xy,
            dist, idx):  # pragma: no cover
-    """dist[p], idx[p]: the k nearest centres of points[p], nearest first (inf and M
-    where there are fewer than k)."""
+    """dist[p], idx[p]: the k nearest of the m centres (``xy`` in bucket order) of
+    points[p], nearest first (inf and m where there are fewer than k). The search runs
+    on squared distances, as a k-d tree's does."""
     for p in prange(points.shape[0]):
         px = points[p, 0]
         py = points[p, 1]
-        best_d = dist[p]
+        best_d = dist[p]  # squared while searching
         best_i = idx[p]
         for j in range(k):
             best_d[j] = np.inf
-            best_i[j] = centres.shape[0]
+            best_i[j] = m
+        worst, worst_i = np.inf, m
         fx = (px - x0) / size
         fy = (py - y0) / size
         cx = min(max(math.floor(fx), 0), nx - 1)
@@ -62,9 +69,7 @@ def _query(points, centres, k, x0, y0, size, nx, ny, start, order,
         margin = max(margin, 0.0) * size
         r = 0
         while True:
-            for gy in range(cy - r, cy + r + 1):
-                if gy < 0 or gy >= ny:
-                    continue
+            for gy in range(max(cy - r, 0), min(cy + r, ny - 1) + 1):
                 on_edge_row = gy == cy - r or gy == cy + r
                 step = 1 if on_edge_row else 2 * r
                 gx = cx - r
@@ -72,27 +77,34 @@ def _query(points, centres, k, x0, y0, size, nx, ny, start, order,
                     if 0 <= gx < nx:
                         b = gy * nx + gx
                         for e in range(start[b], start[b + 1]):
+                            dx = xy[e, 0] - px
+                            dy = xy[e, 1] - py
+                            d = dx * dx + dy * dy
+                            if d > worst:
+                                continue
                             i = order[e]
-                            dx = centres[i, 0] - px
-                            dy = centres[i, 1] - py
-                            d = math.sqrt(dx * dx + dy * dy)
-                            if d < best_d[k - 1] or (d == best_d[k - 1] and i < best_i[k - 1]):
-                                j = k - 1
-                                while j > 0 and (best_d[j - 1] > d
-                                                 or (best_d[j - 1] == d and best_i[j - 1] > i)):
-                                    best_d[j] = best_d[j - 1]
-                                    best_i[j] = best_i[j - 1]
-                                    j -= 1
-                                best_d[j] = d
-                                best_i[j] = i
+                            if d == worst and i > worst_i:
+                                continue
+                            j = k - 1
+                            while j > 0 and (best_d[j - 1] > d
+                                             or (best_d[j - 1] == d and best_i[j - 1] > i)):
+                                best_d[j] = best_d[j - 1]
+                                best_i[j] = best_i[j - 1]
+                                j -= 1
+                            best_d[j] = d
+                            best_i[j] = i
+                            worst, worst_i = best_d[k - 1], best_i[k - 1]
                     if r == 0:
                         break
                     gx += step
-            if best_d[k - 1] < r * size + margin:
+            reach = r * size + margin
+            if worst < reach * reach * (1.0 - 1e-12):
                 break
             if cx - r <= 0 and cy - r <= 0 and cx + r >= nx - 1 and cy + r >= ny - 1:
                 break  # every bucket seen
             r += 1
+        for j in range(k):
+            best_d[j] = math.sqrt(best_d[j])
 
 
 def k_nearest(points: np.ndarray, centres: np.ndarray,
@@ -113,6 +125,6 @@ def k_nearest(points: np.ndarray, centres: np.ndarray,
     size = float(max(math.sqrt(span[0] * span[1] * PER_BUCKET / m), span.max() / 4096, 1e-9))
     nx = int(span[0] / size) + 1
     ny = int(span[1] / size) + 1
-    start, order = _buckets(centres, lo[0], lo[1], size, nx, ny)
-    _query(points, centres, k, lo[0], lo[1], size, nx, ny, start, order, dist, idx)
+    start, order, xy = _buckets(centres, lo[0], lo[1], size, nx, ny)
+    _query(points, m, k, lo[0], lo[1], size, nx, ny, start, order, xy, dist, idx)
     return dist, idx

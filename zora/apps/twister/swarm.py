@@ -51,8 +51,8 @@ column at the largest size: no move closes one without opening another. It is th
 **mended**: the column with the most bare slab of those splits, one at a time, until the
 slab is carried (up to ``mend_share`` of the columns in all).
 
-With ``thin_trials`` (0, off, by default) the thinned forest then tries to do with
-fewer: at rest (calm, kinetic energy under the model's tolerance, no column still
+With ``thin_trials`` (3 by default; 0 turns them off) the thinned forest then tries to
+do with fewer: at rest (calm, kinetic energy under the model's tolerance, no column still
 changing size or waiting to split) and carrying the slab, it saves itself in
 ``checkpoint`` and takes the column of least loss out. If it comes to rest again
 carrying the slab with fewer columns, the column stays gone (and the checkpoint stays
@@ -232,7 +232,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    "runaway; 5 % left a forest of 66 columns at 98.8 %)")
     mends = zora.Property("int", 0, min=0, readonly=True,
                           doc="columns split so far to mend a forest thinned too far")
-    thin_trials = zora.Property("int", 0, min=0, max=1000,
+    thin_trials = zora.Property("int", 3, min=0, max=1000,
                                 doc="once the thinning is done and the forest carries "
                                     "the slab at rest, take out the column of least loss "
                                     "on trial: it stays gone if the forest comes to rest "
@@ -240,7 +240,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                     "is put back as it stood; the trials end after this "
                                     "many failures in a row (0: none; 3 took 1-4 columns "
                                     "off 11 of 14 plans and put one on one, in two to "
-                                    "three times as long)")
+                                    "three times the simulated time)")
     trials_failed = zora.Property("int", 0, min=0, readonly=True,
                                   doc="trials failed in a row since one last succeeded")
     trial_started = zora.Property("float", -1.0, unit="s", readonly=True,
@@ -361,9 +361,12 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         tops = bodies.col("pos")[top_rows, :2]
         for k, col in enumerate(cols):
             wait = col._values["waiting"]
-            new_wait = wait + dt if (split[k] or die[k]) else 0.0
-            needed = v["patience"] * (2.0 if split[k] else 1.0)
-            if new_wait < needed or new_wait == 0:
+            # a column that wants to split while a trial's checkpoint stands waits too,
+            # though it does not split: the forest goes back once it has waited
+            # (``_after_thinning``), and it must not wait for ever unseen
+            new_wait = wait + dt if (wants_split[k] or die[k]) else 0.0
+            needed = v["patience"] * (2.0 if wants_split[k] else 1.0)
+            if new_wait < needed or new_wait == 0 or not (split[k] or die[k]):
                 if new_wait != wait:
                     col.set_property("waiting", new_wait)
                 continue
