@@ -2,8 +2,10 @@
 
 Runs the built-in Stadsbalkon habitat and the same plan scaled to four times the area
 (about 600 columns), printing the time to settle, steps per second and the result. The
-baseline, from the same run: the tops' neighbour repulsion done all-pairs (numpy, N^2)
-against the k-d tree the model uses, on the settled large swarm, as a ratio.
+baselines, from the same run, on the settled large swarm, as ratios: the tops' neighbour
+repulsion done all-pairs (numpy, N^2) against the k-d tree the model uses; and the
+sensing's k nearest tops of every slab sample (the model's bucket-grid kernel) against
+scipy's k-d tree on every core, the strongest plain peer (the same answer: checked).
 
     python benchmarks/twister.py
 """
@@ -16,9 +18,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from zora.apps.twister import twister
 from zora.apps.twister.habitat import stadsbalkon
+from zora.apps.twister.nearest import k_nearest
 
 
 def scaled_plan(factor: float) -> dict:
@@ -78,6 +82,13 @@ def main() -> None:
     brute = per_call(lambda: all_pairs_push(p, radius, 10.0, np.sqrt(3) / 2))
     print(f"neighbour repulsion, {len(p)} tops: k-d tree {tree * 1e3:.2f} ms, all-pairs "
           f"{brute * 1e3:.2f} ms, ratio {brute / tree:.1f}x")
+    samples = swarm.slab_samples()
+    grid = per_call(lambda: k_nearest(samples, p, 8))
+    kd = per_call(lambda: cKDTree(p).query(samples, k=8, workers=-1))
+    same = np.array_equal(k_nearest(samples, p, 8)[1], cKDTree(p).query(samples, k=8)[1])
+    print(f"sensing, {len(samples)} samples x 8 nearest of {len(p)} tops: bucket grid "
+          f"{grid * 1e3:.2f} ms, scipy k-d tree {kd * 1e3:.2f} ms, ratio {kd / grid:.1f}x"
+          f"{'' if same else '  DIFFERENT NEIGHBOURS'}")
 
 
 if __name__ == "__main__":

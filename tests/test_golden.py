@@ -41,10 +41,8 @@ GOLDEN = {
     # and when the pull to the cells became a force that goes on after the thinning, with
     # cell_pull 4, and a move off a hard limit back over another went where the two meet;
     # and when the trials after the thinning came in (off by default: their properties
-    # are in the state, the positions and velocities after 1500 steps are the old bits),
-    # and when they came on by default (thin_trials 3 in the state; the positions and
-    # velocities the same bits, with 0 set back the old digest)
-    "twister": (1500, "4996905018ecfa16"),
+    # are in the state, the positions and velocities after 1500 steps are the old bits)
+    "twister": (1500, "b622fd35b42c1f05"),
 }
 
 

@@ -51,8 +51,8 @@ column at the largest size: no move closes one without opening another. It is th
 **mended**: the column with the most bare slab of those splits, one at a time, until the
 slab is carried (up to ``mend_share`` of the columns in all).
 
-With ``thin_trials`` (3 by default; 0 turns them off) the thinned forest then tries to
-do with fewer: at rest (calm, kinetic energy under the model's tolerance, no column still
+With ``thin_trials`` (0, off, by default) the thinned forest then tries to do with
+fewer: at rest (calm, kinetic energy under the model's tolerance, no column still
 changing size or waiting to split) and carrying the slab, it saves itself in
 ``checkpoint`` and takes the column of least loss out. If it comes to rest again
 carrying the slab with fewer columns, the column stays gone (and the checkpoint stays
@@ -232,7 +232,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    "runaway; 5 % left a forest of 66 columns at 98.8 %)")
     mends = zora.Property("int", 0, min=0, readonly=True,
                           doc="columns split so far to mend a forest thinned too far")
-    thin_trials = zora.Property("int", 3, min=0, max=1000,
+    thin_trials = zora.Property("int", 0, min=0, max=1000,
                                 doc="once the thinning is done and the forest carries "
                                     "the slab at rest, take out the column of least loss "
                                     "on trial: it stays gone if the forest comes to rest "
@@ -442,13 +442,16 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             at_rest = self._at_rest(wants_split)
             if not at_rest and now - v["trial_started"] < 3 * v["calm_time"]:
                 return
-            # judged at rest (or after three calm times, a failure)
+            # judged at rest (or after three calm times, a failure). A forest that passed
+            # is at rest and carries the slab: the next trial need not wait. One put back
+            # is sensed again first and comes to rest with its own sizes (a mend on the
+            # failed forest's reading would split a column it does not need)
             if at_rest and enough and len(cols) < len(v["checkpoint"]):
                 self.set_property("trials_failed", 0)  # the checkpoint stays to go back to
             else:
                 self._put_back()
+                self.set_property("last_event", now)
             self.set_property("trial_started", -1.0)
-            self.set_property("last_event", now)
         elif len(v["checkpoint"]) and ((not enough and self._calm(v["patience"]))
                                        or (wants_split & self._waited(cols)).any()):
             # the forest a trial left (its checkpoint the forest before) drifted short
