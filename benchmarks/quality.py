@@ -158,7 +158,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--trials", type=int, default=None,
                         help="the Twister's trials after the thinning (swarm.thin_trials; "
-                             "default: the model's own, 3; 0: none)")
+                             "default: the model's own, 0: none)")
     args = parser.parse_args()
     print("QuadMesher (targets: CV <= 0.12, angle <= 5.9 deg, edge within 5 %, 100 % followed)")
     with tempfile.TemporaryDirectory() as tmp:
