@@ -75,6 +75,7 @@ from typing import Any
 import numpy as np
 
 import zora
+from zora.apps.twister.cells import cell_sums
 from zora.physics.alignment import AxisSpring
 
 NEAR_LIMIT = 0.002  # share of the slab above thin_carried within which a thinning with
@@ -623,8 +624,6 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     def _sense(self, cols: list[Column], tops: np.ndarray, d: np.ndarray) -> None:
         """Measure every column's cell of the slab from the slab samples: its uncovered
         load, sole load and loss (m^2), its centre and the centre of its bare part."""
-        from zora.apps.twister.cells import cell_sums
-
         v = self._values
         self.set_property("last_sense", self.model.time)
         self.set_property("cells_sensed", self.model.time)
