@@ -89,7 +89,7 @@ LineGeometry = tuple[np.ndarray, ...]  # a, b, before, after, free_end, band
 
 
 def line_geometry(a: np.ndarray, b: np.ndarray, before: np.ndarray) -> LineGeometry:
-    """What ``pushes_from_lines`` needs of one polyline's segments a-b (S, 2), each
+    """What ``pushes_from_lines`` needs of polyline segments a-b (S, 2), each
     one's ``before`` (-1 at an open start): the segment after each (-1 at an open end),
     which end is free, and each end corner's fade band (``_fade_bands``). Fixed while the
     polyline is, so a repeller works it out once."""
@@ -407,21 +407,12 @@ class LineRepeller(Repeller, type_name="zora.LineRepeller"):
         """The segments of the polylines (``segments``) and where each polyline's segments begin."""
         self._segments = segments(self._points, self._starts, closed)
         self._first = np.searchsorted(self._segments[2], np.arange(len(self._starts) + 1))
-        a, b, _, before = self._segments
-        # every polyline's line_geometry, one after the other (before and after index
-        # all the segments), for the kernels
-        parts = []
-        for k in range(len(self._starts)):
-            seg = slice(self._first[k], self._first[k + 1])
-            local = np.where(before[seg] >= 0, before[seg] - self._first[k], -1)
-            _, _, _, after, free_end, band = line_geometry(a[seg], b[seg], local)
-            parts.append((np.where(after >= 0, after + self._first[k], -1), free_end, band))
-        after, free_end, band = ((np.concatenate([q[j] for q in parts]) if parts
-                                  else np.zeros(0, dtype=dt))
-                                 for j, dt in enumerate((np.int64, np.bool_, np.float64)))
-        a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
-        self._kernel_lines = (a, b, self._first.astype(np.int64), before.astype(np.int64),
-                              after, free_end, band, _lengths(a, b))
+        # the corner geometry of all the polylines at once: every segment's before and
+        # after lie on its own polyline, so one line_geometry serves the kernels
+        a, b, before, after, free_end, band = line_geometry(*self._segments[:2],
+                                                            self._segments[3])
+        self._kernel_lines = (a, b, self._first.astype(np.int64), before, after, free_end,
+                              band, _lengths(a, b))
 
     def _prop_get(self, prop: Property) -> Any:
         if prop.kind == "array":  # the polylines, fixed when the repeller is made

@@ -25,18 +25,11 @@ def _distance_to_lines(points: np.ndarray, lines: list[np.ndarray],
     return out
 
 
-def nearest_centres(points: np.ndarray, centres: np.ndarray,
-                    k: int) -> tuple[np.ndarray, np.ndarray]:
-    """For plan points (N, 2): the distances (N, k) in metres to the k nearest centres and
-    their indices (N, k), nearest first."""
-    return k_nearest(points, centres, min(k, len(centres)))
-
-
 def circles_over(points: np.ndarray, centres: np.ndarray, radii: np.ndarray,
                  k: int) -> tuple[np.ndarray, np.ndarray]:
     """For plan points (N, 2): the indices (N, k) of the k nearest circle centres, nearest
     first, and whether each point lies inside each of those circles (N, k)."""
-    dist, idx = nearest_centres(points, centres, k)
+    dist, idx = k_nearest(points, centres, min(k, len(centres)))
     return idx, dist <= radii[idx]
 
 
