@@ -12,15 +12,15 @@ import zora
 
 
 def _long_first(item: pytest.Item) -> int:
-    """Rank for the run order: the longest units (the browser group, the fine mesh, the
+    """Rank for the run order: the longest units (the fine mesh, the browser tests, the
     exported frames) start first, so with two workers none is left for last (the suite
-    then takes about half the sum, not a long unit after everything else)."""
-    group = item.get_closest_marker("xdist_group")
-    if group is not None and group.args == ("browser",):
-        return 0
+    then takes about half the sum, not a long unit after everything else). The browser
+    tests come one after another on each worker, so its browser is launched once."""
     if item.module.__name__.endswith("quadmesher_fine"):
+        return 0
+    if item.module.__name__.endswith("view_browser"):
         return 1
-    return 2 if group is not None else 3
+    return 2 if item.get_closest_marker("xdist_group") is not None else 3
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

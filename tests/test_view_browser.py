@@ -20,8 +20,9 @@ from zora.physics.rotation import rotate
 from zora.view.session import Session
 from zora.view.viewer import Viewer
 
-# slow (a page per test); on one xdist worker, so one browser serves them all
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("browser")]
+# slow (a page per test); spread over the xdist workers like any test, each worker's
+# browser serving the pages it opens (conftest runs them first, one after another)
+pytestmark = pytest.mark.slow
 
 CHROMIUM = os.environ.get("ZORA_CHROMIUM", "/usr/bin/chromium")
 ARGS = ["--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--no-sandbox",
