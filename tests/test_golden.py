@@ -41,8 +41,11 @@ GOLDEN = {
     # and when the pull to the cells became a force that goes on after the thinning, with
     # cell_pull 4, and a move off a hard limit back over another went where the two meet;
     # and when the trials after the thinning came in (off by default: their properties
-    # are in the state, the positions and velocities after 1500 steps are the old bits)
-    "twister": (1500, "b622fd35b42c1f05"),
+    # are in the state, the positions and velocities after 1500 steps are the old bits);
+    # and when a hard limit came to take the speed against a body's whole move (a change
+    # of behaviour), with carried_forest in the state and the trials on by default
+    # (they begin later: the positions after 1500 steps are the bits of trials off)
+    "twister": (1500, "1f6ffa1d4382f8db"),
 }
 
 

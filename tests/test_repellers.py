@@ -171,6 +171,29 @@ def test_a_body_in_a_narrow_wedge_of_two_clearances_is_put_clear_of_both():
         x, y = p.position[:2]
         assert abs(x * uy - y * ux) >= 1.0 and abs(x * uy + y * ux) >= 1.0  # off both
     assert p.position[0] == pytest.approx(1 / uy, abs=1e-3)
+    # and it stands still: the speed it loses is the one against its whole move back,
+    # not against each line's normal in turn (that left 0.62 m/s into the wedge, each
+    # step's move undone by the limits, and the model never came to rest)
+    m.run(steps=600)
+    assert np.abs(p.velocity).max() < 1e-9
+    assert m.run(until_stable=True, tolerance=1e-20, max_steps=3000).stable
+
+
+def test_a_limit_stops_motion_into_it_but_gives_none():
+    # a body at rest inside a clearance is put out onto it with no speed (not kicked
+    # out at its move over the step); one sliding along the line inside it keeps its
+    # speed along the line
+    m = zora.Model(dt=0.01)
+    still = m.add(zora.Particle(position=(2, 0.3, 0)))
+    sliding = m.add(zora.Particle(position=(6, -0.2, 0), velocity=(1.5, 0.4, 0)))
+    for body in (still, sliding):
+        m.add(LineRepeller(body, [[0, 0], [10, 0]], [0], reach=0.0, stiffness=0.0,
+                           clearance=[1.0]))
+    m.step()
+    assert still.position[1] > 1.0 and still.position[1] == pytest.approx(1.0, abs=1e-5)
+    assert np.array_equal(still.velocity, [0.0, 0.0, 0.0])
+    assert sliding.position[1] == pytest.approx(-1.0, abs=1e-5)
+    assert sliding.velocity == pytest.approx([1.5, 0.0, 0.0], abs=1e-12)
 
 
 def test_a_clearance_is_saved_and_checked(tmp_path):

@@ -62,8 +62,8 @@ def test_shipped_habitats_settle_to_targets(plan):
 # an L-shaped slab with an opening and two paths across (benchmarks/quality.py's
 # generated habitat-1-2): with seed 6 its forest of 66 columns came to rest at 98.8 %
 # carried, every hole beside a column at the largest size, after the 3 mends that 5 % of
-# the columns allowed; since the pull is a force, seed 1 needs 4 mends (of 12 seeds, the
-# most; none ends below 99.08 %)
+# the columns allowed; since a limit takes the speed against its whole move, seeds 4 and
+# 7 need 4 mends (of 10 seeds, the most; none ends below 99.16 %)
 L_HABITAT = {
     "slab": {"outline": [[0, 0], [63.59548596793951, 0], [63.59548596793951, 19.72806111354609],
                          [36.30385334680927, 19.72806111354609],
@@ -84,12 +84,41 @@ L_HABITAT = {
 def test_a_small_forest_thinned_too_far_is_mended_until_carried(tmp_path):
     path = tmp_path / "l.json"
     path.write_text(json.dumps(L_HABITAT))
-    m = twister(habitat=str(path), seed=1)
+    m = twister(habitat=str(path), seed=4)
     assert m.run(until_stable=True, max_steps=20_000).stable
     metrics = m.metrics()
     assert metrics["carried_share"] >= 0.99, metrics
     assert metrics["violations"] == 0
     assert m.find("swarm").mends > 3  # more than 5 % of its columns
+
+
+@pytest.mark.slow
+def test_a_forest_that_cannot_be_mended_goes_back_to_the_last_one_that_carried(tmp_path):
+    # the L-shaped habitat with seed 4 needs 4 mends; with one allowed (mend_share 0) it
+    # stays short, and goes back to the forest the thinning last took columns from
+    path = tmp_path / "l.json"
+    path.write_text(json.dumps(L_HABITAT))
+    m = twister(habitat=str(path), seed=4)
+    swarm = m.find("swarm")
+    swarm.mend_share = 0.0
+    seen: dict = {"restored": []}
+
+    def watch(model):
+        forest = swarm.carried_forest
+        if len(forest):
+            seen["forest"] = forest.copy()
+        elif "forest" in seen:  # used this step: the forest is back as it was
+            c = seen.pop("forest")
+            want = np.hstack([c[:, 1:3], c[:, 7:9], c[:, 13:14]])
+            seen["restored"].append(np.array_equal(_forest(model),
+                                                   want[np.lexsort(want.T[::-1])]))
+
+    m.on_step(watch)
+    assert m.run(until_stable=True, max_steps=20_000).stable
+    metrics = m.metrics()
+    assert swarm.mends == 1 and swarm.thinning == "done"
+    assert seen["restored"] == [True]
+    assert metrics["carried_share"] >= 0.99 and metrics["violations"] == 0, metrics
 
 
 def test_resume_is_exact_through_splits_and_deaths(small, tmp_path):

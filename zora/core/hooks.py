@@ -82,8 +82,8 @@ class Targeted(Protocol):
 @runtime_checkable
 class Constraining(Protocol):
     """Holds bodies within a hard limit: after each committed substep, moves the bodies
-    that crossed it back onto it and takes away their velocity across it, in place.
-    Returns whether it moved any."""
+    that crossed it back onto it, in place (positions only: the world then sets the
+    velocities of the bodies moved). Returns whether it moved any."""
 
     def project(self, world: Any) -> bool: ...
 

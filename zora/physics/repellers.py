@@ -9,7 +9,7 @@ push is also added to the body's ``pressure``, so agents can sense how crowded t
 A push is soft: a crowd can press a body into the reach. A ``LineRepeller`` given a
 ``clearance`` also holds a hard limit: after each step, a body closer to a line than its
 clearance (plus ``clearance_factor`` times its radius), or on a polygon's wrong side, is
-moved out onto that distance and its velocity towards the line taken away.
+moved out onto that distance (the world then takes away its velocity into the move).
 """
 
 from __future__ import annotations
@@ -274,21 +274,19 @@ def nearest_on_segments(p: np.ndarray, a: np.ndarray,
 
 
 @njit(cache=True)
-def _hold_out(rows: np.ndarray, pos: np.ndarray, vel: np.ndarray, flags: np.ndarray,
+def _hold_out(rows: np.ndarray, pos: np.ndarray, flags: np.ndarray,
               radius: np.ndarray, a: np.ndarray, b: np.ndarray, first: np.ndarray, side: int,
               clearance: np.ndarray, factor: float) -> bool:  # pragma: no cover
     """Move the bodies ``rows`` (not fixed or held) closer in plan than
     ``clearance[k] + factor * radius`` to polyline k (segments ``first[k]:first[k + 1]``
     of a-b), or on polygon k's wrong side (side 1: they belong inside, 2: outside), out
-    onto that limit, and take away their velocity towards it; in place. Where two lines
-    meet, a move off one can land near the other: up to ``_ROUNDS`` rounds over the
-    lines, until one moves nothing; a move that would put a body back over the limit it
-    was last moved onto takes it to where the two limits meet (moves between two lines
-    at a narrow angle would each take off only a little of what is left). Returns
-    whether any body moved."""
+    onto that limit; in place. Where two lines meet, a move off one can land near the
+    other: up to ``_ROUNDS`` rounds over the lines, until one moves nothing; a move that
+    would put a body back over the limit it was last moved onto takes it to where the
+    two limits meet (moves between two lines at a narrow angle would each take off only
+    a little of what is left). Returns whether any body moved."""
     moved = False
-    p = pos  # positions and velocities, read and written at a body's row
-    v = vel
+    p = pos  # positions, read and written at a body's row
     limit = np.empty(first.shape[0] - 1)
     for n in range(rows.shape[0]):
         i = rows[n]
@@ -329,9 +327,6 @@ def _hold_out(rows: np.ndarray, pos: np.ndarray, vel: np.ndarray, flags: np.ndar
                         y_new = (nx_last * c - c_last * ux) / det
                 p[i, 0], p[i, 1] = x_new, y_new
                 nx_last, ny_last, c_last, k_last = ux, uy, c, k
-                towards = min(v[i, 0] * ux + v[i, 1] * uy, 0.0)
-                v[i, 0] -= towards * ux
-                v[i, 1] -= towards * uy
                 moved = again = True
             if not again:
                 break
@@ -445,14 +440,14 @@ class LineRepeller(Repeller, type_name="zora.LineRepeller"):
 
     def project(self, world: World) -> bool:
         """Hold the hard limit (``clearance``): move the bodies inside it, or on a
-        polygon's wrong side, out onto it and stop their motion towards the line; fixed
+        polygon's wrong side, out onto it (positions only, see ``Constraining``); fixed
         and held bodies stay. Returns whether any body moved."""
         rows = self._rows
         a, b, _, _ = self._segments
         if self._clearance is None or rows.size == 0 or a.size == 0:
             return False
         bodies = world.bodies
-        return _hold_out(rows, bodies.col("pos"), bodies.col("vel"), bodies.col("flags"),
+        return _hold_out(rows, bodies.col("pos"), bodies.col("flags"),
                          bodies.col("radius"), a, b, self._first, self._side_code(),
                          self._clearance, self._values["clearance_factor"])
 

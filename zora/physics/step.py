@@ -12,8 +12,9 @@ Per substep of ``dt / substeps`` seconds:
    finite. If not, nothing is committed and the state of before the whole step is put
    back (earlier substeps had committed theirs), and the bodies that failed are named;
 4. **constrain**: relations with a hard limit (``Constraining``, e.g. a ``LineRepeller``
-   with a clearance) move the bodies that crossed it back onto it, in tree order (the
-   kinetic energy is then measured again from the velocities they leave).
+   with a clearance) move the bodies that crossed it back onto it, in tree order; then
+   each body moved loses its speed against the move (``limits.follow_moves``), and the
+   kinetic energy is measured again.
 """
 
 from __future__ import annotations

@@ -8,6 +8,8 @@ kernels index plain arrays and a step does no Python work per row.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -15,6 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from zora.core.hooks import Constraining
+from zora.physics.limits import follow_moves
 from zora.physics.numerics import dot
 from zora.physics.rotation import omegas
 from zora.physics.table import Table
@@ -127,6 +130,7 @@ class World:
         self.tables: dict[type, Table] = {}
         self.relations: list[Relation] = []  # every relation component, in tree order
         self.constraints: list[Relation] = []  # those with a hard limit (Constraining)
+        self._following = False  # within following_moves
         self._compiled_key: tuple[int, ...] | None = None
         self._relations_version = 0
         self.compiled: dict[type, Any] = {}
@@ -405,9 +409,29 @@ class World:
 
     def hold_limits(self) -> bool:
         """Let every relation with a hard limit (``Constraining``) put back the bodies
-        that crossed it, in tree order; whether any moved."""
-        moved = [relation.project(self) for relation in self.constraints]
+        that crossed it, in tree order, and take from each body moved its speed against
+        the move (``limits.follow_moves``); whether any moved."""
+        if not self.constraints:
+            return False
+        with self.following_moves():
+            moved = [relation.project(self) for relation in self.constraints]
         return any(moved)
+
+    @contextmanager
+    def following_moves(self) -> Iterator[None]:
+        """Within the block, bodies may be moved onto hard limits; at its end each body
+        moved loses its speed against its move (``limits.follow_moves``). Nested blocks
+        leave it to the outermost, which sees every move at once."""
+        if self._following:
+            yield
+            return
+        before = self.bodies.col("pos").copy()
+        self._following = True
+        try:
+            yield
+        finally:
+            self._following = False
+        follow_moves(self.bodies.col("vel"), before, self.bodies.col("pos"))
 
     def snapshot(self) -> dict[str, np.ndarray]:
         """A copy of the integrated state (to restore if a later substep fails)."""

@@ -49,7 +49,11 @@ The pull goes on: the forest comes to rest where it and the pushes balance.
 A forest thinned too far can come to rest short of cover, its last holes each beside a
 column at the largest size: no move closes one without opening another. It is then
 **mended**: the column with the most bare slab of those splits, one at a time, until the
-slab is carried (up to ``mend_share`` of the columns in all).
+slab is carried (up to ``mend_share`` of the columns in all). Once no mend is left, no
+top moves towards bare slab any more (such moves only open other holes, and the forest
+would never come to rest); one that cannot be mended goes back to ``carried_forest``, as
+it stood before the thinning last took columns out of a forest that carried the slab,
+and the thinning is done.
 
 With ``thin_trials`` (0, off, by default) the thinned forest then tries to do with
 fewer: at rest (calm, kinetic energy under the model's tolerance, no column still
@@ -233,7 +237,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    "runaway; 5 % left a forest of 66 columns at 98.8 %)")
     mends = zora.Property("int", 0, min=0, readonly=True,
                           doc="columns split so far to mend a forest thinned too far")
-    thin_trials = zora.Property("int", 0, min=0, max=1000,
+    thin_trials = zora.Property("int", 3, min=0, max=1000,
                                 doc="once the thinning is done and the forest carries "
                                     "the slab at rest, take out the column of least loss "
                                     "on trial: it stays gone if the forest comes to rest "
@@ -252,6 +256,12 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                    "last trial (a row per column: uid, top and foot "
                                    "position and velocity, diameter and sensed state), "
                                    "or empty; saved so a trial resumes exactly")
+    carried_forest = zora.Property("array", np.zeros((0, len(CHECKPOINT))), dtype="float64",
+                                   shape=(None, len(CHECKPOINT)),
+                                   doc="the swarm's own: the forest (rows as in checkpoint) "
+                                       "as it stood before the thinning last took columns "
+                                       "out while it carried the slab, to go back to if "
+                                       "it cannot be mended; emptied once used")
     cell_pull = zora.Property("float", 4.0, unit="1/s^2", min=0.0, max=100.0,
                               doc="a top is drawn towards the centre of its cell with this "
                                   "acceleration per metre of offset (CellPull): the cells "
@@ -417,6 +427,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             if self._calm() or v["carried"] < v["thin_carried"] + NEAR_LIMIT:
                 self.set_property("thinning", "done")
             return
+        _, top_rows, foot_rows = self.column_list()
+        self.set_property("carried_forest", self._checkpoint(cols, top_rows, foot_rows))
         gone: list[np.ndarray] = []
         # the share of the slab that may still go bare, were every loss to stay uncarried
         spare = (v["carried"] - v["thin_carried"]) * len(self.slab_samples())
@@ -441,7 +453,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         enough = v["carried"] >= v["thin_carried"] + SENSING_MARGIN
         if v["trial_started"] >= 0:
             at_rest = self._at_rest(wants_split)
-            if not at_rest and now - v["trial_started"] < 3 * v["calm_time"]:
+            # a column that would have split without the checkpoint (it waited as long
+            # as a split does) is the trial's answer at once: the forest needs one more
+            would_split = (wants_split & self._waited(cols, 2.0)).any()
+            if not (at_rest or would_split) and now - v["trial_started"] < 3 * v["calm_time"]:
                 return
             # judged at rest (or after three calm times, a failure). A forest that passed
             # is at rest and carries the slab: the next trial need not wait. One put back
@@ -481,9 +496,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         world = self.model.world
         return world.kinetic_energy() / max(world.free_count(), 1) <= self.model.tolerance
 
-    def _waited(self, cols: list[Column]) -> np.ndarray:
-        """Per column: its split or die condition has held for ``patience`` seconds."""
-        return np.array([c._values["waiting"] for c in cols]) >= self._values["patience"]
+    def _waited(self, cols: list[Column], times: float = 1.0) -> np.ndarray:
+        """Per column: its split or die condition has held for ``times`` ``patience``."""
+        waiting = np.array([c._values["waiting"] for c in cols])
+        return waiting >= times * self._values["patience"]
 
     def _put_back(self) -> None:
         """The trial failed: the forest as the checkpoint holds it, one failure more."""
@@ -546,18 +562,32 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def _mend(self, cols: list[Column], top_rows: np.ndarray, foot_rows: np.ndarray) -> bool:
         """Split the column with the most bare slab of those that cannot grow, if the
-        mends so far leave room (``mend_share``); whether it did. A thinned forest that
-        came to rest short of cover has too few columns for its holes: no move closes one
-        without opening another. One at a time: the forest closes the smaller holes
-        itself once a split has pushed its neighbours around."""
+        mends so far leave room (``mend_share``); else go back to ``carried_forest`` if
+        there is one (the thinning is then done); whether it did either. A thinned forest
+        that came to rest short of cover has too few columns for its holes: no move
+        closes one without opening another. One at a time: the forest closes the smaller
+        holes itself once a split has pushed its neighbours around."""
         uncovered = np.array([c._values["uncovered"] for c in cols])
         stuck = self._stuck(cols, uncovered)
         if not (stuck.any() and self._room_to_mend(cols)):
-            return False
+            return self._go_back_to_carried()
         k = int(np.argmax(np.where(stuck, uncovered, -1.0)))
         self.set_property("mends", self._values["mends"] + 1)
         self.set_property("last_event", self.model.time)
         self._split(cols[k], self.model.world.bodies, top_rows[k], foot_rows[k])
+        return True
+
+    def _go_back_to_carried(self) -> bool:
+        """Put the forest back as ``carried_forest`` holds it (then emptied) and end the
+        thinning; whether there was one."""
+        forest = self._values["carried_forest"]
+        if not len(forest):
+            return False
+        self._restore(forest)
+        self.set_property("carried_forest", np.zeros((0, len(CHECKPOINT))))
+        self.set_property("thinning", "done")
+        self.set_property("last_event", self.model.time)
+        self.set_property("last_sense", -1e9)  # sensed again at once, as after a trial
         return True
 
     def _stuck(self, cols: list[Column], uncovered: np.ndarray) -> np.ndarray:
@@ -594,7 +624,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             self._goals = (key, cell, hole, uncovered, held)
         _, cell, hole, uncovered, held = self._goals
         goals = cell
-        if self._short():
+        if self._short() and self._room_to_mend(cols):
             goals = np.where(self._stuck(cols, uncovered)[:, None], hole, cell)
         free = ~held
         return top_rows[free], goals[free], v["cell_pull"]
@@ -669,16 +699,20 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         """Hold every column within the maximum tilt: move a foot that strayed too far.
         A foot so moved may land within a hard limit (a path's clearance): the world's
         limits then put it back, and the top of a column still leaning too far moves
-        over its foot instead."""
-        if self._tilt_once(top_rows, foot_rows, held, top_rows, foot_rows):
-            self.model.world.hold_limits()
-            self._tilt_once(top_rows, foot_rows, held, foot_rows, top_rows)
+        over its foot instead. Once all are made, each end moved loses its speed against
+        its move, as with the world's limits (``limits.follow_moves``): a top held over a
+        foot that a path holds stops."""
+        world = self.model.world
+        with world.following_moves():
+            if self._tilt_once(top_rows, foot_rows, held, top_rows, foot_rows):
+                world.hold_limits()
+                self._tilt_once(top_rows, foot_rows, held, foot_rows, top_rows)
 
     def _tilt_once(self, top_rows: np.ndarray, foot_rows: np.ndarray, held: np.ndarray,
                    fixed_end: np.ndarray, moved_end: np.ndarray) -> bool:
         """Move the ``moved_end`` of every column leaning more than the maximum tilt to
-        within it of its ``fixed_end``, and stop it moving further out; whether any."""
-        pos, vel = self.model.world.bodies.col("pos"), self.model.world.bodies.col("vel")
+        within it of its ``fixed_end`` (positions only); whether any."""
+        pos = self.model.world.bodies.col("pos")
         height = np.abs(pos[top_rows, 2] - pos[foot_rows, 2])
         allowed = height * math.tan(math.radians(self._values["max_tilt_deg"]))
         offset = pos[moved_end, :2] - pos[fixed_end, :2]
@@ -687,11 +721,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         if not over.size:
             return False
         unit = offset[over] / length[over][:, None]
-        ends = moved_end[over]
-        pos[ends, :2] = pos[fixed_end[over], :2] + unit * allowed[over][:, None]
-        rel = vel[ends, :2] - vel[fixed_end[over], :2]
-        outward = np.maximum((rel * unit).sum(axis=1), 0.0)
-        vel[ends, :2] -= outward[:, None] * unit
+        pos[moved_end[over], :2] = pos[fixed_end[over], :2] + unit * allowed[over][:, None]
         return True
 
     def phase(self) -> str:
@@ -718,7 +748,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         if v["carried"] >= v["thin_carried"] + SENSING_MARGIN:
             return not self._trials_left(cols)  # carried: settled once no trial is left
         # a thinned forest short of cover has settled once it has nothing left to mend
-        return v["thinning"] == "done" and not self._mendable(cols)
+        # and no carried forest to go back to
+        return (v["thinning"] == "done" and not self._mendable(cols)
+                and not len(v["carried_forest"]))
 
     def _calm(self, wait: float | None = None) -> bool:
         """Hardly anyone changes size, and nobody split or died for ``wait`` seconds
