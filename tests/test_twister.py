@@ -388,3 +388,26 @@ def test_a_column_that_wants_to_split_after_a_trial_sends_the_forest_back(settle
             break
     assert swarm.trials_failed == 1 and len(swarm.column_list()[0]) == want
     assert len(swarm.checkpoint) == 0
+
+
+@pytest.mark.slow
+def test_a_stuck_top_is_drawn_to_its_bare_slab_only_while_a_mend_is_left(settled, tmp_path):
+    # short of cover, a column at the largest size with bare slab in its cell is drawn
+    # towards that slab; once the mends are used up, to its cell's centre like the others
+    # (moves towards bare slab then only open other holes: the forest never came to rest)
+    model = zora.load(settled_small_twister(settled, tmp_path)[0])
+    swarm = model.find("swarm")
+    cols, _, _ = swarm.column_list()
+    col = cols[0]
+    col.set_property("diameter", swarm.max_diameter)
+    col.set_property("uncovered", 5.0)
+    col.set_property("hole", (3.0, 4.0, 0.0))
+    swarm.set_property("carried", swarm.thin_carried - 0.01)  # short of cover
+    swarm.set_property("mends", 0)
+    assert swarm.thinning != "waiting" and not any(c.fixed for c in cols)
+    rows, goals, _ = swarm.pull_goals()
+    assert goals[0] == pytest.approx([3.0, 4.0])
+    swarm.set_property("mends", len(cols))  # no mend left
+    rows, goals, _ = swarm.pull_goals()
+    assert goals[0] == pytest.approx(col.cell_centre[:2])
+    assert not np.allclose(goals[0], [3.0, 4.0])

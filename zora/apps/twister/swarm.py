@@ -55,14 +55,16 @@ would never come to rest); one that cannot be mended goes back to ``carried_fore
 it stood before the thinning last took columns out of a forest that carried the slab,
 and the thinning is done.
 
-With ``thin_trials`` (0, off, by default) the thinned forest then tries to do with
-fewer: at rest (calm, kinetic energy under the model's tolerance, no column still
+With ``thin_trials`` (3 by default; 0 turns them off) the thinned forest then tries to
+do with fewer: at rest (calm, kinetic energy under the model's tolerance, no column still
 changing size or waiting to split) and carrying the slab, it saves itself in
 ``checkpoint`` and takes the column of least loss out. If it comes to rest again
 carrying the slab with fewer columns, the column stays gone (and the checkpoint stays
 to go back to, should the forest drift short of cover or want to split later);
 otherwise every column is put back as the checkpoint holds it, that column marked
-``tried``. The trials end after ``thin_trials`` failures in a row.
+``tried``: once it comes to rest short of cover, after three calm times, or as soon as a
+column would have split without the checkpoint. The trials end after ``thin_trials``
+failures in a row.
 
 The pushes are soft, so the rules are also hard limits (``LineRepeller`` clearances, held
 after every step): a top stays half its diameter inside the slab edge, off openings and
@@ -243,9 +245,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                     "on trial: it stays gone if the forest comes to rest "
                                     "carrying the slab with fewer columns, else the forest "
                                     "is put back as it stood; the trials end after this "
-                                    "many failures in a row (0: none; 3 took 1-4 columns "
-                                    "off 11 of 14 plans and put one on one, in two to "
-                                    "three times the simulated time)")
+                                    "many failures in a row (0: none; 3 took 1-3 columns "
+                                    "off 12 of 14 plans, in 1.5-3.5 times the simulated "
+                                    "time)")
     trials_failed = zora.Property("int", 0, min=0, readonly=True,
                                   doc="trials failed in a row since one last succeeded")
     trial_started = zora.Property("float", -1.0, unit="s", readonly=True,
