@@ -17,7 +17,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -84,9 +83,6 @@ def main() -> None:
     print(f"neighbour repulsion, {len(p)} tops: k-d tree {tree * 1e3:.2f} ms, all-pairs "
           f"{brute * 1e3:.2f} ms, ratio {brute / tree:.1f}x")
     samples = swarm.slab_samples()
-    # on every core, as the k-d tree's workers=-1 (the model's thread tuner may have left
-    # the kernels on one thread after the run)
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     grid = per_call(lambda: k_nearest(samples, p, 8))
     kd = per_call(lambda: cKDTree(p).query(samples, k=8, workers=-1))
     same = np.array_equal(k_nearest(samples, p, 8)[1], cKDTree(p).query(samples, k=8)[1])

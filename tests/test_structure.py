@@ -271,12 +271,15 @@ _THREADS_SCRIPT = """
 import hashlib, numba
 from zora.apps.catalog import build_model
 assert numba.config.NUMBA_NUM_THREADS >= 2, numba.config.NUMBA_NUM_THREADS
+caller = numba.get_num_threads()
 for name, steps in (("hanging-net", 300), ("quadmesher", 300), ("twister", 300)):
     digests = set()
     for threads in (1, 0, 2):
         _, m = build_model(name)
         m.threads = threads
         m.run(steps=steps)
+        # the model's choice stays within its steps: the caller's setting is back
+        assert numba.get_num_threads() == caller, (name, threads, numba.get_num_threads())
         digests.add(hashlib.sha256(m.world.bodies.col("pos").tobytes()).hexdigest())
     print(name, len(digests))
 """

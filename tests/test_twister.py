@@ -405,9 +405,9 @@ def test_a_stuck_top_is_drawn_to_its_bare_slab_only_while_a_mend_is_left(settled
     swarm.set_property("carried", swarm.thin_carried - 0.01)  # short of cover
     swarm.set_property("mends", 0)
     assert swarm.thinning != "waiting" and not any(c.fixed for c in cols)
-    rows, goals, _ = swarm.pull_goals()
+    _, goals, _ = swarm.pull_goals()
     assert goals[0] == pytest.approx([3.0, 4.0])
     swarm.set_property("mends", len(cols))  # no mend left
-    rows, goals, _ = swarm.pull_goals()
+    _, goals, _ = swarm.pull_goals()
     assert goals[0] == pytest.approx(col.cell_centre[:2])
     assert not np.allclose(goals[0], [3.0, 4.0])

@@ -141,25 +141,28 @@ class Model(Group, type_name="zora.Model"):
         world = self.world
         values = self._values
         world.compile()  # 1. rows and adjacency, only after a structural change
-        self._threads.before()
-        bad = advance(world, INTEGRATORS[values["integrator"]], values["dt"],
-                      values["substeps"])  # 2. forces, integration, commit
-        self._threads.after()
-        if bad.size:
-            self._diverged(bad)
-        self._tick(values["dt"])
-        agents = self.agents()
-        if agents:
-            self._deferring = True
-            try:
-                for agent in agents:  # 3. the agents' rules, in tree order
-                    if not agent.removed:
-                        agent.update(values["dt"])
-            finally:
-                self._deferring = False
-                self._apply_edits()  # 4. their structural edits, in the order made
-        for observer in tuple(self._step_observers):  # 5. step observers
-            observer(self)
+        self._threads.before()  # the agents' kernels run with the tuner's choice too
+        try:
+            bad = advance(world, INTEGRATORS[values["integrator"]], values["dt"],
+                          values["substeps"])  # 2. forces, integration, commit
+            self._threads.after()
+            if bad.size:
+                self._diverged(bad)
+            self._tick(values["dt"])
+            agents = self.agents()
+            if agents:
+                self._deferring = True
+                try:
+                    for agent in agents:  # 3. the agents' rules, in tree order
+                        if not agent.removed:
+                            agent.update(values["dt"])
+                finally:
+                    self._deferring = False
+                    self._apply_edits()  # 4. their structural edits, in the order made
+            for observer in tuple(self._step_observers):  # 5. step observers
+                observer(self)
+        finally:
+            self._threads.restore()  # the caller's kernel threads as they were
 
     def _tick(self, dt: float) -> None:
         """The clock after a step: ``time`` + dt seconds, ``step_count`` + 1, observers

@@ -27,7 +27,9 @@ class ThreadTuner:
     other setting that loses waits twice as long before the next (up to a minute), so a
     steady machine pays little for probing.
 
-    Call ``before()`` ahead of each step and ``after()`` behind it.
+    Call ``before()`` ahead of each step, ``after()`` behind its physics and
+    ``restore()`` at its end: the caller's own setting is put back, so nothing outside
+    the step (the user's kernels, another model's) runs with the tuner's choice.
     """
 
     def __init__(self, most: int | None = None, fixed: int | None = None) -> None:
@@ -40,14 +42,21 @@ class ThreadTuner:
         self._window_steps = 0
         self._last_probe = 0.0
         self._probe_every = PROBE_EVERY_S
+        self._caller = self.best
 
     def before(self) -> None:
         """Set this thread's kernel threads for the next step (numba's setting is per
         thread: read back, it is set again only when it differs)."""
-        if numba.get_num_threads() != self.current:
+        self._caller = numba.get_num_threads()
+        if self._caller != self.current:
             numba.set_num_threads(self.current)
         if self._window_steps == 0:
             self._window_start = time.perf_counter()
+
+    def restore(self) -> None:
+        """Put back the kernel threads the caller had before the step."""
+        if numba.get_num_threads() != self._caller:
+            numba.set_num_threads(self._caller)
 
     def after(self) -> None:
         """Count the step; at the end of a window, judge it and pick the next setting."""
