@@ -111,7 +111,8 @@ def test_a_forest_that_cannot_be_mended_goes_back_to_the_last_one_that_carried(t
             c = seen.pop("forest")
             want = np.hstack([c[:, 1:3], c[:, 7:9], c[:, 13:14]])
             seen["restored"].append(np.array_equal(_forest(model),
-                                                   want[np.lexsort(want.T[::-1])]))
+                                                   want[np.lexsort(want.T[::-1])])
+                                    and _sized(model))
 
     m.on_step(watch)
     assert m.run(until_stable=True, max_steps=20_000).stable
@@ -302,6 +303,17 @@ def _forest(model):
     return rows[np.lexsort(rows.T[::-1])]
 
 
+def _sized(model) -> bool:
+    """Whether every column's top has its bearing radius and its foot half its diameter,
+    as the next step's pushes and clearances need."""
+    swarm = model.find("swarm")
+    cols, top_rows, foot_rows = swarm.column_list()
+    d = np.array([c.diameter for c in cols])
+    radius = model.world.bodies.col("radius")
+    return (np.array_equal(radius[top_rows], swarm.bearing_radius_per_diameter * d)
+            and np.array_equal(radius[foot_rows], d / 2))
+
+
 def _untried_twister(settled, folder) -> str:
     """The small Twister habitat settled without trials (``thin_trials`` 0), saved once
     per test run; set ``thin_trials`` on the loaded model to start them."""
@@ -327,11 +339,15 @@ def test_trials_take_columns_out_and_put_a_failed_one_back_exactly(settled, tmp_
         checkpoint = swarm.checkpoint
         if len(checkpoint):
             seen["checkpoint"] = checkpoint.copy()
+        # a success does not wipe out the failures: the trials end after thin_trials
+        # failures in all (a success and a failure in turn went on for ever)
+        assert swarm.trials_failed >= seen["failures"]
         if swarm.trials_failed > seen["failures"]:  # a failure was put back this step
             c = seen["checkpoint"]
             want = np.hstack([c[:, 1:3], c[:, 7:9], c[:, 13:14]])
             seen["restored"].append(np.array_equal(_forest(m),
-                                                   want[np.lexsort(want.T[::-1])]))
+                                                   want[np.lexsort(want.T[::-1])])
+                                    and _sized(m))
         seen["failures"] = swarm.trials_failed
 
     model.on_step(watch)

@@ -64,7 +64,8 @@ to go back to, should the forest drift short of cover or want to split later);
 otherwise every column is put back as the checkpoint holds it, that column marked
 ``tried``: once it comes to rest short of cover, after three calm times, or as soon as a
 column would have split without the checkpoint. The trials end after ``thin_trials``
-failures in a row.
+failures in all (a success does not wipe them out: a success and a failure in turn, the
+forest put back splitting a column each time, went on for ever).
 
 The pushes are soft, so the rules are also hard limits (``LineRepeller`` clearances, held
 after every step): a top stays half its diameter inside the slab edge, off openings and
@@ -245,11 +246,11 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                     "on trial: it stays gone if the forest comes to rest "
                                     "carrying the slab with fewer columns, else the forest "
                                     "is put back as it stood; the trials end after this "
-                                    "many failures in a row (0: none; 3 took 1-3 columns "
-                                    "off 12 of 14 plans, in 1.5-3.5 times the simulated "
+                                    "many failures in all (0: none; 3 took 1-4 columns "
+                                    "off 11 of 14 plans, in 1.4-3 times the simulated "
                                     "time)")
     trials_failed = zora.Property("int", 0, min=0, readonly=True,
-                                  doc="trials failed in a row since one last succeeded")
+                                  doc="trials failed so far")
     trial_started = zora.Property("float", -1.0, unit="s", readonly=True,
                                   doc="when the trial under way began (-1: none)")
     checkpoint = zora.Property("array", np.zeros((0, len(CHECKPOINT))), dtype="float64",
@@ -359,9 +360,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         for k in changed.tolist():
             cols[k].set_property("diameter", float(d_new[k]))
         self._resized = len(changed)
-        ratio = v["bearing_radius_per_diameter"]
-        bodies.col("radius")[top_rows] = ratio * d_new
-        bodies.col("radius")[foot_rows] = d_new / 2
+        self._size_bodies(top_rows, foot_rows, d_new)
         if len(changed):
             model.world.hold_limits()  # the clearances grew with the diameters
         self._limit_tilt(top_rows, foot_rows, held)
@@ -464,9 +463,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             # is at rest and carries the slab: the next trial need not wait. One put back
             # is sensed again first and comes to rest with its own sizes (a mend on the
             # failed forest's reading would split a column it does not need)
-            if at_rest and enough and len(cols) < len(v["checkpoint"]):
-                self.set_property("trials_failed", 0)  # the checkpoint stays to go back to
-            else:
+            # (it stays gone; the checkpoint stays to go back to)
+            if not (at_rest and enough and len(cols) < len(v["checkpoint"])):
                 self._put_back()
                 self.set_property("last_event", now)
             self.set_property("trial_started", -1.0)
@@ -556,6 +554,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             else:
                 col, t, f = found
                 pos[t], vel[t], pos[f], vel[f] = row[top], row[top_v], row[foot], row[foot_v]
+                # the radii too: the next step's pushes and clearances are the forest's
+                # as it stood (they follow the diameters only at the next update)
+                self._size_bodies(np.array([t]), np.array([f]), row[at["diameter"]])
             for key in CHECKPOINT_PROPS:
                 value = float(row[at[key]])
                 col.set_property(key, bool(value) if key == "tried" else value)
@@ -695,6 +696,12 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         self.remove_column(col)
         self.add_column(top, dmin, foot)
         self.add_column(top + step, dmin, foot + step)
+
+    def _size_bodies(self, top_rows: np.ndarray, foot_rows: np.ndarray, d: Any) -> None:
+        """Give the tops their bearing radius and the feet half the diameter ``d`` (m)."""
+        radius = self.model.world.bodies.col("radius")
+        radius[top_rows] = self._values["bearing_radius_per_diameter"] * d
+        radius[foot_rows] = d / 2
 
     def _limit_tilt(self, top_rows: np.ndarray, foot_rows: np.ndarray,
                     held: np.ndarray) -> None:
