@@ -419,9 +419,10 @@ class World:
 
     @contextmanager
     def following_moves(self) -> Iterator[None]:
-        """Within the block, bodies may be moved onto hard limits; at its end each body
-        moved loses its speed against its move (``limits.follow_moves``). Nested blocks
-        leave it to the outermost, which sees every move at once."""
+        """Within the block, bodies may be moved onto hard limits (moved only: no body
+        added or removed); at its end each body moved loses its speed against its move
+        (``limits.follow_moves``). Nested blocks leave it to the outermost, which sees
+        every move at once."""
         if self._following:
             yield
             return

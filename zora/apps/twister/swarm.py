@@ -395,7 +395,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 (v["thinning"] == "waiting" and self._calm() and not lacking.any())
                 or (v["thinning"] == "on" and model.time - v["last_event"] >= v["patience"])):
             if v["carried"] >= v["thin_carried"]:
-                self._thin(cols, tops, held)
+                self._thin(cols, top_rows, foot_rows, tops, held)
             elif v["thinning"] == "waiting":  # short of cover: the columns grow first
                 self.set_property("thinning", "on")
                 self.set_property("thin_started", model.time)
@@ -404,7 +404,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         elif v["thinning"] == "done" and not gone and model.time == v["last_sense"]:
             self._after_thinning(cols, top_rows, foot_rows, held, wants_split)
 
-    def _thin(self, cols: list[Column], tops: np.ndarray, held: np.ndarray) -> None:
+    def _thin(self, cols: list[Column], top_rows: np.ndarray, foot_rows: np.ndarray,
+              tops: np.ndarray, held: np.ndarray) -> None:
         """Remove the columns whose slab their neighbours could carry at the largest size
         (least loss first, one per neighbourhood), so the forest does not keep more columns
         than it needs; the neighbours, now short of cover, grow into the gap. Where a
@@ -428,7 +429,6 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             if self._calm() or v["carried"] < v["thin_carried"] + NEAR_LIMIT:
                 self.set_property("thinning", "done")
             return
-        _, top_rows, foot_rows = self.column_list()
         self.set_property("carried_forest", self._checkpoint(cols, top_rows, foot_rows))
         gone: list[np.ndarray] = []
         # the share of the slab that may still go bare, were every loss to stay uncarried
@@ -463,7 +463,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             # is at rest and carries the slab: the next trial need not wait. One put back
             # is sensed again first and comes to rest with its own sizes (a mend on the
             # failed forest's reading would split a column it does not need)
-            # (it stays gone; the checkpoint stays to go back to)
+            # (one that passed keeps its column gone, and the checkpoint to go back to)
             if not (at_rest and enough and len(cols) < len(v["checkpoint"])):
                 self._put_back()
                 self.set_property("last_event", now)
