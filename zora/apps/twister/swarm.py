@@ -99,6 +99,17 @@ CHECKPOINT = ("uid", "top_x", "top_y", "top_z", "top_vx", "top_vy", "top_vz",
               *CHECKPOINT_PROPS, "hole_x", "hole_y", "cell_x", "cell_y")
 
 
+def _no_forest() -> np.ndarray:
+    """A forest of no columns, in ``CHECKPOINT`` rows."""
+    return np.zeros((0, len(CHECKPOINT)))
+
+
+def _forest_property(doc: str) -> zora.Property:
+    """A saved forest, a row of ``CHECKPOINT`` per column (or empty), the swarm's own."""
+    return zora.Property("array", _no_forest(), dtype="float64",
+                         shape=(None, len(CHECKPOINT)), doc=doc)
+
+
 class Column(zora.Group, type_name="twister.Column"):
     """One column agent: references to its top and foot, its diameter, whether it is held."""
 
@@ -253,18 +264,14 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                   doc="trials failed so far")
     trial_started = zora.Property("float", -1.0, unit="s", readonly=True,
                                   doc="when the trial under way began (-1: none)")
-    checkpoint = zora.Property("array", np.zeros((0, len(CHECKPOINT))), dtype="float64",
-                               shape=(None, len(CHECKPOINT)),
-                               doc="the swarm's own: the forest as it stood before the "
-                                   "last trial (a row per column: uid, top and foot "
-                                   "position and velocity, diameter and sensed state), "
-                                   "or empty; saved so a trial resumes exactly")
-    carried_forest = zora.Property("array", np.zeros((0, len(CHECKPOINT))), dtype="float64",
-                                   shape=(None, len(CHECKPOINT)),
-                                   doc="the swarm's own: the forest (rows as in checkpoint) "
-                                       "as it stood before the thinning last took columns "
-                                       "out while it carried the slab, to go back to if "
-                                       "it cannot be mended; emptied once used")
+    checkpoint = _forest_property("the swarm's own: the forest as it stood before the "
+                                  "last trial (a row per column: uid, top and foot "
+                                  "position and velocity, diameter and sensed state), or "
+                                  "empty; saved so a trial resumes exactly")
+    carried_forest = _forest_property("the swarm's own: the forest (rows as in checkpoint) "
+                                      "as it stood before the thinning last took columns "
+                                      "out while it carried the slab, to go back to if it "
+                                      "cannot be mended; emptied once used")
     cell_pull = zora.Property("float", 4.0, unit="1/s^2", min=0.0, max=100.0,
                               doc="a top is drawn towards the centre of its cell with this "
                                   "acceleration per metre of offset (CellPull): the cells "
@@ -460,20 +467,18 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             if not (at_rest or would_split) and now - v["trial_started"] < 3 * v["calm_time"]:
                 return
             # judged at rest (or after three calm times, a failure). A forest that passed
-            # is at rest and carries the slab: the next trial need not wait. One put back
-            # is sensed again first and comes to rest with its own sizes (a mend on the
-            # failed forest's reading would split a column it does not need)
-            # (one that passed keeps its column gone, and the checkpoint to go back to)
+            # is at rest and carries the slab: its column stays gone, the checkpoint stays
+            # to go back to, and the next trial need not wait. One put back is sensed
+            # again first and comes to rest with its own sizes (a mend on the failed
+            # forest's reading would split a column it does not need)
             if not (at_rest and enough and len(cols) < len(v["checkpoint"])):
                 self._put_back()
-                self.set_property("last_event", now)
             self.set_property("trial_started", -1.0)
         elif len(v["checkpoint"]) and ((not enough and self._calm(v["patience"]))
                                        or (wants_split & self._waited(cols)).any()):
             # the forest a trial left (its checkpoint the forest before) drifted short
             # of cover or wants to split: back
             self._put_back()
-            self.set_property("last_event", now)
         elif not enough:
             if self._calm(v["patience"]):  # at rest short of cover: mend it
                 self._mend(cols, top_rows, foot_rows)
@@ -503,11 +508,16 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def _put_back(self) -> None:
         """The trial failed: the forest as the checkpoint holds it, one failure more."""
-        self._restore(self._values["checkpoint"])
-        self.set_property("checkpoint", np.zeros((0, len(CHECKPOINT))))
+        self._go_back("checkpoint")
         self.set_property("trials_failed", self._values["trials_failed"] + 1)
-        # sensed again at once: the carried share of the failed forest would set the
-        # restored one growing towards its old holes for a second
+
+    def _go_back(self, name: str) -> None:
+        """Put the forest back as its saved property ``name`` holds it, then empty that;
+        an event, and sensed again at once (the carried share of the forest it replaces
+        would set it growing towards that one's holes for a second)."""
+        self._restore(self._values[name])
+        self.set_property(name, _no_forest())
+        self.set_property("last_event", self.model.time)
         self.set_property("last_sense", -1e9)
 
     def _trials_left(self, cols: list[Column]) -> bool:
@@ -556,7 +566,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 pos[t], vel[t], pos[f], vel[f] = row[top], row[top_v], row[foot], row[foot_v]
                 # the radii too: the next step's pushes and clearances are the forest's
                 # as it stood (they follow the diameters only at the next update)
-                self._size_bodies(np.array([t]), np.array([f]), row[at["diameter"]])
+                self._size_bodies(t, f, row[at["diameter"]])
             for key in CHECKPOINT_PROPS:
                 value = float(row[at[key]])
                 col.set_property(key, bool(value) if key == "tried" else value)
@@ -583,14 +593,10 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     def _go_back_to_carried(self) -> bool:
         """Put the forest back as ``carried_forest`` holds it (then emptied) and end the
         thinning; whether there was one."""
-        forest = self._values["carried_forest"]
-        if not len(forest):
+        if not len(self._values["carried_forest"]):
             return False
-        self._restore(forest)
-        self.set_property("carried_forest", np.zeros((0, len(CHECKPOINT))))
+        self._go_back("carried_forest")
         self.set_property("thinning", "done")
-        self.set_property("last_event", self.model.time)
-        self.set_property("last_sense", -1e9)  # sensed again at once, as after a trial
         return True
 
     def _stuck(self, cols: list[Column], uncovered: np.ndarray) -> np.ndarray:
@@ -697,8 +703,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         self.add_column(top, dmin, foot)
         self.add_column(top + step, dmin, foot + step)
 
-    def _size_bodies(self, top_rows: np.ndarray, foot_rows: np.ndarray, d: Any) -> None:
-        """Give the tops their bearing radius and the feet half the diameter ``d`` (m)."""
+    def _size_bodies(self, top_rows: Any, foot_rows: Any, d: Any) -> None:
+        """Give the tops (body rows, or one row) their bearing radius and the feet half
+        the diameter ``d`` (m)."""
         radius = self.model.world.bodies.col("radius")
         radius[top_rows] = self._values["bearing_radius_per_diameter"] * d
         radius[foot_rows] = d / 2
