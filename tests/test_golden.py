@@ -32,8 +32,10 @@ GOLDEN = {
     "hanging-net": (400, "5636da483831f223"),
     # re-recorded when the fold barrier and field_reach came in: their properties are in
     # the state (the positions after 700 steps are the bits of before); and when the
-    # field's pull came to grow with the sphere (a change of behaviour)
-    "quadmesher": (700, "b2a2c9cbc21ff67a"),
+    # field's pull came to grow with the sphere (a change of behaviour); and when the
+    # growth by strips from a cube became the default (a change of behaviour; with
+    # growth="nodes" the positions and velocities after 700 steps are the bits of before)
+    "quadmesher": (700, "1b37abf8d33af303"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

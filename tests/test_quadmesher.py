@@ -17,7 +17,7 @@ from zora.apps.quadmesher import quadmesher
 from zora.apps.quadmesher.dipoles import DipoleSearch
 from zora.apps.quadmesher.scene import SceneError, pavilion, read, windows_spec
 from zora.apps.quadmesher.shape import plane_forces, quad_shape_forces
-from zora.apps.quadmesher.topology import QuadMesh, rhombic_dodecahedron
+from zora.apps.quadmesher.topology import QuadMesh, cube, rhombic_dodecahedron
 from zora.cli import main
 
 
@@ -71,6 +71,76 @@ def test_grammar_keeps_a_closed_quad_manifold(ops):
             if nodes:
                 mesh.remove_doublet(nodes[pick % len(nodes)])
         check_closed_quad_manifold(mesh)
+
+
+def test_a_cut_cube_is_closed_with_eight_corners_of_three_faces():
+    points, faces = cube(2.0, cuts=3)
+    mesh = QuadMesh(faces)
+    assert len(faces) == 6 * 9 and len(points) == 6 * 9 + 2
+    check_closed_quad_manifold(mesh)
+    assert sorted(mesh.valence(v) for v in mesh.nodes()) == [3] * 8 + [4] * (len(points) - 8)
+    assert np.allclose(np.linalg.norm(points, axis=1), 2.0)
+    p = points[np.array(faces)]
+    normals = np.cross(p[:, 1] - p[:, 0], p[:, 3] - p[:, 0])
+    assert ((normals * p.mean(axis=1)).sum(axis=1) > 0).all()  # counter-clockwise outside
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["strip", "split"]), st.integers(0, 10_000),
+                          st.integers(0, 7)), max_size=25))
+def test_a_strip_split_keeps_every_valence_and_a_closed_quad_manifold(ops):
+    """Cutting a strip of n quads in two: V+n, E+2n, F+n, every old node keeps its
+    valence and the new ones have four faces; on a mesh with node splits too (whose
+    strips can cross themselves: those are not listed)."""
+    _, faces = cube()
+    mesh = QuadMesh(faces)
+    fresh = 1000
+    for op, pick, k in ops:
+        if op == "split":
+            nodes = mesh.nodes()
+            if mesh.split(nodes[pick % len(nodes)], k, fresh) is not None:
+                fresh += 1
+            continue
+        strips = mesh.strips()
+        # every strip is closed: each face is entered by the edge the one before it left
+        for found in strips:
+            after = found[1:] + found[:1]
+            for (_, (_, _, r, s)), (_, (p, q, _, _)) in zip(found, after, strict=True):
+                assert (p, q) == (s, r)
+        # each edge is crossed by one strip at most
+        rungs = [frozenset(f[:2]) for found in strips for _, f in found]
+        assert len(rungs) == len(set(rungs))
+        if not strips:
+            continue
+        chosen = strips[pick % len(strips)]
+        before = {v: mesh.valence(v) for v in mesh.nodes()}
+        counts = len(mesh.nodes()), len(mesh.edges()), len(mesh.faces)
+        mids = list(range(fresh, fresh + len(chosen)))
+        fresh += len(chosen)
+        mesh.split_strip(chosen, mids)
+        n = len(chosen)
+        assert (len(mesh.nodes()), len(mesh.edges()), len(mesh.faces)) == \
+            (counts[0] + n, counts[1] + 2 * n, counts[2] + n)
+        assert all(mesh.valence(v) == before[v] for v in before)
+        assert all(mesh.valence(m) == 4 for m in mids)
+        check_closed_quad_manifold(mesh)
+
+
+def test_a_cube_cut_into_strips_is_the_cube_sphere():
+    """Each of the six strips of the cube cut 2 x 2, cut in two once: every side is cut
+    4 x 4, in twelve strips of sixteen quads, with the cube's eight corners the only
+    nodes without four faces."""
+    _, faces = cube(cuts=2)
+    mesh = QuadMesh(faces)
+    fresh = 100
+    for a, b in [found[0][1][:2] for found in mesh.strips()]:
+        strip = mesh.strip(a, b)
+        mesh.split_strip(strip, list(range(fresh, fresh + len(strip))))
+        fresh += len(strip)
+    check_closed_quad_manifold(mesh)
+    assert len(mesh.faces) == 6 * 16
+    assert sorted(len(found) for found in mesh.strips()) == [16] * 12
+    assert sum(mesh.valence(v) != 4 for v in mesh.nodes()) == 8
 
 
 def test_split_and_collapse_are_inverse_in_counts():
@@ -575,11 +645,30 @@ def test_bad_scenes_are_rejected(tmp_path, capsys, change, message):
     assert message in err and err.count("\n") == 1
 
 
+@pytest.mark.parametrize("scene", ["", "examples/scenes/lantern.json"])
+def test_the_sphere_grows_by_strips_with_no_node_but_the_cubes_corners_irregular(scene):
+    """Until the planes switch on, the mesh refines by whole strips: its only nodes
+    without four faces are the cube's eight corners (node splits, from the rhombic
+    dodecahedron, left 26-53 on the shipped scenes), and it is as fine as the sphere
+    asks for (the mean edge within 5 % of the target)."""
+    m = quadmesher(scene=scene)
+    mesher = m.find("mesher")
+    start = len(mesher.mesh.faces)
+    while not mesher.planes_on():
+        m.run(steps=25)
+        valences = [mesher.mesh.valence(v) for v in mesher.mesh.nodes()]
+        assert sorted(v for v in valences if v != 4) == [3] * 8, m.time
+    metrics = m.metrics()
+    assert len(mesher.mesh.faces) > 10 * start
+    assert abs(metrics["edge_length_mean_m"] / mesher.edge_length - 1.0) < 0.05
+    assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
+
+
 def test_a_degenerate_mesh_stops_the_run_instead_of_settling():
     """A mesh collapsed below its 12 start faces is never reported as settled."""
     from zora.core.errors import ModelDegenerate
 
-    m = quadmesher()
+    m = quadmesher(growth="nodes")  # the 12 faces of the rhombic dodecahedron
     mesher = m.find("mesher")
     mesh = mesher.mesh
     for fid in sorted(mesh.faces):  # collapse a quad by hand, as the join rule does

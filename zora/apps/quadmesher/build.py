@@ -11,9 +11,14 @@ import zora
 from zora.apps.quadmesher.mesher import QuadMesher
 from zora.apps.quadmesher.quadshape import QuadShape
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
-from zora.apps.quadmesher.topology import rhombic_dodecahedron
+from zora.apps.quadmesher.topology import cube, rhombic_dodecahedron
 
 START_EDGES = 2.5  # the start's radius, at most, in target edge lengths
+#: the diagonals' stiffness (N/m) by growth. A mesh grown by strips has few nodes without
+#: four faces and corners near square, and its edges even out better with softer
+#: diagonals: over 23 runs (the shipped scenes at 0.35-0.55 m, ten generated) 30 N/m gave
+#: mean edge CV 0.117 and 5.4 degrees, 60 N/m 0.127 and 4.6, 20 N/m 0.114 and 6.2.
+GROWTH = {"strips": 30.0, "nodes": 60.0}
 
 
 class Scene(zora.Component, type_name="quadmesher.Scene"):
@@ -36,7 +41,8 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
 
 def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
                dt: float = 0.01,
-               start_radius: float = 1.0, start_edges: float = START_EDGES) -> zora.Model:
+               start_radius: float = 1.0, start_edges: float = START_EDGES,
+               growth: str = "strips") -> zora.Model:
     """The QuadMesher pavilion: a quad mesh grows on a sphere and aligns with floor and
     windows.
 
@@ -48,6 +54,10 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
         start_radius: radius of the starting rhombic dodecahedron (m), at most.
         start_edges: the start's radius at most this many target edge lengths: a start
             far coarser than the target collapses (``QuadMesher.working_edge_length``).
+        growth: "strips" (the default) starts from a cube, each side cut in four, and
+            refines by whole strips of quads; "nodes" starts from the rhombic
+            dodecahedron and splits single nodes, as in the paper
+            (``QuadMesher.growth``).
     """
     from zora.apps.quadmesher.scene import check_edge_length, pavilion, read
 
@@ -62,8 +72,10 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
     if not 0 < start_edges <= 1000:
         raise ValueError("start_edges must lie in 0..1000")
     start = min(start_radius, sc.radius, start_edges * sc.edge_length)
-    points, faces = rhombic_dodecahedron(start)
-    mesher = model.add(QuadMesher(radius=start, target_radius=sc.radius,
+    if growth not in GROWTH:
+        raise ValueError(f"growth must be one of {', '.join(GROWTH)}, not {growth!r}")
+    points, faces = cube(start) if growth == "strips" else rhombic_dodecahedron(start)
+    mesher = model.add(QuadMesher(radius=start, target_radius=sc.radius, growth=growth,
                                   edge_length=sc.edge_length, faces=np.array(faces)))
     centre = mesher.add(zora.Particle(position=sc.centre, fixed=True, name="centre"))
     nodes = mesher.add(zora.ParticleGroup("nodes", positions=points + sc.centre))
@@ -71,8 +83,8 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
                            name="radial"))
     mesher.add(zora.SpringGroup("edges", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
                                 damping=1.0))
-    mesher.add(zora.SpringGroup("diagonals", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
-                                damping=0.5))
+    mesher.add(zora.SpringGroup("diagonals", nodes, pairs=np.zeros((0, 2)),
+                                stiffness=GROWTH[growth], damping=0.5))
     mesher.add(QuadShape())
     mesher.add(zora.ViscousDrag(nodes, coefficient=2.0, name="drag"))
     mesher.rebuild_springs()

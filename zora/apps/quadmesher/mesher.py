@@ -47,6 +47,11 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                 doc="how fast the radius grows")
     edge_length = zora.Property("float", 0.4, unit="m", min=0.01, max=100.0,
                                 doc="target edge length")
+    growth = zora.Property("choice", "strips", choices=("strips", "nodes"),
+                           doc="how the mesh refines until the planes are on: strips "
+                               "(whole strips of quads cut in two, from a cube: no node "
+                               "without four faces but its eight corners) or nodes (single "
+                               "nodes split, from the rhombic dodecahedron, the paper's)")
     split_ratio = zora.Property("float", 1.15, min=1.0, max=10.0,
                                 doc="a node splits when its edges average this many targets")
     join_ratio = zora.Property("float", 0.55, min=0.0, max=1.0,

@@ -4,7 +4,9 @@ Every ``check_every`` seconds ``_edit_topology`` straightens the anchored chains
 collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (collapses
 small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
 pairs) and splits the most stretched nodes, never editing two neighbours, a held node
-or an anchored chain's edges in one pass. The edits themselves are ``topology.py``'s.
+or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
+``growth`` "strips" refines by cutting whole strips of quads instead, with no joins while
+the sphere grows. The edits themselves are ``topology.py``'s.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ class GrammarRules:
         held = self._held_nodes()  # a node in the user's hand is not edited
         if len(self._anchor_nodes) and self._values["straighten_steps"]:
             changed |= self._straighten_steps(held)
+        by_strips = self._values["growth"] == "strips" and not self.planes_on()
         # joins: quads deformed beyond the threshold collapse along their short diagonal,
         # on the anchored chains too (the chains are chosen again after every edit)
         blocked: set[int] = set(held)
@@ -41,6 +44,8 @@ class GrammarRules:
         p = pos[self.nodes.rows_of(mesh.face_array())] if fids else np.zeros((0, 4, 3))
         d0, d1 = norm(p[:, 2] - p[:, 0]), norm(p[:, 3] - p[:, 1])
         deformed = np.minimum(d0, d1) < self._values["join_ratio"] * np.maximum(d0, d1)
+        if by_strips and self._values["full_size_at"] < 0:
+            deformed[:] = False  # no joins while growing by strips: see _split_strips
         for i in np.flatnonzero(deformed).tolist():
             fid = fids[i]
             f = mesh.faces.get(fid)
@@ -56,6 +61,8 @@ class GrammarRules:
                 changed = True
         changed |= self._remove_doublets(held)
         changed |= self._regularise(pos, target, held)
+        if by_strips:
+            return self._split_strips(pos, target, held) | changed
         # splits: the most stretched nodes first, not two neighbours in one check
         ids = np.array(mesh.nodes(), dtype=np.int64)
         rows = self.nodes.rows_of(ids)
@@ -78,6 +85,72 @@ class GrammarRules:
             self._split(v, rows[k], nbrs)
             changed = True
         return changed
+
+    def _split_strips(self, pos: np.ndarray, target: float, held: set[int]) -> bool:
+        """Cut stretched strips of quads in two along their length
+        (``QuadMesh.split_strip``): the mesh refines and no node gains or loses a face.
+        A strip's width is the mean length of the edges it crosses (its rungs); its
+        family is the strips that do not cross it (on a cut cube, the strips parallel
+        to it). A family of k strips, w wide on average, gains a strip while that
+        brings it nearer the target edge length (w k / (k + 1) nearer than w), so the
+        mesh is as fine as the target at every size (a strip judged by its own width
+        made the 0.1 m pavilion 1.11 times too fine). In one check the widest strips
+        go first, at most an eighth of a family (one at least), never two side by
+        side.
+
+        Why strips: a node split leaves two nodes of three faces and two of five, and
+        the collapses and turns that should cancel them leave many (the paper's growth
+        from the rhombic dodecahedron settled with 26-53 on the shipped scenes). Those
+        nodes, not the relaxation, held the edge CV and the corner angles back: a cube
+        cut into strips keeps its eight corners as the only nodes without four faces,
+        and its quads can be near squares (the rhombic dodecahedron's four families of
+        strips keep its 70/110 degree rhombi). The joins wait for the planes for the
+        same reason."""
+        mesh = self.mesh
+        strips = mesh.strips()
+        if not strips:
+            return False
+        rungs = np.array([f[:2] for st in strips for _, f in st], dtype=np.int64)
+        rr = self.nodes.rows_of(rungs)
+        length = np.linalg.norm(pos[rr[:, 1]] - pos[rr[:, 0]], axis=1)
+        sizes = np.array([len(st) for st in strips])
+        # two strips cross where they share a face; each face lies on two strips
+        on: dict[int, list[int]] = {}
+        for k, st in enumerate(strips):
+            for fid, _ in st:
+                on.setdefault(fid, []).append(k)
+        crossing = [{j for fid, _ in st for j in on[fid]} for st in strips]
+        total = np.add.reduceat(length, np.concatenate([[0], np.cumsum(sizes)[:-1]]))
+        cut: list[int] = []
+        for k in np.argsort(-total / sizes, kind="stable").tolist():
+            family = [j for j in range(len(strips)) if j not in crossing[k]] + [k]
+            count = len(family)
+            mean = total[family].sum() / sizes[family].sum()  # the family's width
+            beside = [j for j in cut if j not in crossing[k]]
+            now, then = count + len(beside), count + len(beside) + 1
+            if abs(mean * count / then - target) >= abs(mean * count / now - target):
+                continue
+            nodes = {v for _, f in strips[k] for v in f}
+            if nodes & held or len(beside) >= max(1, count // 8) or \
+                    any(nodes & {v for _, f in strips[j] for v in f} for j in beside):
+                continue
+            cut.append(k)
+        world = self.model.world
+        centre, radius = self.scene().centre, self._values["radius"]
+        for k in cut:
+            # an earlier cut may have cut this strip's faces too: trace it again from
+            # its first rung, which no cut of another strip touches
+            st = mesh.strip(*strips[k][0][1][:2])
+            if st is None:
+                continue
+            ends = self.nodes.rows_of(np.array([f[:2] for _, f in st], dtype=np.int64))
+            pos = world.bodies.col("pos")
+            vel = world.bodies.col("vel")
+            mid = (pos[ends[:, 0]] + pos[ends[:, 1]]) / 2 - centre
+            mid = centre + mid * (radius / np.linalg.norm(mid, axis=1))[:, None]
+            rows = self.nodes.append(mid, velocities=(vel[ends[:, 0]] + vel[ends[:, 1]]) / 2)
+            mesh.split_strip(st, [int(x) for x in self.nodes.keys[rows]])
+        return bool(cut)
 
     def _straighten_steps(self, held: set[int]) -> bool:
         """Where an anchored chain x-b-c-y steps from one row of quads to the next (it

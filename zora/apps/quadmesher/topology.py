@@ -169,6 +169,69 @@ class QuadMesh:
             self._add(tuple(w if x == v else x for x in face))
         return self._add((v, nbrs[i], w, nbrs[j]))
 
+    def strip(self, a: int, b: int) -> list[tuple[int, tuple[int, int, int, int]]] | None:
+        """The strip of quads (a chord) that crosses edge a-b, from the face that holds
+        a-b counter-clockwise round to the other: each face as (id, its nodes from the
+        edge it is entered by, (p, q, r, s) with rungs p-q and r-s). None if a-b is no
+        edge or the strip crosses itself."""
+        out: list[tuple[int, tuple[int, int, int, int]]] = []
+        seen: set[int] = set()
+        p, q = a, b
+        while True:
+            fid = self._face_holding(p, q)
+            if fid is None:
+                return None
+            if fid in seen:
+                return None  # back at a face by another edge: the strip crosses itself
+            seen.add(fid)
+            f = self.faces[fid]
+            k = f.index(p)
+            r, s = f[(k + 2) % 4], f[(k + 3) % 4]
+            out.append((fid, (p, q, r, s)))
+            p, q = s, r
+            if (p, q) == (a, b):
+                return out
+
+    def strips(self) -> list[list[tuple[int, tuple[int, int, int, int]]]]:
+        """Every strip of quads that does not cross itself, each once (``strip``)."""
+        covered: set[tuple[int, int]] = set()
+        out = []
+        for a, b in self.edges().tolist():
+            if (a, b) in covered:
+                continue
+            covered.add((a, b))
+            fid = self._face_holding(a, b)
+            if fid is None:
+                a, b = b, a
+            found = self.strip(a, b)
+            if found is None:
+                continue
+            covered.update((min(p, q), max(p, q)) for _, (p, q, _, _) in found)
+            out.append(found)
+        return out
+
+    def split_strip(self, strip: list[tuple[int, tuple[int, int, int, int]]],
+                    mids: list[int]) -> None:
+        """Cut every quad of ``strip`` (from ``strip``) in two along the strip: the new
+        node ``mids[i]`` halves the edge face i is entered by. Every node keeps its
+        valence and the new ones have four faces. V+n, E+2n, F+n for n faces."""
+        if len(mids) != len(strip) or set(mids) & set(self._around):
+            raise ValueError("split_strip needs one new node id per face of the strip")
+        n = len(strip)
+        for i, (fid, (p, q, r, s)) in enumerate(strip):
+            m, m2 = mids[i], mids[(i + 1) % n]
+            self._remove(fid)
+            self._add((p, m, m2, s))
+            self._add((m, q, r, m2))
+
+    def _face_holding(self, a: int, b: int) -> int | None:
+        """The face with the edge a-b counter-clockwise (a then b), if any."""
+        for fid in self._around.get(a, ()):
+            f = self.faces[fid]
+            if f[(f.index(a) + 1) % 4] == b:
+                return fid
+        return None
+
     def collapse(self, fid: int, k: int) -> tuple[int, int] | None:
         """Remove face fid and merge its node f[k+2] into f[k]; returns (kept, removed)."""
         f = self.faces[fid]
@@ -358,6 +421,36 @@ def rhombic_dodecahedron(radius: float = 1.0) -> tuple[np.ndarray, list[tuple[in
         normal = np.cross(p[1] - p[0], p[3] - p[0])
         oriented.append(f if normal @ p.mean(axis=0) > 0 else (f[0], f[3], f[2], f[1]))
     return points, oriented
+
+
+def cube(radius: float = 1.0, cuts: int = 2) -> tuple[np.ndarray, list[tuple[int, ...]]]:
+    """A cube's surface, each side cut into ``cuts`` x ``cuts`` quads, on a sphere of
+    ``radius`` (equal angles along each cut, the gnomonic grid): (nodes, quads
+    counter-clockwise seen from outside). 8 nodes have three faces, all others four."""
+    t = np.tan(np.linspace(-1.0, 1.0, cuts + 1) * np.pi / 4)
+    index: dict[tuple[int, int, int], int] = {}
+    points: list[np.ndarray] = []
+    faces = []
+
+    def node(p: np.ndarray) -> int:
+        key = tuple(round(float(x) * 1e6) for x in p)
+        if key not in index:
+            index[key] = len(points)
+            points.append(p / np.linalg.norm(p) * radius)
+        return index[key]
+
+    for axis in range(3):
+        u, w = (axis + 1) % 3, (axis + 2) % 3
+        for sign in (-1.0, 1.0):
+            for i in range(cuts):
+                for j in range(cuts):
+                    quad = []
+                    for a, b in ((i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)):
+                        p = np.zeros(3)
+                        p[axis], p[u], p[w] = sign, t[a], t[b]
+                        quad.append(node(p))
+                    faces.append(tuple(quad) if sign > 0 else tuple(quad[::-1]))
+    return np.array(points), faces
 
 
 def positions_in(base: np.ndarray, ids: np.ndarray) -> np.ndarray:
