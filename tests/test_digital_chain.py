@@ -320,13 +320,15 @@ def test_pavilion_mesh_files(pavilion_state, tmp_path, capsys):
     members = fi.by_type("IfcMember")
     assert len(members) == 4 * model.metrics()["frames"]
     assert {m.Name for m in members} >= {"F001-1", "F001-4"}
-    # the schema check, on the 12 frames of the start (the same writer; validating 804
-    # members takes half a minute)
+    # the schema check, on the frames of the start (the same writer; validating 804
+    # members takes half a minute): the cube's 24 quads less the 2 below the floor
     from zora.apps.quadmesher import quadmesher
 
-    zora.save(quadmesher(), tmp_path / "start.xml")
+    begun = quadmesher()
+    zora.save(begun, tmp_path / "start.xml")
     start = ifcopenshell.open(str(export(tmp_path / "start.xml", "ifc", tmp_path / "s.ifc")))
-    assert len(start.by_type("IfcMember")) == 4 * 12
+    assert begun.metrics()["frames"] == 22
+    assert len(start.by_type("IfcMember")) == 4 * 22
     logger = ifcopenshell.validate.json_logger()
     ifcopenshell.validate.validate(start, logger)
     assert logger.statements == []
