@@ -76,8 +76,17 @@ class Alignment:
             if arc is None:
                 stops.append(stops[0])
             chain: list[int] = []
+            # a stretch never runs back over the line's stretches before it: where the
+            # line had no chain, the way round the whole floor along the chain cost less
+            # than the short way over nodes off the plane, so the chain went back and
+            # that part of the floor stayed without one, for good (10 % of a floor)
+            used = np.zeros(len(ids), dtype=bool)
             for a, b in itertools.pairwise(stops):
-                chain.extend(finder.chain(w, a, b, turn))
+                ends = np.isin(ids, (a, b))
+                back = (used & ~ends)[ei].any(axis=1)
+                segment = finder.chain(np.where(back, w + 60.0 * length, w), a, b, turn)
+                used |= np.isin(ids, segment)
+                chain.extend(segment)
             for v in dict.fromkeys(chain):
                 nodes_out.append(v)
                 planes_out.append(k)
