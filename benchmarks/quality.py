@@ -16,6 +16,7 @@ the slab carried, rule violations, columns per covering bound (the fewest circle
 largest bearing radius that can cover the area; target <= 1.2), then the spread.
 
     python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials N]
+                                 [--growth strips|nodes]
 """
 
 from __future__ import annotations
@@ -129,8 +130,8 @@ def twister_row(job: tuple[str, str, int | None]) -> dict:
             "met": all(t.met(m) for t in model.targets())}
 
 
-def mesh_row(name: str, scene: str) -> dict | None:
-    model = quadmesher(scene=scene)
+def mesh_row(name: str, scene: str, growth: str = "strips") -> dict | None:
+    model = quadmesher(scene=scene, growth=growth)
     start = time.perf_counter()
     try:
         result = model.run(until_stable=True, max_steps=20_000)
@@ -156,17 +157,21 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=6, help="generated scenes")
     parser.add_argument("--habitats", type=int, default=4, help="generated habitats")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--growth", default="strips", choices=("strips", "nodes"),
+                        help="the QuadMesher's growth (mesher.growth; nodes: the paper's)")
     parser.add_argument("--trials", type=int, default=None,
                         help="the Twister's trials after the thinning (swarm.thin_trials; "
                              "default: the model's own, 0: none)")
     args = parser.parse_args()
-    print("QuadMesher (targets: CV <= 0.12, angle <= 5.9 deg, edge within 5 %, 100 % followed)")
+    print(f"QuadMesher, growth by {args.growth} (targets: CV <= 0.12, angle <= 5.9 deg, "
+          "edge within 5 %, 100 % followed)")
     with tempfile.TemporaryDirectory() as tmp:
         scenes = [("pavilion (built-in)", ""),
                   ("lantern", str(ROOT / "examples" / "scenes" / "lantern.json"))]
         scenes += [(p.stem, str(p)) for p in generated_scenes(args.scenes, args.seed,
                                                                Path(tmp))]
-        rows = [r for r in (mesh_row(name, scene) for name, scene in scenes) if r]
+        rows = [r for r in (mesh_row(name, scene, args.growth) for name, scene in scenes)
+                if r]
     if rows:
         for key, label in (("cv", "edge CV"), ("dev", "angle deviation (deg)"),
                            ("s", "seconds to settle")):

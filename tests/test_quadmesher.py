@@ -164,11 +164,12 @@ def assert_mesh_topology(metrics, edge_length):
 
 
 # The targets: edge-length CV < 0.15, mean corner-angle deviation < 8 degrees,
-# alignment >= 90 %. The built-in pavilion at 0.4 m meets them all (CV 0.149, 6.8
-# degrees). The rules are chaotic: over the built-in at 0.35-0.45 m and the lantern at
-# 0.4-0.5 m (ten runs) CV spreads over 0.126-0.187 and the angle over 6.2-8.8 degrees, so
-# the lantern (0.45 m: CV 0.130, 6.9 degrees) and the built-in at 0.45 m, coarser than its
-# small windows allow (sides of 1.4-1.9 edges), are held to the top of that spread:
+# alignment >= 90 %. The built-in pavilion at 0.4 m meets them all (CV 0.147, 6.7
+# degrees, grown by strips). The rules are chaotic: over the built-in at 0.35-0.45 m and
+# the lantern at 0.4-0.55 m (13 runs) CV spreads over 0.104-0.147 and the angle over
+# 4.2-7.4 degrees (0.126-0.188 and 6.2-8.8 with the paper's growth), so the lantern
+# (0.45 m: CV 0.135, 5.3 degrees) and the built-in at 0.45 m, coarser than its small
+# windows allow (sides of 1.4-1.9 edges), are held to the top of the old spread:
 # (scene, edge length) -> bounds
 ALIGNED = {("", None): {"cv": 0.15, "angle": 8.0, "opening_min": 0.95},
            ("", 0.45): {"cv": 0.19, "angle": 9.0, "opening_min": 0.95},

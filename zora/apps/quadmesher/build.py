@@ -51,7 +51,8 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
         edge_length: target edge length (m), radius/50 .. radius; None keeps the scene's.
         seed: seed of the model's random generator.
         dt: time step (s).
-        start_radius: radius of the starting rhombic dodecahedron (m), at most.
+        start_radius: radius of the start (the cut cube or the rhombic dodecahedron,
+            by ``growth``) (m), at most.
         start_edges: the start's radius at most this many target edge lengths: a start
             far coarser than the target collapses (``QuadMesher.working_edge_length``).
         growth: "strips" (the default) starts from a cube, each side cut in four, and

@@ -12,6 +12,9 @@ Faces are quads of node ids, counter-clockwise seen from outside. The edits:
 * ``rotate(a, b, turn)``: the edge a-b between two quads is replaced by another diagonal
   of the hexagon they form (``turn`` 0 or 1 picks which): a and b lose a face, the new
   edge's ends gain one. V, E, F unchanged; used to pair off nodes of valence 3 and 5.
+* ``split_strip(strip, mids)``: every quad of a strip (the chain of quads through
+  opposite edges, ``strip(a, b)``) is cut in two along it, a new node halving each edge
+  it crosses. V+n, E+2n, F+n; no node's valence changes, the new ones have four.
 
 Each keeps every face a quad and the mesh closed, manifold and oriented; each refuses
 (returns ``None``) an edit that would not.
