@@ -603,6 +603,32 @@ def test_resume_is_exact_through_topology_edits_and_alignment(tmp_path):
         assert table.slots < 1.2 * table.n
 
 
+def test_a_file_from_before_the_growth_by_strips_resumes_growing_by_nodes(tmp_path):
+    """A file without ``growth`` was made by the paper's growth (the only one then): it
+    loads with growth="nodes" and resumes exactly. With the new default, a mesh grown by
+    node splits went on by strips, whose strips crossed themselves, and the run stopped
+    degenerate at step 1,203 (52 faces)."""
+    from lxml import etree
+
+    straight = quadmesher(growth="nodes")
+    straight.run(steps=600)
+    first = quadmesher(growth="nodes")
+    first.run(steps=300)  # growing
+    zora.save(first, tmp_path / "new.xml")
+    tree = etree.parse(str(tmp_path / "new.xml"))
+    mesher_el = tree.find(".//component[@name='mesher']")
+    assert mesher_el.attrib.pop("growth") == "nodes"  # as files were before
+    tree.write(str(tmp_path / "old.xml"))
+    resumed = zora.load(tmp_path / "old.xml")
+    assert resumed.find("mesher").growth == "nodes"
+    assert zora.load(tmp_path / "new.xml").find("mesher").growth == "nodes"
+    resumed.run(steps=300)
+    assert np.array_equal(straight.world.bodies.col("pos"), resumed.world.bodies.col("pos"))
+    # a file that says strips is read as strips
+    zora.save(quadmesher(), tmp_path / "strips.xml")
+    assert zora.load(tmp_path / "strips.xml").find("mesher").growth == "strips"
+
+
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
     state = tmp_path / "pavilion.xml"
     assert main(["run", "quadmesher", "--steps", "400", "--out", str(state), "--quiet"]) == 0

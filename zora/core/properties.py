@@ -47,6 +47,9 @@ class Property:
         shape: for ``kind="array"``, the shape, ``None`` where a length varies
             (``(None, 3)``: any number of 3-vectors).
         saved_as: the name files give it, if not its own (an ``<array>`` element's name).
+        absent: what a saved file without the property means (files written before it
+            existed), if not ``default``: a property that changed the behaviour gives
+            older files the behaviour they were made with.
     """
 
     def __init__(
@@ -66,6 +69,7 @@ class Property:
         dtype: str = "float64",
         shape: tuple[int | None, ...] = (None,),
         saved_as: str | None = None,
+        absent: Any = None,
     ) -> None:
         if kind not in KINDS:
             raise ValueError(f"unknown property kind {kind!r}; expected one of {KINDS}")
@@ -88,6 +92,7 @@ class Property:
         self.shape = tuple(shape)
         self.name = ""
         self._saved_as = saved_as
+        self.absent = absent
 
     def __set_name__(self, owner: type, name: str) -> None:
         self.name = name

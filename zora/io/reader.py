@@ -93,6 +93,9 @@ class _Reader:
                     values[name] = decode(prop, text)
             except DecodeError as exc:
                 raise self.fail(el, f"property {name!r}: {exc}") from None
+        for name, prop in props.items():  # what a file from before the property means
+            if prop.saved and prop.absent is not None and prop.file_name not in el.attrib:
+                values[name] = prop.absent
         return values, refs
 
     def arrays(self, el: etree._Element, cls: type) -> dict[str, tuple[Any, np.ndarray]]:

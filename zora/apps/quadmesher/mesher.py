@@ -47,7 +47,7 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                 doc="how fast the radius grows")
     edge_length = zora.Property("float", 0.4, unit="m", min=0.01, max=100.0,
                                 doc="target edge length")
-    growth = zora.Property("choice", "strips", choices=("strips", "nodes"),
+    growth = zora.Property("choice", "strips", choices=("strips", "nodes"), absent="nodes",
                            doc="how the mesh refines until the planes are on: strips "
                                "(whole strips of quads cut in two, from a cube: no node "
                                "without four faces but its eight corners) or nodes (single "
