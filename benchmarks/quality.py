@@ -2,7 +2,8 @@
 
 QuadMesher: the built-in pavilion, the shipped lantern and ``--scenes`` scenes generated
 from a fixed seed (sphere radius 2-3 m, up to 3-6 openings whose sides are all at least
-two edge lengths, the kind the targets are for; edges 0.35-0.5 m), each run to its
+two edge lengths and which are an edge length apart or more, the kind the targets are
+for; edges 0.35-0.5 m), each run to its
 stable state. Per scene: closed and all quads, Euler characteristic, faces, mean edge
 against the target, edge-length CV, mean corner-angle deviation from 90 degrees, the
 share of the floor line and of the worst opening side that mesh edges follow, seconds
@@ -64,7 +65,8 @@ def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
                 scene = from_dict(spec([*openings, candidate]))
             except ValueError:
                 continue
-            if scene.notes():  # the documented kind: every side at least two edge lengths
+            if scene.notes():  # the documented kind: every side at least two edge lengths,
+                # the openings an edge length apart or more
                 continue
             openings.append(candidate)
         path = folder / f"generated-{seed}-{len(out)}.json"

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 import zora
 from zora.apps.quadmesher import quadmesher
 from zora.apps.quadmesher.dipoles import DipoleSearch
-from zora.apps.quadmesher.scene import SceneError, pavilion, read, windows_spec
+from zora.apps.quadmesher.scene import SceneError, from_dict, pavilion, read, windows_spec
 from zora.apps.quadmesher.shape import plane_forces, quad_shape_forces
 from zora.apps.quadmesher.topology import QuadMesh, cube, rhombic_dodecahedron
 from zora.cli import main
@@ -320,6 +320,19 @@ def test_the_grammar_stops_and_the_planes_let_go_after_edit_time():
     m.run(steps=300)
     np.testing.assert_array_equal(mesher.mesh.face_array(), faces)
     assert m.metrics()["opening_alignment_min"] >= 0.9  # the anchored paths hold it
+
+
+@pytest.mark.parametrize(("edge", "noted"), [(1.0, True), (0.4, False)])
+def test_openings_closer_than_an_edge_get_a_note(edge, noted):
+    """Two windows side by side on a 3 m sphere, about 0.6 m apart at their nearest: with
+    1 m edges they are under an edge apart and the note names both; with 0.4 m edges no
+    note says so."""
+    centre = np.array([0.0, 0.0, 1.0])
+    spec = windows_spec(3.0, centre, edge, [(0.0, 20.0, 30.0, 25.0), (45.0, 20.0, 30.0, 25.0)])
+    notes = [n for n in from_dict(spec).notes() if "apart" in n]
+    assert len(notes) == noted
+    if noted:
+        assert notes[0].startswith("openings[0] and openings[1]: 0.6 edge lengths apart")
 
 
 def test_small_openings_get_a_note_and_the_run_goes_on(capsys):

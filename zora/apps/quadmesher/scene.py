@@ -16,6 +16,7 @@ and the floor are the "magnetic planes" the mesh aligns with.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -49,9 +50,21 @@ class Scene:
     def notes(self, edge_length: float | None = None) -> list[str]:
         """Advice on the scene, one line per opening whose shortest side (along the sphere)
         is under two edge lengths (``edge_length`` in metres, the scene's own if None): it
-        gets one or two mesh edges, and its frames come out irregular."""
+        gets one or two mesh edges, and its frames come out irregular; and one per pair
+        of openings less than an edge length apart: no row of quads fits between them, so
+        their sides' chains can share a node that then lies on neither side's plane (a
+        generated scene with two windows 0.75 edges apart left one side unfollowed)."""
         h = self.edge_length if edge_length is None else edge_length
         out = []
+        outlines = [_outline(corners) for corners in self.openings]
+        for i, j in itertools.combinations(range(len(outlines)), 2):
+            gap = float(np.min(np.linalg.norm(outlines[i][:, None] - outlines[j][None],
+                                              axis=2))) / h
+            if gap < 1.0:
+                out.append(f"openings[{i}] and openings[{j}]: {math.floor(gap * 10) / 10:.1f} "
+                           f"edge lengths apart; under 1, no row of quads fits between "
+                           f"them and a side may not be followed (move them apart or use "
+                           f"shorter edges)")
         for k, corners in enumerate(self.openings):
             a = corners - self.centre
             b = np.roll(corners, -1, axis=0) - self.centre
@@ -80,6 +93,13 @@ class Scene:
 
 #: how far (degrees, seen from the centre) an opening's corners may lie from its middle
 MAX_OPENING_DEG = 60.0
+
+
+def _outline(corners: np.ndarray, per_side: int = 40) -> np.ndarray:
+    """Points along an opening's four sides (straight between its corners), (4 n, 3)."""
+    t = np.linspace(0.0, 1.0, per_side, endpoint=False)[:, None]
+    ends = np.roll(corners, -1, axis=0)
+    return np.vstack([a + t * (b - a) for a, b in zip(corners, ends, strict=True)])
 
 
 def check_edge_length(edge_length: float, radius: float) -> None:
