@@ -14,11 +14,12 @@ from zora.apps.quadmesher.scene import from_dict as scene_from_dict
 from zora.apps.quadmesher.topology import cube, rhombic_dodecahedron
 
 START_EDGES = 2.5  # the start's radius, at most, in target edge lengths
-#: the diagonals' stiffness (N/m) by growth. A mesh grown by strips has few nodes without
-#: four faces and corners near square, and its edges even out better with softer
-#: diagonals: over 23 runs (the shipped scenes at 0.35-0.55 m, ten generated) 30 N/m gave
-#: mean edge CV 0.117 and 5.4 degrees, 60 N/m 0.127 and 4.6, 20 N/m 0.114 and 6.2.
-GROWTH = {"strips": 30.0, "nodes": 60.0}
+#: the diagonals' stiffness (N/m) by growth (its keys are the growths there are). A mesh
+#: grown by strips has few nodes without four faces and corners near square, and its
+#: edges even out better with softer diagonals: over 23 runs (the shipped scenes at
+#: 0.35-0.55 m, ten generated) 30 N/m gave mean edge CV 0.117 and 5.4 degrees, 60 N/m
+#: 0.127 and 4.6, 20 N/m 0.114 and 6.2.
+DIAGONAL_STIFFNESS = {"strips": 30.0, "nodes": 60.0}
 
 
 class Scene(zora.Component, type_name="quadmesher.Scene"):
@@ -73,8 +74,9 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
     if not 0 < start_edges <= 1000:
         raise ValueError("start_edges must lie in 0..1000")
     start = min(start_radius, sc.radius, start_edges * sc.edge_length)
-    if growth not in GROWTH:
-        raise ValueError(f"growth must be one of {', '.join(GROWTH)}, not {growth!r}")
+    if growth not in DIAGONAL_STIFFNESS:
+        raise ValueError(f"growth must be one of {', '.join(DIAGONAL_STIFFNESS)}, "
+                         f"not {growth!r}")
     points, faces = cube(start) if growth == "strips" else rhombic_dodecahedron(start)
     mesher = model.add(QuadMesher(radius=start, target_radius=sc.radius, growth=growth,
                                   edge_length=sc.edge_length, faces=np.array(faces)))
@@ -85,7 +87,7 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
     mesher.add(zora.SpringGroup("edges", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
                                 damping=1.0))
     mesher.add(zora.SpringGroup("diagonals", nodes, pairs=np.zeros((0, 2)),
-                                stiffness=GROWTH[growth], damping=0.5))
+                                stiffness=DIAGONAL_STIFFNESS[growth], damping=0.5))
     mesher.add(QuadShape())
     mesher.add(zora.ViscousDrag(nodes, coefficient=2.0, name="drag"))
     mesher.rebuild_springs()

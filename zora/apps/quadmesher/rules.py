@@ -35,30 +35,8 @@ class GrammarRules:
         if len(self._anchor_nodes) and self._values["straighten_steps"]:
             changed |= self._straighten_steps(held)
         by_strips = self._values["growth"] == "strips" and not self.planes_on()
-        # joins: quads deformed beyond the threshold collapse along their short diagonal,
-        # on the anchored chains too (the chains are chosen again after every edit)
-        blocked: set[int] = set(held)
-        # a face the loop reaches is untouched, so its nodes are where they are now: the
-        # test runs over all faces at once
-        fids = sorted(mesh.faces)
-        p = pos[self.nodes.rows_of(mesh.face_array())] if fids else np.zeros((0, 4, 3))
-        d0, d1 = norm(p[:, 2] - p[:, 0]), norm(p[:, 3] - p[:, 1])
-        deformed = np.minimum(d0, d1) < self._values["join_ratio"] * np.maximum(d0, d1)
-        if by_strips and self._values["full_size_at"] < 0:
-            deformed[:] = False  # no joins while growing by strips: see _split_strips
-        for i in np.flatnonzero(deformed).tolist():
-            fid = fids[i]
-            f = mesh.faces.get(fid)
-            if f is None or blocked & set(f):
-                continue
-            kept = mesh.collapse(fid, 0 if d0[i] < d1[i] else 1)
-            if kept is not None:
-                a, c = kept
-                ra, rc = self.nodes.rows_of(np.array([a, c]))
-                pos[ra] = (pos[ra] + pos[rc]) / 2
-                self._drop_node(c)
-                blocked.update(f)
-                changed = True
+        if not (by_strips and self._values["full_size_at"] < 0):  # see _split_strips
+            changed |= self._join_deformed(pos, held)
         changed |= self._remove_doublets(held)
         changed |= self._regularise(pos, target, held)
         if by_strips:
@@ -121,7 +99,7 @@ class GrammarRules:
                 on.setdefault(fid, []).append(k)
         crossing = [{j for fid, _ in st for j in on[fid]} for st in strips]
         total = np.add.reduceat(length, np.concatenate([[0], np.cumsum(sizes)[:-1]]))
-        cut: list[int] = []
+        cut: dict[int, set[int]] = {}  # strip -> its nodes
         for k in np.argsort(-total / sizes, kind="stable").tolist():
             family = [j for j in range(len(strips)) if j not in crossing[k]] + [k]
             count = len(family)
@@ -132,9 +110,9 @@ class GrammarRules:
                 continue
             nodes = {v for _, f in strips[k] for v in f}
             if nodes & held or len(beside) >= max(1, count // 8) or \
-                    any(nodes & {v for _, f in strips[j] for v in f} for j in beside):
+                    any(nodes & cut[j] for j in beside):
                 continue
-            cut.append(k)
+            cut[k] = nodes
         world = self.model.world
         centre, radius = self.scene().centre, self._values["radius"]
         for k in cut:
@@ -151,6 +129,34 @@ class GrammarRules:
             rows = self.nodes.append(mid, velocities=(vel[ends[:, 0]] + vel[ends[:, 1]]) / 2)
             mesh.split_strip(st, [int(x) for x in self.nodes.keys[rows]])
         return bool(cut)
+
+    def _join_deformed(self, pos: np.ndarray, held: set[int]) -> bool:
+        """Collapse the quads deformed beyond ``join_ratio`` along their short diagonal,
+        on the anchored chains too (the chains are chosen again after every edit), not
+        two with a node in common in one check."""
+        mesh = self.mesh
+        changed = False
+        blocked: set[int] = set(held)
+        # a face the loop reaches is untouched, so its nodes are where they are now: the
+        # test runs over all faces at once
+        fids = sorted(mesh.faces)
+        p = pos[self.nodes.rows_of(mesh.face_array())] if fids else np.zeros((0, 4, 3))
+        d0, d1 = norm(p[:, 2] - p[:, 0]), norm(p[:, 3] - p[:, 1])
+        deformed = np.minimum(d0, d1) < self._values["join_ratio"] * np.maximum(d0, d1)
+        for i in np.flatnonzero(deformed).tolist():
+            fid = fids[i]
+            f = mesh.faces.get(fid)
+            if f is None or blocked & set(f):
+                continue
+            kept = mesh.collapse(fid, 0 if d0[i] < d1[i] else 1)
+            if kept is not None:
+                a, c = kept
+                ra, rc = self.nodes.rows_of(np.array([a, c]))
+                pos[ra] = (pos[ra] + pos[rc]) / 2
+                self._drop_node(c)
+                blocked.update(f)
+                changed = True
+        return changed
 
     def _straighten_steps(self, held: set[int]) -> bool:
         """Where an anchored chain x-b-c-y steps from one row of quads to the next (it

@@ -203,10 +203,8 @@ class QuadMesh:
             if (a, b) in covered:
                 continue
             covered.add((a, b))
-            fid = self._face_holding(a, b)
-            if fid is None:
-                a, b = b, a
-            found = self.strip(a, b)
+            found = self.strip(a, b) if self._face_holding(a, b) is not None else \
+                self.strip(b, a)
             if found is None:
                 continue
             covered.update((min(p, q), max(p, q)) for _, (p, q, _, _) in found)
