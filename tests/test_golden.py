@@ -34,8 +34,10 @@ GOLDEN = {
     # the state (the positions after 700 steps are the bits of before); and when the
     # field's pull came to grow with the sphere (a change of behaviour); and when the
     # growth by strips from a cube became the default (a change of behaviour; with
-    # growth="nodes" the positions and velocities after 700 steps are the bits of before)
-    "quadmesher": (700, "1b37abf8d33af303"),
+    # growth="nodes" the positions and velocities after 700 steps are the bits of before);
+    # and when split_beside_chains came in (a property in the state: the positions and
+    # velocities after 700 steps are the bits of before)
+    "quadmesher": (700, "588591018a92afcb"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

@@ -54,6 +54,12 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                "nodes split, from the rhombic dodecahedron, the paper's)")
     split_ratio = zora.Property("float", 1.15, min=1.0, max=10.0,
                                 doc="a node splits when its edges average this many targets")
+    split_beside_chains = zora.Property(
+        "bool", False, absent=True,
+        doc="split stretched nodes next to an anchored chain too (files from before this "
+            "property did): the chain's node count holds the row beside it at its "
+            "spacing, so such a split is joined again at the next check, and the cycle "
+            "left the irregular nodes of the settled mesh")
     join_ratio = zora.Property("float", 0.55, min=0.0, max=1.0,
                                doc="a quad collapses when its short diagonal is this share "
                                    "of its long one")

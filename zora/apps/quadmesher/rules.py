@@ -3,8 +3,8 @@
 Every ``check_every`` seconds ``_edit_topology`` straightens the anchored chains' steps,
 collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (collapses
 small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
-pairs) and splits the most stretched nodes, never editing two neighbours, a held node
-or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
+pairs) and splits the most stretched nodes (none beside an anchored chain), never
+editing two neighbours, a held node or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
 ``growth`` "strips" refines by cutting whole strips of quads instead, with no joins while
 the sphere grows. The edits themselves are ``topology.py``'s.
 """
@@ -52,12 +52,16 @@ class GrammarRules:
         count = np.bincount(ei.ravel(), minlength=len(ids))
         mean = total / np.maximum(count, 1)
         candidates = np.flatnonzero(mean > self._values["split_ratio"] * target)
-        blocked = set(self._anchor_nodes.tolist()) | held
+        anchored = set(self._anchor_nodes.tolist())
+        blocked = anchored | held
+        beside = self._values["split_beside_chains"]
         for k in candidates[np.argsort(-mean[candidates], kind="stable")].tolist():
             v = int(ids[k])
             if v in blocked or mesh.valence(v) < 4:
                 continue
             _, nbrs = mesh.fan(v)
+            if not beside and anchored.intersection(nbrs):
+                continue  # see QuadMesher.split_beside_chains
             blocked.add(v)
             blocked.update(nbrs)
             self._split(v, rows[k], nbrs)
