@@ -4,9 +4,9 @@ Every ``check_every`` seconds ``_edit_topology`` straightens the anchored chains
 collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (collapses
 small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
 pairs) and splits the most stretched nodes (none beside an anchored chain), never
-editing two neighbours, a held node or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
-``growth`` "strips" refines by cutting whole strips of quads instead, with no joins while
-the sphere grows. The edits themselves are ``topology.py``'s.
+editing two neighbours, a held node or an anchored chain's edges in one pass. Until the
+planes switch on, a mesh with ``growth`` "strips" refines by cutting whole strips of
+quads instead, with no joins while the sphere grows. The edits themselves are ``topology.py``'s.
 """
 
 from __future__ import annotations
