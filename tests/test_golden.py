@@ -37,7 +37,7 @@ GOLDEN = {
     # growth="nodes" the positions and velocities after 700 steps are the bits of before);
     # and when split_beside_chains came in (a property in the state: the positions and
     # velocities after 700 steps are the bits of before)
-    "quadmesher": (700, "588591018a92afcb"),
+    "quadmesher": (700, "ce57eb845b5d4006"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

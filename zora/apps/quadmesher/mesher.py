@@ -55,11 +55,14 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     split_ratio = zora.Property("float", 1.15, min=1.0, max=10.0,
                                 doc="a node splits when its edges average this many targets")
     split_beside_chains = zora.Property(
-        "bool", False, absent=True,
-        doc="split stretched nodes next to an anchored chain too (files from before this "
-            "property did): the chain's node count holds the row beside it at its "
-            "spacing, so such a split is joined again at the next check, and the cycle "
-            "left the irregular nodes of the settled mesh")
+        "bool", True,
+        doc="split a node stretched along an anchored chain next to it too. Such a split "
+            "cannot open (the chain's node count holds the row beside it at its "
+            "spacing) and is joined at the next check, a cycle through the edit window "
+            "that leaves the settled mesh's extra irregular nodes; off, those nodes are "
+            "not split: about half the irregular nodes and better corners, a slightly "
+            "less even edge length, and the joins are no longer made good beside the "
+            "chains (see the README)")
     join_ratio = zora.Property("float", 0.55, min=0.0, max=1.0,
                                doc="a quad collapses when its short diagonal is this share "
                                    "of its long one")

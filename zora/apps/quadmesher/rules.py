@@ -3,10 +3,11 @@
 Every ``check_every`` seconds ``_edit_topology`` straightens the anchored chains' steps,
 collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (collapses
 small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
-pairs) and splits the most stretched nodes (none beside an anchored chain), never
-editing two neighbours, a held node or an anchored chain's edges in one pass. Until the
-planes switch on, a mesh with ``growth`` "strips" refines by cutting whole strips of
-quads instead, with no joins while the sphere grows. The edits themselves are ``topology.py``'s.
+pairs) and splits the most stretched nodes (with ``split_beside_chains`` off, none
+stretched along an anchored chain next to it), never editing two neighbours, a held
+node or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
+``growth`` "strips" refines by cutting whole strips of quads instead, with no joins
+while the sphere grows. The edits themselves are ``topology.py``'s.
 """
 
 from __future__ import annotations
@@ -60,11 +61,12 @@ class GrammarRules:
             if v in blocked or mesh.valence(v) < 4:
                 continue
             _, nbrs = mesh.fan(v)
-            if not beside and anchored.intersection(nbrs):
+            pull = self._pull(rows[k], nbrs)
+            if not beside and self._along_a_chain(v, nbrs, pull, anchored):
                 continue  # see QuadMesher.split_beside_chains
             blocked.add(v)
             blocked.update(nbrs)
-            self._split(v, rows[k], nbrs)
+            self._split(v, rows[k], nbrs, pull)
             changed = True
         return changed
 
@@ -205,8 +207,33 @@ class GrammarRules:
                         break
         return changed
 
-    def _split(self, v: int, row: int, nbrs: list[int]) -> None:
-        """Split node v across its most stretched direction."""
+    def _pull(self, row: int, nbrs: list[int]) -> np.ndarray:
+        """The unit direction in the sphere's tangent plane at body row ``row`` along
+        which the node's edges to ``nbrs`` stretch most."""
+        pos = self.model.world.bodies.col("pos")
+        p = pos[row]
+        nb = pos[self.nodes.rows_of(np.array(nbrs))] - p
+        normal = (p - self.scene().centre) / norm(p - self.scene().centre)
+        nb -= np.outer(dot(nb, normal), normal)
+        return _main_direction(nb, normal)
+
+    def _along_a_chain(self, v: int, nbrs: list[int], pull: np.ndarray,
+                       anchored: set[int]) -> bool:
+        """Whether node v's stretch ``pull`` runs along an anchored chain next to it
+        (within 45 degrees of an edge between two anchored nodes, one of them v's
+        neighbour): a split then cannot open, the chain's node count holding the row
+        beside it at its spacing."""
+        pos = self.model.world.bodies.col("pos")
+        for n in anchored.intersection(nbrs):
+            at = pos[self._row(n)]
+            for m in anchored.intersection(self.mesh.neighbours(n)) - {v}:
+                d = pos[self._row(m)] - at
+                if abs(dot(d, pull)) > math.sqrt(0.5) * norm(d):
+                    return True
+        return False
+
+    def _split(self, v: int, row: int, nbrs: list[int], pull: np.ndarray) -> None:
+        """Split node v across ``pull``, its most stretched direction (``_pull``)."""
         world = self.model.world
         mesh = self.mesh
         pos = world.bodies.col("pos")  # an earlier split may have grown the table
@@ -214,7 +241,6 @@ class GrammarRules:
         nb = pos[self.nodes.rows_of(np.array(nbrs))] - p
         normal = (p - self.scene().centre) / norm(p - self.scene().centre)
         nb -= np.outer(dot(nb, normal), normal)
-        pull = _main_direction(nb, normal)
         k = len(nbrs)
         best, best_score = 0, np.inf
         for i in range(k):
