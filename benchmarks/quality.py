@@ -2,8 +2,8 @@
 
 QuadMesher: the built-in pavilion, the shipped lantern and ``--scenes`` scenes generated
 from a fixed seed (sphere radius 2-3 m, up to 3-6 openings whose sides are all at least
-two edge lengths and which are an edge length apart or more, the kind the targets are
-for; edges 0.35-0.5 m), each run to its
+two edge lengths, an edge length apart or more and an edge length or more above the
+floor line, the kind the targets are for; edges 0.35-0.5 m), each run to its
 stable state. Per scene: closed and all quads, Euler characteristic, faces, mean edge
 against the target, edge-length CV, mean corner-angle deviation from 90 degrees, the
 share of the floor line and of the worst opening side that mesh edges follow, seconds
@@ -44,8 +44,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
-    """``count`` valid scene files with up to 3-6 openings (as many as fit in 200 tries),
-    each side at least two edge lengths (the kind the targets are for), from ``seed``."""
+    """``count`` valid scene files with up to 3-6 openings (as many as fit in 200 tries)
+    of the kind the targets are for (no scene note), from ``seed``."""
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < count:
@@ -66,7 +66,7 @@ def generated_scenes(count: int, seed: int, folder: Path) -> list[Path]:
             except ValueError:
                 continue
             if scene.notes():  # the documented kind: every side at least two edge lengths,
-                # the openings an edge length apart or more
+                # the openings an edge length apart or more and above the floor line
                 continue
             openings.append(candidate)
         path = folder / f"generated-{seed}-{len(out)}.json"

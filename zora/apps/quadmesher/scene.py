@@ -51,9 +51,11 @@ class Scene:
         """Advice on the scene, one line per opening whose shortest side (along the sphere)
         is under two edge lengths (``edge_length`` in metres, the scene's own if None): it
         gets one or two mesh edges, and its frames come out irregular; and one per pair
-        of openings less than an edge length apart: no row of quads fits between them, so
-        their sides' chains can share a node that then lies on neither side's plane (a
-        generated scene with two windows 0.75 edges apart left one side unfollowed)."""
+        of openings less than an edge length apart, and one per opening less than an edge
+        length above the floor line (along the sphere): no row of quads fits between
+        them, so their chains can share a node that then lies on neither plane (a
+        generated scene with two windows 0.75 edges apart left one side unfollowed, one
+        with a window 0.6 edges above the floor the lowest side of that window)."""
         h = self.edge_length if edge_length is None else edge_length
         out = []
         outlines = [_outline(corners) for corners in self.openings]
@@ -65,6 +67,17 @@ class Scene:
                            f"edge lengths apart; under 1, no row of quads fits between "
                            f"them and a side may not be followed (move them apart or use "
                            f"shorter edges)")
+        floor = math.asin(np.clip((self.floor_z - self.centre[2]) / self.radius, -1, 1))
+        for k, outline in enumerate(outlines):
+            # along the sphere, from the opening's lowest point down to the floor line
+            ray = outline - self.centre
+            up = np.arcsin(np.clip(ray[:, 2] / np.linalg.norm(ray, axis=1), -1, 1))
+            gap = self.radius * float(up.min() - floor) / h
+            if gap < 1.0:
+                out.append(f"openings[{k}]: {math.floor(gap * 10) / 10:.1f} edge lengths "
+                           f"above the floor line; under 1, no row of quads fits between "
+                           f"them and a side or the floor may not be followed (raise the "
+                           f"opening or use shorter edges)")
         for k, corners in enumerate(self.openings):
             a = corners - self.centre
             b = np.roll(corners, -1, axis=0) - self.centre
