@@ -698,12 +698,36 @@ def test_bad_scenes_are_rejected(tmp_path, capsys, change, message):
     assert message in err and err.count("\n") == 1
 
 
-@pytest.mark.parametrize("scene", ["", "examples/scenes/lantern.json"])
-def test_the_sphere_grows_by_strips_with_no_node_but_the_cubes_corners_irregular(scene):
+# five windows on a 2.7 m sphere (benchmarks/quality.py, seed 5, rounded): its quads
+# deformed in the wait for the planes, and joins there left 24 irregular nodes
+FIVE_HIGH_WINDOWS = {
+    "radius": 2.6908, "centre": [0.0, 0.0, 1.1825], "floor_z": 0.0,
+    "edge_length": 0.3509, "openings": [
+        [[-2.0103, -1.7862, 1.2761], [-1.1072, -2.4506, 1.2761],
+         [-1.0355, -2.2919, 2.1391], [-1.8801, -1.6705, 2.1391]],
+        [[1.1409, -2.4354, 1.2683], [2.2982, -1.3968, 1.2683],
+         [1.9245, -1.1697, 2.655], [0.9554, -2.0394, 2.655]],
+        [[-2.1049, 1.6637, 1.3874], [-2.6758, 0.1959, 1.3874],
+         [-2.3656, 0.1732, 2.453], [-1.8609, 1.4708, 2.453]],
+        [[1.0002, 2.4708, 1.5499], [-0.1992, 2.6581, 1.5499],
+         [-0.1662, 2.2179, 2.6969], [0.8345, 2.0616, 2.6969]],
+        [[2.4622, 0.8977, 1.7924], [1.6661, 2.023, 1.7924],
+         [1.2974, 1.5753, 2.9362], [1.9173, 0.699, 2.9362]],
+    ]}
+
+
+@pytest.mark.parametrize("scene", ["", "examples/scenes/lantern.json", "five-high"])
+def test_the_sphere_grows_by_strips_with_no_node_but_the_cubes_corners_irregular(
+        scene, tmp_path):
     """Until the planes switch on, the mesh refines by whole strips: its only nodes
     without four faces are the cube's eight corners (node splits, from the rhombic
     dodecahedron, left 26-53 on the shipped scenes), and it is as fine as the sphere
-    asks for (the mean edge within 5 % of the target)."""
+    asks for (the mean edge within 5 % of the target). No quad is joined before then,
+    in the wait for the planes after full size either (joins there left one scene
+    with 24)."""
+    if scene == "five-high":
+        scene = str(tmp_path / "five-high.json")
+        (tmp_path / "five-high.json").write_text(json.dumps(FIVE_HIGH_WINDOWS))
     m = quadmesher(scene=scene)
     mesher = m.find("mesher")
     start = len(mesher.mesh.faces)

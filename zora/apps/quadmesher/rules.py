@@ -36,7 +36,7 @@ class GrammarRules:
         if len(self._anchor_nodes) and self._values["straighten_steps"]:
             changed |= self._straighten_steps(held)
         by_strips = self._values["growth"] == "strips" and not self.planes_on()
-        if not (by_strips and self._values["full_size_at"] < 0):  # see _split_strips
+        if not by_strips:  # no joins until the planes are on: see _split_strips
             changed |= self._join_deformed(pos, held)
         changed |= self._remove_doublets(held)
         changed |= self._regularise(pos, target, held)
