@@ -741,6 +741,37 @@ def test_the_sphere_grows_by_strips_with_no_node_but_the_cubes_corners_irregular
     assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
 
 
+def test_a_turned_start_grows_another_mesh_of_the_same_kind(capsys):
+    """``start_turn`` turns the start cube about the vertical through the centre: every
+    node keeps its height and distance from the axis and turns by the angle. The mesh
+    that grows from it is another one (the rules are chaotic), with the cube's eight
+    corners still the only irregular nodes when the planes come on. A turn outside
+    -180..180 degrees (or NaN) is refused in one line."""
+    plain, turned = quadmesher(), quadmesher(start_turn=30.0)
+    a, b = plain.find("nodes").positions, turned.find("nodes").positions
+    centre = plain.find("mesher").scene().centre
+    ra, rb = a - centre, b - centre
+    np.testing.assert_allclose(rb[:, 2], ra[:, 2], atol=1e-12)
+    np.testing.assert_allclose(np.hypot(rb[:, 0], rb[:, 1]), np.hypot(ra[:, 0], ra[:, 1]),
+                               atol=1e-12)
+    off_axis = np.hypot(ra[:, 0], ra[:, 1]) > 1e-6
+    turn = np.degrees(np.arctan2(rb[:, 1], rb[:, 0]) - np.arctan2(ra[:, 1], ra[:, 0]))
+    np.testing.assert_allclose((turn[off_axis] + 540) % 360 - 180, 30.0, atol=1e-9)
+    mesher = turned.find("mesher")
+    while not mesher.planes_on():
+        turned.run(steps=50)
+    assert sorted(mesher.mesh.valence(v) for v in mesher.mesh.nodes()
+                  if mesher.mesh.valence(v) != 4) == [3] * 8
+    plain.run(steps=turned.step_count)
+    assert len(mesher.mesh.faces) != len(plain.find("mesher").mesh.faces) or not np.allclose(
+        turned.find("nodes").positions, plain.find("nodes").positions)
+    for bad in ("200", "nan"):
+        assert main(["run", "quadmesher", "--set", f"start_turn={bad}", "--steps", "1"]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err == [f"zora: error: quadmesher: start_turn must lie in -180..180 degrees, "
+                       f"not {float(bad)}"]
+
+
 def test_without_splits_along_a_chain_no_node_is_split_and_joined_again_and_again(
         monkeypatch):
     """A node stretched along an anchored chain next to it cannot be relieved by a

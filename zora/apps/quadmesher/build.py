@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,7 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
 def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
                dt: float = 0.01,
                start_radius: float = 1.0, start_edges: float = START_EDGES,
-               growth: str = "strips") -> zora.Model:
+               growth: str = "strips", start_turn: float = 0.0) -> zora.Model:
     """The QuadMesher pavilion: a quad mesh grows on a sphere and aligns with floor and
     windows.
 
@@ -60,6 +61,10 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
             refines by whole strips of quads; "nodes" starts from the rhombic
             dodecahedron and splits single nodes, as in the paper
             (``QuadMesher.growth``).
+        start_turn: the start turned about the vertical (degrees, -180..180). The
+            rules are chaotic, and another turn gives another mesh of the same scene:
+            a sweep over a few (``zora sweep quadmesher --vary start_turn=0,15,30,45``)
+            finds one that meets the targets more often than one run does.
     """
     from zora.apps.quadmesher.scene import check_edge_length, pavilion, read
 
@@ -77,7 +82,13 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
     if growth not in DIAGONAL_STIFFNESS:
         raise ValueError(f"growth must be one of {', '.join(DIAGONAL_STIFFNESS)}, "
                          f"not {growth!r}")
+    if not -180.0 <= start_turn <= 180.0:  # NaN too
+        raise ValueError(f"start_turn must lie in -180..180 degrees, not {start_turn}")
     points, faces = cube(start) if growth == "strips" else rhombic_dodecahedron(start)
+    if start_turn:
+        turn = math.radians(start_turn)
+        c, s = math.cos(turn), math.sin(turn)
+        points = points @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
     mesher = model.add(QuadMesher(radius=start, target_radius=sc.radius, growth=growth,
                                   edge_length=sc.edge_length, faces=np.array(faces)))
     centre = mesher.add(zora.Particle(position=sc.centre, fixed=True, name="centre"))
