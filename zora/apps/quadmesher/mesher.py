@@ -60,9 +60,9 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             "cannot open (the chain's node count holds the row beside it at its "
             "spacing) and is joined at the next check, a cycle through the edit window "
             "that leaves the settled mesh's extra irregular nodes; off, those nodes are "
-            "not split: about half the irregular nodes and better corners, a slightly "
-            "less even edge length, and the joins are no longer made good beside the "
-            "chains (see the README)")
+            "not split: a third fewer irregular nodes and better corners, but a "
+            "slightly less even edge length, and the joins beside the chains are no "
+            "longer made good (see the README)")
     join_ratio = zora.Property("float", 0.55, min=0.0, max=1.0,
                                doc="a quad collapses when its short diagonal is this share "
                                    "of its long one")

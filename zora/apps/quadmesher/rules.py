@@ -207,14 +207,20 @@ class GrammarRules:
                         break
         return changed
 
-    def _pull(self, row: int, nbrs: list[int]) -> np.ndarray:
-        """The unit direction in the sphere's tangent plane at body row ``row`` along
-        which the node's edges to ``nbrs`` stretch most."""
-        pos = self.model.world.bodies.col("pos")
+    def _tangent_offsets(self, row: int, nbrs: list[int]) -> tuple[np.ndarray, ...]:
+        """The position (m) of body row ``row``, the offsets of its neighbours ``nbrs``
+        in the sphere's tangent plane there, and the plane's unit normal."""
+        pos = self.model.world.bodies.col("pos")  # an earlier split may have grown it
         p = pos[row]
         nb = pos[self.nodes.rows_of(np.array(nbrs))] - p
         normal = (p - self.scene().centre) / norm(p - self.scene().centre)
         nb -= np.outer(dot(nb, normal), normal)
+        return p, nb, normal
+
+    def _pull(self, row: int, nbrs: list[int]) -> np.ndarray:
+        """The unit direction in the sphere's tangent plane at body row ``row`` along
+        which the node's edges to ``nbrs`` stretch most."""
+        _, nb, normal = self._tangent_offsets(row, nbrs)
         return _main_direction(nb, normal)
 
     def _along_a_chain(self, v: int, nbrs: list[int], pull: np.ndarray,
@@ -236,11 +242,7 @@ class GrammarRules:
         """Split node v across ``pull``, its most stretched direction (``_pull``)."""
         world = self.model.world
         mesh = self.mesh
-        pos = world.bodies.col("pos")  # an earlier split may have grown the table
-        p = pos[row]
-        nb = pos[self.nodes.rows_of(np.array(nbrs))] - p
-        normal = (p - self.scene().centre) / norm(p - self.scene().centre)
-        nb -= np.outer(dot(nb, normal), normal)
+        p, nb, normal = self._tangent_offsets(row, nbrs)
         k = len(nbrs)
         best, best_score = 0, np.inf
         for i in range(k):

@@ -55,7 +55,7 @@ class Scene:
         length above the floor line (along the sphere): no row of quads fits between
         them, so their chains can share a node that then lies on neither plane (a
         generated scene with two windows 0.75 edges apart left one side unfollowed, one
-        with a window 0.6 edges above the floor the lowest side of that window)."""
+        with a window 0.6 edges above the floor that window's lowest side)."""
         h = self.edge_length if edge_length is None else edge_length
         out = []
         outlines = [_outline(corners) for corners in self.openings]
