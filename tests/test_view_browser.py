@@ -453,8 +453,10 @@ def test_ranged_numbers_slide_and_others_are_typed_exactly(open_view):
     wait_for(lambda: stiffness.input_value() == "40", "the typed number's field")
     type_until(stiffness, "1e9", lambda: mesher.plane_stiffness == 1e9, "the typed edit",
                enter=False)  # set once the text rests
-    stiffness.fill("1e")  # not a number (yet): refused once it rests, the field restored
-    wait_for(lambda: page.get_by_text("'1e' is not a number").count() == 1, "the refusal")
+    # not a number (yet): refused once it rests, the field restored (typed again if the
+    # field was being re-mounted: it timed out once in a fresh clone's full run)
+    type_until(stiffness, "1e", lambda: page.get_by_text("'1e' is not a number").count() >= 1,
+               "the refusal", enter=False)
     wait_for(lambda: stiffness.input_value() == "1000000000", "the model's value back")
     assert mesher.plane_stiffness == 1e9
     # state that is not a parameter is shown, not edited
