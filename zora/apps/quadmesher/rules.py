@@ -61,12 +61,13 @@ class GrammarRules:
             if v in blocked or mesh.valence(v) < 4:
                 continue
             _, nbrs = mesh.fan(v)
-            pull = self._pull(rows[k], nbrs)
+            offsets = self._tangent_offsets(rows[k], nbrs)
+            pull = _main_direction(*offsets[1:])  # where the node is stretched most
             if not beside and self._along_a_chain(v, nbrs, pull, anchored):
                 continue  # see QuadMesher.split_beside_chains
             blocked.add(v)
             blocked.update(nbrs)
-            self._split(v, rows[k], nbrs, pull)
+            self._split(v, rows[k], nbrs, offsets, pull)
             changed = True
         return changed
 
@@ -217,12 +218,6 @@ class GrammarRules:
         nb -= np.outer(dot(nb, normal), normal)
         return p, nb, normal
 
-    def _pull(self, row: int, nbrs: list[int]) -> np.ndarray:
-        """The unit direction in the sphere's tangent plane at body row ``row`` along
-        which the node's edges to ``nbrs`` stretch most."""
-        _, nb, normal = self._tangent_offsets(row, nbrs)
-        return _main_direction(nb, normal)
-
     def _along_a_chain(self, v: int, nbrs: list[int], pull: np.ndarray,
                        anchored: set[int]) -> bool:
         """Whether node v's stretch ``pull`` runs along an anchored chain next to it
@@ -238,11 +233,13 @@ class GrammarRules:
                     return True
         return False
 
-    def _split(self, v: int, row: int, nbrs: list[int], pull: np.ndarray) -> None:
-        """Split node v across ``pull``, its most stretched direction (``_pull``)."""
+    def _split(self, v: int, row: int, nbrs: list[int], offsets: tuple[np.ndarray, ...],
+               pull: np.ndarray) -> None:
+        """Split node v (body row ``row``) across ``pull``, its most stretched direction;
+        ``offsets`` are its ``_tangent_offsets`` to ``nbrs``."""
         world = self.model.world
         mesh = self.mesh
-        p, nb, normal = self._tangent_offsets(row, nbrs)
+        p, nb, normal = offsets
         k = len(nbrs)
         best, best_score = 0, np.inf
         for i in range(k):
