@@ -73,8 +73,10 @@ def open_view(browser):
 
     def open_(model, paused: bool = True, steps_per_frame: int = 1):
         session = Session(model, paused=paused, steps_per_frame=steps_per_frame)
-        # plain lighting: the environment map costs software WebGL most of each frame
-        viewer = Viewer(session, port=0, lighting="plain")
+        # plain lighting: the environment map costs software WebGL most of each frame;
+        # 10 frames a second, not 30: the page's updates cost the browser's software
+        # WebGL most of its time (the browser tests alone: 169 CPU-s, 209 at 30)
+        viewer = Viewer(session, port=0, lighting="plain", fps=10.0)
         session.start()
         opened.append((session, viewer))
         page = browser.new_page(viewport={"width": W, "height": H})
