@@ -59,7 +59,7 @@ def test_user_model_file(tmp_path, capsys):
     [
         (["run", "nowhere"], "unknown model 'nowhere'"),
         (["run", "hanging-net", "--set", "bogus=1"], "has no parameter 'bogus'"),
-        (["run", "hanging-net", "--set", "rows=many"], "expected a int"),
+        (["run", "hanging-net", "--set", "rows=many"], "expected a whole number"),
         (["run", "hanging-net", "--set", "rows"], "expected name=value"),
         (["run", "hanging-net", "--set", "edges.stiffness=-3"], "below the minimum"),
         (["run", "hanging-net", "--set", "corners=3"], "corners must be 2 or 4"),
@@ -129,3 +129,12 @@ def test_a_reader_that_goes_away_is_not_an_error():
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=300) == 0, err
     assert "error" not in err, err
+
+
+def test_a_sweep_into_a_file_is_refused_and_the_file_kept(capsys, tmp_path):
+    out = tmp_path / "notes.txt"
+    out.write_text("mine")
+    code, _out, err = run(capsys, "sweep", "hanging-net", "--vary", "rows=10,12",
+                          "--steps", "5", "--out", str(out))
+    assert code == 2 and "is a file, not a folder" in err and err.count("\n") == 1
+    assert out.read_text() == "mine"

@@ -129,7 +129,9 @@ def _convert(text: str, like: Any, what: str) -> Any:
         if isinstance(like, float):
             return float(text)
     except ValueError:
-        raise ModelSpecError(f"--set {what}={text}: expected a {type(like).__name__}") from None
+        kind = "true or false" if isinstance(like, bool) else \
+            "a whole number" if isinstance(like, int) else "a number"
+        raise ModelSpecError(f"--set {what}={text}: expected {kind}") from None
     return text
 
 

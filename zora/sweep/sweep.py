@@ -85,6 +85,8 @@ class Sweep:
     def run(self, executor: Executor, resume: bool = False,
             progress: Callable[[dict[str, int]], None] | None = None) -> dict[str, dict]:
         """Run every variant not finished yet; returns the records by variant id."""
+        if self.out.exists() and not self.out.is_dir():
+            raise SweepError(f"{self.out}: is a file, not a folder for the sweep's runs")
         self.out.mkdir(parents=True, exist_ok=True)
         meta = self.out / "sweep.json"
         described = self._describe()
