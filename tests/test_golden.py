@@ -36,8 +36,10 @@ GOLDEN = {
     # growth by strips from a cube became the default (a change of behaviour; with
     # growth="nodes" the positions and velocities after 700 steps are the bits of before);
     # and when split_beside_chains came in (a property in the state: the positions and
-    # velocities after 700 steps are the bits of before)
-    "quadmesher": (700, "ce57eb845b5d4006"),
+    # velocities after 700 steps are the bits of before); and when parity_stops came in
+    # (a property in the state; the planes are not on yet at 700 steps, the positions
+    # are the bits of before)
+    "quadmesher": (700, "10e5af953ba117c3"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

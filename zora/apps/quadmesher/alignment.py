@@ -40,7 +40,6 @@ class Alignment:
         ends are from the plane (less if they were anchored to it before) and turning
         inside a quad costs ``turn_cost`` edge lengths. Its nodes are then pulled onto the
         plane, so those edges follow the line."""
-        from zora.apps.quadmesher.metrics import plane_curve
         from zora.apps.quadmesher.paths import ChainFinder
 
         mesh = self.mesh
@@ -55,11 +54,11 @@ class Alignment:
         scene = self.scene()
         nodes_out: list[int] = []
         planes_out: list[int] = []
+        all_stops = self._stops(ids, pos)
         for k, (_, point, normal, arc) in enumerate(self.planes()):
             d = np.abs(dot(pos - point, normal))
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
-            marks = plane_curve(scene, point, normal, None, count=6) if arc is None else arc
-            stops = [int(ids[np.argmin(np.linalg.norm(pos - m, axis=1))]) for m in marks]
+            stops = list(all_stops[k])
             # a node another plane's path holds (but a shared corner) cannot lie on both
             taken = np.isin(ids, nodes_out) & ~np.isin(ids, stops)
             # a chain that runs past an opening's corner and back folds the corner quad
@@ -73,8 +72,6 @@ class Alignment:
             on = scene.centre + on * (scene.radius / np.linalg.norm(on, axis=1))[:, None]
             snapped = np.linalg.norm(on[ei[:, 1]] - on[ei[:, 0]], axis=1) / h
             w += self._values["chain_length_weight"] * h * (snapped - 1.0) ** 2
-            if arc is None:
-                stops.append(stops[0])
             chain: list[int] = []
             # a stretch never runs back over the line's stretches before it: where the
             # line had no chain, the way round the whole floor along the chain cost less
@@ -93,6 +90,44 @@ class Alignment:
         self._anchor_nodes = np.array(nodes_out, dtype=np.int64)
         self._anchor_planes = np.array(planes_out, dtype=np.int64)
         self._anchor_rows = None
+
+    def _stops(self, ids: np.ndarray, pos: np.ndarray) -> list[list[int]]:
+        """The nodes each plane's chain runs through (``ids`` sorted, at ``pos``): the
+        floor's six marks round its line, an opening side's two corners. With
+        ``parity_stops`` a loop's stops are chosen together by the mesh's colours
+        (``stops.choose_stops``), else each is the node nearest its mark."""
+        from zora.apps.quadmesher.metrics import plane_curve
+        from zora.apps.quadmesher.stops import choose_stops
+
+        scene = self.scene()
+        planes = self.planes()
+        h = self._values["edge_length"]
+        colour = self.mesh.colours(ids) if self._values["parity_stops"] else None
+
+        def length(point, normal, arc) -> float:
+            curve = plane_curve(scene, point, normal, arc, count=200)
+            if arc is None:
+                curve = np.vstack([curve, curve[:1]])
+            return float(np.linalg.norm(np.diff(curve, axis=0), axis=1).sum())
+
+        # the floor's marks are only waypoints: its nodes slide along the line, which
+        # evens out any count between two marks; its closed chain's count is even anyway
+        _, point, normal, _ = planes[0]
+        marks = plane_curve(scene, point, normal, None, count=6)
+        floor = choose_stops(marks, np.zeros(len(marks)), True, pos, ids, None, h)
+        out: list[list[int]] = [[*floor, floor[0]]]
+        for first in range(1, len(planes), 4):  # an opening's four sides, corner to corner
+            sides = planes[first:first + 4]
+            corners = np.array([arc[0] for _, _, _, arc in sides])
+            ideal = np.array([length(p, n, arc) / h for _, p, n, arc in sides])
+            # a corner node chosen before stays while it is there: it was pulled onto the
+            # corner, and another node would have to be pulled there again
+            before = [self._anchor_nodes[self._anchor_planes == first + m][:1]
+                      for m in range(4)]
+            kept = [int(b[0]) if len(b) and np.isin(b[0], ids) else None for b in before]
+            at = choose_stops(corners, ideal, True, pos, ids, colour, h, kept)
+            out.extend([at[m], at[(m + 1) % 4]] for m in range(4))
+        return out
 
     def scene(self):
         if self._scene is None:

@@ -106,6 +106,30 @@ class QuadMesh:
             self._edges = (self._version, pairs.reshape(-1, 2))
         return self._edges[1].copy()
 
+    def colours(self, ids: np.ndarray) -> np.ndarray | None:
+        """0 or 1 for every node in the sorted id array ``ids`` (all the mesh's nodes), the
+        two ends of every edge told apart; None if no such colouring exists. A closed quad
+        mesh of a sphere always has one (its faces' four-cycles make every cycle even),
+        and every edit keeps it: so an edge chain between two nodes of one colour has an
+        even number of edges, between two of different colours an odd one."""
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import breadth_first_order
+
+        e = positions_in(ids, self.edges())
+        n = len(ids)
+        graph = csr_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+        colour = np.full(n, -1, dtype=np.int64)
+        for start in range(n):  # every connected part from its first node
+            if colour[start] >= 0:
+                continue
+            order, pred = breadth_first_order(graph, start, directed=False)
+            colour[start] = 0
+            for v in order[1:].tolist():  # a node comes after its predecessor
+                colour[v] = 1 - colour[pred[v]]
+        if (colour[e[:, 0]] == colour[e[:, 1]]).any():
+            return None
+        return colour
+
     def face_array(self) -> np.ndarray:
         """(F, 4) faces in face-id order."""
         return np.array([self.faces[k] for k in sorted(self.faces)], dtype=np.int64).reshape(-1, 4)
