@@ -93,9 +93,9 @@ class Alignment:
 
     def _stops(self, ids: np.ndarray, pos: np.ndarray) -> list[list[int]]:
         """The nodes each plane's chain runs through (``ids`` sorted, at ``pos``): the
-        floor's six marks round its line, an opening side's two corners. With
-        ``parity_stops`` a loop's stops are chosen together by the mesh's colours
-        (``stops.choose_stops``), else each is the node nearest its mark."""
+        floor's six marks round its line (the nodes nearest them), an opening side's two
+        corners. With ``parity_stops`` an opening's four corners are chosen together by
+        the mesh's colours (``stops.choose_stops``), else each is the node nearest it."""
         from zora.apps.quadmesher.metrics import plane_curve
         from zora.apps.quadmesher.stops import choose_stops
 

@@ -56,10 +56,10 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                 doc="a node splits when its edges average this many targets")
     parity_stops = zora.Property(
         "bool", True,
-        doc="choose each opening's corner nodes (and the floor's marks) together by the "
-            "mesh's two colours, so every side can get the chain count nearest its "
-            "length: a chain between nodes of one colour has an even number of edges, "
-            "of two colours an odd one. Off: the node nearest each corner")
+        doc="choose each opening's four corner nodes together by the mesh's two "
+            "colours, so every side can get the chain count nearest its length: a "
+            "chain between nodes of one colour has an even number of edges, of two "
+            "colours an odd one. Off: the node nearest each corner")
     split_beside_chains = zora.Property(
         "bool", True,
         doc="split a node stretched along an anchored chain next to it too. Such a split "

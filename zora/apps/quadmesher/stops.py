@@ -5,12 +5,11 @@ nodes of different colours, so a chain of edges between two nodes has an odd num
 edges if their colours differ and an even one if not, whatever path it takes. A side of an
 opening 1.7 edge lengths long between corner nodes of one colour gets a chain of two
 edges or none at all; between nodes of different colours, of one or three. The nearest
-node to each corner, whatever its colour, fixed half of the sides' counts wrongly: on
-the built-in pavilion at 0.4 m, sides 1.6-1.7 edges long were held by one edge, and
-the nodes beside them were split and joined again for the rest of the run.
+node to each corner, whatever its colour, fixed about half of the sides' counts wrongly:
+on the built-in pavilion at 0.4 m, sides 1.5-1.7 edges long were held by one edge.
 
-``choose_stops`` picks each loop's stops (an opening's four corners, the floor's marks)
-together: for every way of colouring them, the sides' parities follow, and the loop's
+``choose_stops`` picks a loop's stops (an opening's four corners) together: for every
+way of colouring them, the sides' parities follow, and the loop's
 cost is each side's squared miscount (edges, over the side's length in edges, weighted
 by ``COUNT_WEIGHT``) plus each stop's squared distance (in edge lengths) to the nearest
 node of its colour; a stop chosen before counts as at its mark, so stops do not swap
