@@ -745,6 +745,21 @@ def test_a_file_from_before_the_growth_by_strips_resumes_growing_by_nodes(tmp_pa
     assert zora.load(tmp_path / "strips.xml").find("mesher").growth == "strips"
 
 
+def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_path):
+    """A file without ``parity_stops`` chose the nearest node to each corner, and resumes
+    doing so; a file that has it keeps its value."""
+    from lxml import etree
+
+    model = quadmesher()
+    model.run(steps=10)
+    zora.save(model, tmp_path / "new.xml")
+    tree = etree.parse(str(tmp_path / "new.xml"))
+    assert tree.find(".//component[@name='mesher']").attrib.pop("parity_stops") == "true"
+    tree.write(str(tmp_path / "old.xml"))
+    assert zora.load(tmp_path / "old.xml").find("mesher").parity_stops is False
+    assert zora.load(tmp_path / "new.xml").find("mesher").parity_stops is True
+
+
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
     state = tmp_path / "pavilion.xml"
     assert main(["run", "quadmesher", "--steps", "400", "--out", str(state), "--quiet"]) == 0

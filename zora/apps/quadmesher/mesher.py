@@ -55,11 +55,12 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     split_ratio = zora.Property("float", 1.15, min=1.0, max=10.0,
                                 doc="a node splits when its edges average this many targets")
     parity_stops = zora.Property(
-        "bool", True,
+        "bool", True, absent=False,
         doc="choose each opening's four corner nodes together by the mesh's two "
             "colours, so every side can get the chain count nearest its length: a "
             "chain between nodes of one colour has an even number of edges, of two "
-            "colours an odd one. Off: the node nearest each corner")
+            "colours an odd one. Off: the node nearest each corner (as files saved "
+            "before it have)")
     split_beside_chains = zora.Property(
         "bool", True,
         doc="split a node stretched along an anchored chain next to it too. Such a split "
