@@ -103,23 +103,17 @@ class Alignment:
         planes = self.planes()
         h = self._values["edge_length"]
         colour = self.mesh.colours(ids) if self._values["parity_stops"] else None
-
-        def length(point, normal, arc) -> float:
-            curve = plane_curve(scene, point, normal, arc, count=200)
-            if arc is None:
-                curve = np.vstack([curve, curve[:1]])
-            return float(np.linalg.norm(np.diff(curve, axis=0), axis=1).sum())
-
         # the floor's marks are only waypoints: its nodes slide along the line, which
         # evens out any count between two marks; its closed chain's count is even anyway
         _, point, normal, _ = planes[0]
         marks = plane_curve(scene, point, normal, None, count=6)
         floor = choose_stops(marks, np.zeros(len(marks)), True, pos, ids, None, h)
         out: list[list[int]] = [[*floor, floor[0]]]
+        lengths = self._side_lengths()
         for first in range(1, len(planes), 4):  # an opening's four sides, corner to corner
             sides = planes[first:first + 4]
             corners = np.array([arc[0] for _, _, _, arc in sides])
-            ideal = np.array([length(p, n, arc) / h for _, p, n, arc in sides])
+            ideal = lengths[first:first + 4] / h
             # a corner node chosen before stays while it is there: it was pulled onto the
             # corner, and another node would have to be pulled there again
             before = [self._anchor_nodes[self._anchor_planes == first + m][:1]
@@ -128,6 +122,23 @@ class Alignment:
             at = choose_stops(corners, ideal, True, pos, ids, colour, h, kept)
             out.extend([at[m], at[(m + 1) % 4]] for m in range(4))
         return out
+
+    def _side_lengths(self) -> np.ndarray:
+        """Every plane's line length (m) along the sphere: an opening side's arc (the
+        floor's entry is 0), computed once per scene."""
+        from zora.apps.quadmesher.metrics import plane_curve
+
+        cached = self.__dict__.get("_lengths")
+        if cached is None or cached[0] is not self.scene():
+            scene = self.scene()
+            out = np.zeros(len(self.planes()))
+            for k, (_, point, normal, arc) in enumerate(self.planes()):
+                if arc is not None:
+                    curve = plane_curve(scene, point, normal, arc, count=200)
+                    out[k] = np.linalg.norm(np.diff(curve, axis=0), axis=1).sum()
+            cached = (scene, out)
+            self._lengths = cached
+        return cached[1]
 
     def scene(self):
         if self._scene is None:
