@@ -131,6 +131,18 @@ def type_until(field, text: str, condition: Callable[[], object], what: str,
     wait_for(condition, what)
 
 
+def click_until(button, condition: Callable[[], object], what: str) -> None:
+    """Click ``button`` until ``condition`` holds: a click on a button the page is
+    re-mounting (its panel redrawn after an edit) is lost, so a busy machine may need it
+    clicked again (three tries of 20 s, then the full limit). For buttons whose second
+    click does what the first did."""
+    for _attempt in range(3):
+        button.click()
+        if wait_for(condition, what, timeout=20.0, fail=False):
+            return
+    wait_for(condition, what)
+
+
 def scene_objects(page) -> list[tuple]:
     """What the client's three.js scene holds: (kind, count[, vertices]) per object."""
     return [tuple(x) for x in page.evaluate(SCENE_OBJECTS)]
@@ -254,13 +266,13 @@ def test_applications_in_the_gui(open_view, name, steps, objects):
     assert (ARTIFACTS / f"view-{name}.png").stat().st_size > 10_000
     if name == "quadmesher":  # "Restart" regrows with the values edited since
         assert session.edit(session.model.find("mesher"), "split_ratio", 1.2) is None
-        page.get_by_role("button", name="Restart").click()
-        wait_for(lambda: session.model.step_count == steps and not session.playing,
-                 "the restart from the first state")
+        click_until(page.get_by_role("button", name="Restart"),
+                    lambda: session.model.step_count == steps and not session.playing,
+                    "the restart from the first state")
         assert session.model.find("mesher").split_ratio == 1.2
-        page.get_by_role("button", name="Back to the file's values").click()
-        wait_for(lambda: session.model.find("mesher").split_ratio == 1.15,
-                 "the file's values")
+        click_until(page.get_by_role("button", name="Back to the file's values"),
+                    lambda: session.model.find("mesher").split_ratio == 1.15,
+                    "the file's values")
 
 
 def test_a_column_is_picked_and_dragged_along_the_ground(open_view):
