@@ -409,17 +409,17 @@ def test_the_camera_frames_the_growing_model_until_the_user_moves_it(open_view):
     # Fit: the whole model again, seen from where the user looks now
     session.pause()
     mine = camera_at_rest(cam) - np.asarray(cam.look_at)
-    page.get_by_role("button", name="Fit").click()
-    wait_for(lambda: viewer.follow and viewer.framed is not framed, "the fit")
+    click_until(page.get_by_role("button", name="Fit"),
+                lambda: viewer.follow and viewer.framed is not framed, "the fit")
     wait_for(lambda: camera_at(cam, viewer.framed), "the camera to take the fit")
     now = np.asarray(cam.position) - np.asarray(cam.look_at)
     assert np.dot(now, mine) / np.linalg.norm(now) / np.linalg.norm(mine) > 0.999
     # Top: from above the middle of the model, following again
     fitted = viewer.framed
-    page.get_by_role("button", name="Top").click()
     # (the view is named before its framing is made: wait for the new framing itself)
-    wait_for(lambda: viewer.view == "top" and viewer.follow and viewer.framed is not fitted,
-             "the top view")
+    click_until(page.get_by_role("button", name="Top"),
+                lambda: viewer.view == "top" and viewer.follow and viewer.framed is not fitted,
+                "the top view")
     wait_for(lambda: camera_at(cam, viewer.framed), "the camera above the model")
     look = np.asarray(cam.position) - np.asarray(cam.look_at)
     assert look[2] > 0.99 * np.linalg.norm(look)
