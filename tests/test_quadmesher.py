@@ -144,6 +144,10 @@ def test_two_colours_tell_a_chains_parity_and_a_torus_of_three_has_none():
     """A quad mesh of a sphere has two colours, so the number of edges of any chain
     between two nodes is odd or even with their colours; the 3 x 3 quad torus has a
     loop of three edges and no such colouring."""
+    from scipy.sparse.csgraph import shortest_path
+
+    from zora.apps.quadmesher.topology import positions_in
+
     mesh = QuadMesh(cube(1.0, cuts=3)[1])
     ids = np.array(mesh.nodes())
     colour = mesh.colours(ids)
@@ -151,10 +155,6 @@ def test_two_colours_tell_a_chains_parity_and_a_torus_of_three_has_none():
     at = dict(zip(ids.tolist(), colour.tolist(), strict=True))
     assert all(at[a] != at[b] for a, b in edges.tolist())
     a, b = ids[0], ids[-1]
-    from scipy.sparse.csgraph import shortest_path
-
-    from zora.apps.quadmesher.topology import positions_in
-
     e = positions_in(ids, edges)
     graph = np.zeros((len(ids), len(ids)))
     graph[e[:, 0], e[:, 1]] = graph[e[:, 1], e[:, 0]] = 1
