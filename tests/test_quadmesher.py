@@ -747,17 +747,22 @@ def test_a_file_from_before_the_growth_by_strips_resumes_growing_by_nodes(tmp_pa
 
 def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_path):
     """A file without ``parity_stops`` chose the nearest node to each corner, and resumes
-    doing so; a file that has it keeps its value."""
+    doing so; one without ``split_stop`` split until its edit window closed, and goes on
+    so; a file that has them keeps their values."""
     from lxml import etree
 
     model = quadmesher()
     model.run(steps=10)
     zora.save(model, tmp_path / "new.xml")
     tree = etree.parse(str(tmp_path / "new.xml"))
-    assert tree.find(".//component[@name='mesher']").attrib.pop("parity_stops") == "true"
+    mesher_el = tree.find(".//component[@name='mesher']")
+    assert mesher_el.attrib.pop("parity_stops") == "true"
+    assert float(mesher_el.attrib.pop("split_stop")) == 1.0
     tree.write(str(tmp_path / "old.xml"))
-    assert zora.load(tmp_path / "old.xml").find("mesher").parity_stops is False
-    assert zora.load(tmp_path / "new.xml").find("mesher").parity_stops is True
+    old = zora.load(tmp_path / "old.xml").find("mesher")
+    assert old.parity_stops is False and old.split_stop == 0.0
+    new = zora.load(tmp_path / "new.xml").find("mesher")
+    assert new.parity_stops is True and new.split_stop == 1.0
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -907,6 +912,32 @@ def test_without_splits_along_a_chain_no_node_is_split_and_joined_again_and_agai
     metrics = model.metrics()
     assert max(splits.values(), default=0) <= 1
     assert metrics["irregular_nodes"] <= 12
+    assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
+    assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
+
+
+def test_the_edit_window_closes_with_joins_and_leaves_fewer_irregular_nodes(monkeypatch):
+    """Splits beside a chain that cannot open are joined at the next check; those
+    standing when the window closed stayed as nodes without four faces. With no splits
+    in the window's last ``split_stop`` seconds (1 s) the built-in pavilion at 0.4 m
+    settles with 10 irregular nodes (14 with ``split_stop`` 0, measured when it came
+    in), and no split is made in that last second."""
+    from zora.apps.quadmesher.rules import GrammarRules
+
+    left: list[float] = []
+    original = GrammarRules._split
+
+    def timed(self, *args):
+        left.append(self.edit_time_left())
+        return original(self, *args)
+
+    monkeypatch.setattr(GrammarRules, "_split", timed)
+    model = quadmesher(edge_length=0.4)
+    assert model.run(until_stable=True, max_steps=8000).stable
+    mesher = model.find("mesher")
+    assert left and min(left) >= mesher.split_stop == 1.0
+    metrics = model.metrics()
+    assert metrics["irregular_nodes"] <= 10
     assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
     assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
 

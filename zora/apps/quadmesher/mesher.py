@@ -95,6 +95,12 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     edit_time = zora.Property("float", 12.0, unit="s", min=0.0, max=1e6,
                               doc="the grammar edits the topology for this long after the "
                                   "planes switch on, then the mesh only relaxes")
+    split_stop = zora.Property(
+        "float", 1.0, unit="s", min=0.0, max=1e6, absent=0.0,
+        doc="no node splits in this last part of the edit window, only joins and the "
+            "other edits: a split beside a chain that cannot open is joined at the next "
+            "check, and those standing when the window closed stayed as nodes without "
+            "four faces (33 runs: 21 on average, 11 with 1 s; see the README)")
     calm_time = zora.Property("float", 4.0, unit="s", min=0.0, max=1000.0,
                               doc="settled once the topology did not change for this long")
     board_depth = zora.Property("float", 0.12, unit="m", min=0.001, max=10.0,
@@ -377,6 +383,13 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         v = self._values
         return v["full_size_at"] >= 0 and \
             self.model.time - v["full_size_at"] >= v["planes_after"]
+
+    def edit_time_left(self) -> float:
+        """Seconds of the edit window still to come (inf before full size)."""
+        v = self._values
+        if v["full_size_at"] < 0:
+            return math.inf
+        return v["full_size_at"] + v["planes_after"] + v["edit_time"] - self.model.time
 
     def frozen(self) -> bool:
         """Whether the edit window is over: no more topology edits, the planes and the

@@ -4,8 +4,9 @@ Every ``check_every`` seconds ``_edit_topology`` straightens the anchored chains
 collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (collapses
 small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
 pairs) and splits the most stretched nodes (with ``split_beside_chains`` off, none
-stretched along an anchored chain next to it), never editing two neighbours, a held
-node or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
+stretched along an anchored chain next to it; none in the window's last ``split_stop``
+seconds), never editing two neighbours, a held node or an anchored chain's edges in one
+pass. Until the planes switch on, a mesh with
 ``growth`` "strips" refines by cutting whole strips of quads instead, with no joins
 while the sphere grows. The edits themselves are ``topology.py``'s.
 """
@@ -42,6 +43,8 @@ class GrammarRules:
         changed |= self._regularise(pos, target, held)
         if by_strips:
             return self._split_strips(pos, target, held) | changed
+        if self.edit_time_left() < self._values["split_stop"]:
+            return changed  # the window closes with joins: see QuadMesher.split_stop
         # splits: the most stretched nodes first, not two neighbours in one check
         ids = np.array(mesh.nodes(), dtype=np.int64)
         rows = self.nodes.rows_of(ids)
