@@ -385,18 +385,17 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             self.model.time - v["full_size_at"] >= v["planes_after"]
 
     def edit_time_left(self) -> float:
-        """Seconds of the edit window still to come (inf before full size)."""
+        """Seconds of the edit window still to come (inf before full size; below 0 once
+        it is over)."""
         v = self._values
         if v["full_size_at"] < 0:
             return math.inf
-        return v["full_size_at"] + v["planes_after"] + v["edit_time"] - self.model.time
+        return v["edit_time"] - (self.model.time - v["full_size_at"] - v["planes_after"])
 
     def frozen(self) -> bool:
         """Whether the edit window is over: no more topology edits, the planes and the
         direction field let go, the anchored paths hold the alignment."""
-        v = self._values
-        return v["full_size_at"] >= 0 and \
-            self.model.time - v["full_size_at"] - v["planes_after"] > v["edit_time"]
+        return self.edit_time_left() < 0
 
     def _shape_diagonals(self) -> None:
         """Diagonal rest lengths from the mean opposite edges: each quad tends to a rectangle."""
