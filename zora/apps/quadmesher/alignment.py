@@ -96,20 +96,16 @@ class Alignment:
         floor's six marks round its line (the nodes nearest them), an opening side's two
         corners. With ``parity_stops`` an opening's four corners are chosen together by
         the mesh's colours (``stops.choose_stops``), else each is the node nearest it."""
-        from zora.apps.quadmesher.metrics import plane_curve
         from zora.apps.quadmesher.stops import choose_stops
 
-        scene = self.scene()
         planes = self.planes()
         h = self._values["edge_length"]
         colour = self.mesh.colours(ids) if self._values["parity_stops"] else None
         # the floor's marks are only waypoints: its nodes slide along the line, which
         # evens out any count between two marks; its closed chain's count is even anyway
-        _, point, normal, _ = planes[0]
-        marks = plane_curve(scene, point, normal, None, count=6)
+        marks, lengths = self._plane_cache()[5]
         floor = choose_stops(marks, np.zeros(len(marks)), True, pos, ids, None, h)
         out: list[list[int]] = [[*floor, floor[0]]]
-        lengths = self._side_lengths()
         for first in range(1, len(planes), 4):  # an opening's four sides, corner to corner
             sides = planes[first:first + 4]
             corners = np.array([arc[0] for _, _, _, arc in sides])
@@ -123,23 +119,6 @@ class Alignment:
             out.extend([at[m], at[(m + 1) % 4]] for m in range(4))
         return out
 
-    def _side_lengths(self) -> np.ndarray:
-        """Every plane's line length (m) along the sphere: an opening side's arc (the
-        floor's entry is 0), computed once per scene."""
-        from zora.apps.quadmesher.metrics import plane_curve
-
-        cached = self.__dict__.get("_lengths")
-        if cached is None or cached[0] is not self.scene():
-            scene = self.scene()
-            out = np.zeros(len(self.planes()))
-            for k, (_, point, normal, arc) in enumerate(self.planes()):
-                if arc is not None:
-                    curve = plane_curve(scene, point, normal, arc, count=200)
-                    out[k] = np.linalg.norm(np.diff(curve, axis=0), axis=1).sum()
-            cached = (scene, out)
-            self._lengths = cached
-        return cached[1]
-
     def scene(self):
         if self._scene is None:
             self._scene = scene_from_dict(json.loads(self.model.find("scene").spec))
@@ -152,6 +131,8 @@ class Alignment:
     def _plane_cache(self) -> tuple:
         cached = self.__dict__.get("_planes")
         if cached is None or cached[0] is not self.scene():
+            from zora.apps.quadmesher.metrics import plane_curve
+
             planes = self.scene().planes()
             c = self.scene().centre
             sides = []
@@ -170,7 +151,15 @@ class Alignment:
                       np.array([side is not None for side in sides], dtype=np.bool_))
             _, normals, arc_tests, has_arc = arrays
             field_sides = (normals[has_arc], arc_tests[has_arc])  # the openings' sides
-            cached = (self.scene(), planes, sides, field_sides, arrays)
+            # the floor's six marks for its chain, and each plane's line length (m) along
+            # the sphere (an opening side's arc; 0 for the floor)
+            lengths = np.zeros(len(planes))
+            for k, (_, point, normal, arc) in enumerate(planes):
+                if arc is not None:
+                    curve = plane_curve(self.scene(), point, normal, arc, count=200)
+                    lengths[k] = np.linalg.norm(np.diff(curve, axis=0), axis=1).sum()
+            marks = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=6)
+            cached = (self.scene(), planes, sides, field_sides, arrays, (marks, lengths))
             self._planes = cached
         return cached
 

@@ -62,12 +62,14 @@ def choose_stops(marks: np.ndarray, ideal: np.ndarray, closed: bool, pos: np.nda
         nearest.append(pair)
     count = len(marks)
     sides = count if closed else count - 1
+    # each side's weighted miscount with an even (0) and an odd (1) number of edges
+    side_cost = [[COUNT_WEIGHT * miscount(float(ideal[i]), odd) for odd in (0, 1)]
+                 for i in range(sides)]
     best, best_cost = None, np.inf
     # the first mark's colour only sets which colour is which: try both all the same
     for choice in itertools.product((0, 1), repeat=count):
         cost = sum(nearest[i][c][1] ** 2 for i, c in enumerate(choice))
-        cost += COUNT_WEIGHT * sum(miscount(float(ideal[i]), choice[i] ^ choice[(i + 1) % count])
-                                   for i in range(sides))
+        cost += sum(side_cost[i][choice[i] ^ choice[(i + 1) % count]] for i in range(sides))
         if cost < best_cost - 1e-12:
             best, best_cost = choice, cost
     return [int(ids[nearest[i][c][0]]) for i, c in enumerate(best)]
