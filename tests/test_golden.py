@@ -38,8 +38,9 @@ GOLDEN = {
     # and when split_beside_chains came in (a property in the state: the positions and
     # velocities after 700 steps are the bits of before); and when parity_stops came in
     # (a property in the state; the planes are not on yet at 700 steps, the positions
-    # are the bits of before); and when split_stop came in (the same)
-    "quadmesher": (700, "8303f1304260304a"),
+    # are the bits of before); and when split_stop came in (the same); and when
+    # floor_rows came in (the same)
+    "quadmesher": (700, "1cdc35a6991a12e3"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

@@ -748,7 +748,8 @@ def test_a_file_from_before_the_growth_by_strips_resumes_growing_by_nodes(tmp_pa
 def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_path):
     """A file without ``parity_stops`` chose the nearest node to each corner, and resumes
     doing so; one without ``split_stop`` split until its edit window closed, and goes on
-    so; a file that has them keeps their values."""
+    so; one without ``floor_rows`` chose corners without the rows to the floor; a file
+    that has them keeps their values."""
     from lxml import etree
 
     model = quadmesher()
@@ -758,11 +759,12 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     mesher_el = tree.find(".//component[@name='mesher']")
     assert mesher_el.attrib.pop("parity_stops") == "true"
     assert float(mesher_el.attrib.pop("split_stop")) == 1.0
+    assert float(mesher_el.attrib.pop("floor_rows")) == 1.0
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
-    assert old.parity_stops is False and old.split_stop == 0.0
+    assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
     new = zora.load(tmp_path / "new.xml").find("mesher")
-    assert new.parity_stops is True and new.split_stop == 1.0
+    assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -980,6 +982,90 @@ def test_every_line_is_held_by_one_unbroken_chain(tmp_path):
         assert all(mesh.has_edge(a, b) for a, b in itertools.pairwise(keys)), name
     metrics = m.metrics()
     assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
+
+
+# six windows round a 2 m sphere at about its middle (benchmarks/quality.py, seed 1,
+# exact: rounded, its mesh grows otherwise), their sills 1.4-2.3 edges above the floor
+SIX_WINDOWS = {
+    "radius": 2.019834145469937, "centre": [0.0, 0.0, 0.6390181591562594],
+    "floor_z": 0.0, "edge_length": 0.3824680369998581, "openings": [
+        [[1.2995240893969493, -1.5253792079212327, 0.8923665128609788],
+         [1.960955797981269, -0.4125493246207321, 0.8923665128609788],
+         [1.701509982093126, -0.35796665823400586, 1.6668574596485584],
+         [1.1275895215770235, -1.323562699081336, 1.6668574596485584]],
+        [[-1.4447855546415973, -1.411418183395864, 0.6240719929333791],
+         [-0.511271761861156, -1.9539978947902932, 0.6240719929333791],
+         [-0.45534819513627633, -1.7402670772466193, 1.5576358686763372],
+         [-1.2867530416117001, -1.257035436598903, 1.5576358686763372]],
+        [[1.3048788843097143, 1.5392377722823694, 0.5508810337883755],
+         [0.4615589275873838, 1.9644147165765533, 0.5508810337883755],
+         [0.4196105425010428, 1.7858805791675703, 1.4841734849871704],
+         [1.1862860922340028, 1.3993454747838703, 1.4841734849871704]],
+        [[-0.3661309390274141, 1.9863627452510957, 0.6326029450751824],
+         [-1.5322535026252098, 1.3160121670894007, 0.6326029450751824],
+         [-1.3046528840534901, 1.1205319918022953, 1.6982720865432488],
+         [-0.3117459250214993, 1.6913088336415674, 1.6982720865432488]],
+        [[-1.870252306797724, 0.761311526763945, 0.5911533146415933],
+         [-2.002476264448898, -0.2598610055099515, 0.5911533146415933],
+         [-1.8410424489250334, -0.23891176662502286, 1.4347655086526283],
+         [-1.7194780023833052, 0.6999368045014436, 1.4347655086526283]],
+        [[2.0138290919393564, 0.05685230986592947, 0.7838980353568054],
+         [1.7278702499258543, 1.0359556921507556, 0.7838980353568054],
+         [1.4410999162722078, 0.8640206990566766, 1.7599237029591785],
+         [1.6795988795483214, 0.047416673208644185, 1.7599237029591785]],
+    ]}
+
+def floor_rungs(model) -> int:
+    """Edges longer than 1.4 edge lengths between a node of the floor's chain and a node
+    of an opening's (both ends anchored: no split can reach them)."""
+    mesher = model.find("mesher")
+    on = {}
+    for node, plane in zip(mesher._anchor_nodes.tolist(), mesher._anchor_planes.tolist(),
+                           strict=True):
+        on.setdefault(node, set()).add(plane)
+    edges = mesher.mesh.edges()
+    pos = model.world.bodies.col("pos")[mesher.nodes.rows_of(edges)]
+    length = np.linalg.norm(pos[:, 1] - pos[:, 0], axis=1) / mesher.edge_length
+    return sum(1 for (a, b), x in zip(edges.tolist(), length, strict=True)
+               if a in on and b in on and (0 in on[a]) != (0 in on[b]) and x > 1.4)
+
+
+def test_a_window_near_the_floor_gets_the_rows_its_height_rounds_to(tmp_path):
+    """Sills 1.4-2.3 edges above the floor: with each window's corners chosen by their
+    distance from their marks and the sides' counts alone, the rows between the floor's
+    chain and the windows' were one edge, stretched to 1.5-1.7 edges once both chains
+    were on their lines, where no split can reach (13 such edges at the grammar's first
+    check). ``floor_rows`` chooses the corners so the rows round the sill's height:
+    3 such edges are left (the mesh then settles to CV 0.141 and 5.6 degrees, against
+    0.165 and 6.2)."""
+    path = tmp_path / "six.json"
+    path.write_text(json.dumps(SIX_WINDOWS))
+    counts = []
+    for weight in (0.0, 1.0):
+        model = quadmesher(scene=str(path))
+        mesher = model.find("mesher")
+        mesher.floor_rows = weight
+        while not (len(mesher.anchor_nodes) and model.time >= mesher.last_check):
+            model.run(steps=20)
+            assert model.step_count < 4000
+        counts.append(floor_rungs(model))
+    assert counts[0] >= 10 and counts[1] <= 4
+
+
+def test_a_corner_near_the_floor_takes_the_node_whose_rows_round_its_height():
+    """``row_cost``: n rows spanning a gap of g edge lengths cost (n - g)^2 / n, the sum
+    of their squared relative errors: one row over 1.6 costs 0.36, two 0.08. Added to
+    a node's cost (``extra``), it turns the choice to another node of the colour."""
+    from zora.apps.quadmesher.stops import choose_stops, row_cost
+
+    assert row_cost(np.array([1.0, 2.0]), 1.6) == pytest.approx([0.36, 0.08])
+    marks = np.array([[0.0, 0.0, 0.0], [1.7, 0.0, 0.0]])
+    ids, colour = np.array([10, 11, 12]), np.array([0, 1, 0])
+    pos = np.array([[0.0, 0.0, 0.0], [1.7, 0.0, 0.0], [1.7, 0.3, 0.0]])
+    assert choose_stops(marks, np.array([1.7]), False, pos, ids, colour, 1.0) == [10, 12]
+    extra = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]])  # node 12: 0.09 + 0.5 now
+    assert choose_stops(marks, np.array([1.7]), False, pos, ids, colour, 1.0,
+                        extra=extra) == [10, 11]
 
 
 def test_a_degenerate_mesh_stops_the_run_instead_of_settling():

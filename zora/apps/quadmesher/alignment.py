@@ -12,8 +12,11 @@ import itertools
 import json
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
+from zora.apps.quadmesher.stops import FLOOR_REACH, choose_stops, row_cost
 from zora.apps.quadmesher.topology import positions_in
 from zora.physics.numerics import dot
 
@@ -38,8 +41,9 @@ class Alignment:
         """Choose, for the floor line and every side of every opening, the chain of mesh
         edges closest to it: the cheapest chain, where an edge costs more the farther its
         ends are from the plane (less if they were anchored to it before) and turning
-        inside a quad costs ``turn_cost`` edge lengths. Its nodes are then pulled onto the
-        plane, so those edges follow the line."""
+        inside a quad costs ``turn_cost`` edge lengths. The floor's chain comes first,
+        then each opening's corners (``_corner_stops``) and sides. Its nodes are then
+        pulled onto the plane, so those edges follow the line."""
         from zora.apps.quadmesher.paths import ChainFinder
 
         mesh = self.mesh
@@ -54,8 +58,17 @@ class Alignment:
         scene = self.scene()
         nodes_out: list[int] = []
         planes_out: list[int] = []
-        all_stops = self._stops(ids, pos)
+        colour = self.mesh.colours(ids) if self._values["parity_stops"] else None
+        all_stops: list[list[int]] = [self._floor_stops(ids, pos)]
+        hops = None  # each node's edges from the floor's chain, once it is chosen
         for k, (_, point, normal, arc) in enumerate(self.planes()):
+            if k == 1 and colour is not None and self._values["floor_rows"] > 0:
+                graph = csr_matrix((np.ones(len(ei)), (ei[:, 0], ei[:, 1])),
+                                   shape=(len(ids), len(ids)))
+                hops = dijkstra(graph, directed=False, unweighted=True, min_only=True,
+                                indices=np.searchsorted(ids, nodes_out))
+            if k % 4 == 1:  # an opening's first side: its four corners
+                all_stops.extend(self._corner_stops(ids, pos, k, colour, hops))
             d = np.abs(dot(pos - point, normal))
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
             stops = list(all_stops[k])
@@ -91,33 +104,45 @@ class Alignment:
         self._anchor_planes = np.array(planes_out, dtype=np.int64)
         self._anchor_rows = None
 
-    def _stops(self, ids: np.ndarray, pos: np.ndarray) -> list[list[int]]:
-        """The nodes each plane's chain runs through (``ids`` sorted, at ``pos``): the
-        floor's six marks round its line (the nodes nearest them), an opening side's two
-        corners. With ``parity_stops`` an opening's four corners are chosen together by
-        the mesh's colours (``stops.choose_stops``), else each is the node nearest it."""
-        from zora.apps.quadmesher.stops import choose_stops
+    def _floor_stops(self, ids: np.ndarray, pos: np.ndarray) -> list[int]:
+        """The nodes the floor's chain runs through (``ids`` sorted, at ``pos``): the nodes
+        nearest its six marks round its line, the first again at the end. They are only
+        waypoints: the floor's nodes slide along the line, which evens out any count
+        between two marks, and its closed chain's count is even anyway."""
+        marks, _ = self._plane_cache()[5]
+        floor = choose_stops(marks, np.zeros(len(marks)), True, pos, ids, None,
+                             self._values["edge_length"])
+        return [*floor, floor[0]]
 
+    def _corner_stops(self, ids: np.ndarray, pos: np.ndarray, first: int,
+                      colour: np.ndarray | None, hops: np.ndarray | None) -> list[list[int]]:
+        """The corners of the opening whose first side is plane ``first``, as each side's
+        two stops. With ``parity_stops`` (``colour`` given) its four corners are chosen
+        together by the mesh's colours (``stops.choose_stops``), and with ``floor_rows``
+        a corner near the floor also by the rows between it and the floor's chain
+        (``hops``: each node's edges from that chain); else each is the node nearest
+        it."""
         planes = self.planes()
         h = self._values["edge_length"]
-        colour = self.mesh.colours(ids) if self._values["parity_stops"] else None
-        # the floor's marks are only waypoints: its nodes slide along the line, which
-        # evens out any count between two marks; its closed chain's count is even anyway
-        marks, lengths = self._plane_cache()[5]
-        floor = choose_stops(marks, np.zeros(len(marks)), True, pos, ids, None, h)
-        out: list[list[int]] = [[*floor, floor[0]]]
-        for first in range(1, len(planes), 4):  # an opening's four sides, corner to corner
-            sides = planes[first:first + 4]
-            corners = np.array([arc[0] for _, _, _, arc in sides])
-            ideal = lengths[first:first + 4] / h
-            # a corner node chosen before stays while it is there: it was pulled onto the
-            # corner, and another node would have to be pulled there again
-            before = [self._anchor_nodes[self._anchor_planes == first + m][:1]
-                      for m in range(4)]
-            kept = [int(b[0]) if len(b) and np.isin(b[0], ids) else None for b in before]
-            at = choose_stops(corners, ideal, True, pos, ids, colour, h, kept)
-            out.extend([at[m], at[(m + 1) % 4]] for m in range(4))
-        return out
+        _, lengths = self._plane_cache()[5]
+        corners = np.array([arc[0] for _, _, _, arc in planes[first:first + 4]])
+        ideal = lengths[first:first + 4] / h
+        # a corner node chosen before stays while it is there: it was pulled onto the
+        # corner, and another node would have to be pulled there again
+        before = [self._anchor_nodes[self._anchor_planes == first + m][:1] for m in range(4)]
+        kept = [int(b[0]) if len(b) and np.isin(b[0], ids) else None for b in before]
+        extra = None
+        if colour is not None and hops is not None:
+            # each corner's distance (edge lengths) from the floor line along the sphere
+            gap = np.linalg.norm(corners[:, None] - self._plane_cache()[6][None],
+                                 axis=2).min(axis=1) / h
+            near = gap < FLOOR_REACH
+            if near.any():
+                extra = np.zeros((4, len(ids)))
+                extra[near] = self._values["floor_rows"] * row_cost(hops[None, :],
+                                                                    gap[near, None])
+        at = choose_stops(corners, ideal, True, pos, ids, colour, h, kept, extra)
+        return [[at[m], at[(m + 1) % 4]] for m in range(4)]
 
     def scene(self):
         if self._scene is None:
@@ -159,7 +184,9 @@ class Alignment:
                     curve = plane_curve(self.scene(), point, normal, arc, count=200)
                     lengths[k] = np.linalg.norm(np.diff(curve, axis=0), axis=1).sum()
             marks = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=6)
-            cached = (self.scene(), planes, sides, field_sides, arrays, (marks, lengths))
+            floor_line = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=400)
+            cached = (self.scene(), planes, sides, field_sides, arrays, (marks, lengths),
+                      floor_line)
             self._planes = cached
         return cached
 

@@ -61,6 +61,14 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             "chain between nodes of one colour has an even number of edges, of two "
             "colours an odd one. Off: the node nearest each corner (as files saved "
             "before it have)")
+    floor_rows = zora.Property(
+        "float", 1.0, min=0.0, max=100.0, absent=0.0,
+        doc="weight of the rows between the floor's chain and an opening's corner within "
+            "two edge lengths of the floor line, against the corner's distance from its "
+            "node: the corner is chosen so that those rows round that distance (a "
+            "window 1.6 edges above the floor gets two rows of 0.8, not one edge of 1.6 "
+            "that no split can reach, both its ends anchored). 0: off, as files saved "
+            "before it have")
     split_beside_chains = zora.Property(
         "bool", True,
         doc="split a node stretched along an anchored chain next to it too. Such a split "

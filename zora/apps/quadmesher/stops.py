@@ -13,7 +13,9 @@ way of colouring them, the sides' parities follow, and the loop's
 cost is each side's squared miscount (edges, over the side's length in edges, weighted
 by ``COUNT_WEIGHT``) plus each stop's squared distance (in edge lengths) to the nearest
 node of its colour; a stop chosen before counts as at its mark, so stops do not swap
-back and forth as the nodes move.
+back and forth as the nodes move. A corner within ``FLOOR_REACH`` of the floor line also
+pays for the rows between it and the floor's chain (``row_cost``): once both chains are
+on their lines no split can change that count (``QuadMesher.floor_rows``).
 """
 
 from __future__ import annotations
@@ -28,6 +30,20 @@ import numpy as np
 COUNT_WEIGHT = 0.5
 
 
+#: how near the floor line (in edge lengths) an opening's corner must be for the rows
+#: between to count: one or two rows, which no split can change once both lines are
+#: anchored (measured on 33 runs and 27 neighbouring ones: 3 gave the same figures)
+FLOOR_REACH = 2.0
+
+
+def row_cost(hops: np.ndarray, gap: np.ndarray) -> np.ndarray:
+    """The squared relative miscount of ``hops`` rows (edges on the shortest way to
+    the floor's chain) that span ``gap`` edge lengths: (hops - gap)^2 / hops, the sum of
+    the squared relative errors of ``hops`` equal edges (one row of a gap of 1.6 costs
+    0.36, two rows 0.08)."""
+    return (hops - gap) ** 2 / np.maximum(hops, 1.0)
+
+
 def miscount(ideal: float, odd: int) -> float:
     """The squared relative miscount of the best chain of that parity (``odd`` 1: an odd
     number of edges) for a side ``ideal`` edge lengths long: (n - ideal)^2 / ideal for
@@ -40,25 +56,30 @@ def miscount(ideal: float, odd: int) -> float:
 
 def choose_stops(marks: np.ndarray, ideal: np.ndarray, closed: bool, pos: np.ndarray,
                  ids: np.ndarray, colour: np.ndarray | None, h: float,
-                 kept: list[int | None] | None = None) -> list[int]:
+                 kept: list[int | None] | None = None,
+                 extra: np.ndarray | None = None) -> list[int]:
     """Node ids for the ``marks`` (K, 3) (m) of one line: the stops its chain runs through,
     ``ideal[i]`` (edge lengths) the length between marks i and i + 1 (round to the first
     if ``closed``). ``pos`` (N, 3) are the positions (m) of the nodes ``ids``, ``colour``
     their two colours (None: the nearest node to each mark), ``h`` the edge length (m).
-    ``kept[i]``, if given, is mark i's stop before: it counts as at the mark."""
+    ``kept[i]``, if given, is mark i's stop before: it counts as at the mark.
+    ``extra`` (K, N), if given, adds to each node's cost as mark i's stop."""
     dist = np.linalg.norm(pos[None, :, :] - marks[:, None, :], axis=2) / h  # (K, N)
     if colour is None:
         return [int(ids[k]) for k in np.argmin(dist, axis=1)]
-    nearest = []  # per mark: (node index, distance) of the nearest node of each colour
-    for i, row in enumerate(dist):
+    nearest = []  # per mark: (node index, cost) of the cheapest node of each colour
+    price = dist ** 2 if extra is None else dist ** 2 + extra  # (K, N)
+    if kept is not None:
+        for i, stop in enumerate(kept):
+            if stop is not None:
+                k = int(np.searchsorted(ids, stop))  # ids are sorted
+                price[i, k] -= dist[i, k] ** 2
+    for row in price:
         pair = []
         for c in (0, 1):
             d = np.where(colour == c, row, np.inf)
             k = int(np.argmin(d))
             pair.append((k, float(d[k])))
-        if kept is not None and kept[i] is not None:
-            k = int(np.searchsorted(ids, kept[i]))  # ids are sorted
-            pair[int(colour[k])] = (k, 0.0)
         nearest.append(pair)
     count = len(marks)
     sides = count if closed else count - 1
@@ -68,7 +89,7 @@ def choose_stops(marks: np.ndarray, ideal: np.ndarray, closed: bool, pos: np.nda
     best, best_cost = None, np.inf
     # the first mark's colour only sets which colour is which: try both all the same
     for choice in itertools.product((0, 1), repeat=count):
-        cost = sum(nearest[i][c][1] ** 2 for i, c in enumerate(choice))
+        cost = sum(nearest[i][c][1] for i, c in enumerate(choice))
         cost += sum(side_cost[i][choice[i] ^ choice[(i + 1) % count]] for i in range(sides))
         if cost < best_cost - 1e-12:
             best, best_cost = choice, cost
