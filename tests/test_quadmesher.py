@@ -127,17 +127,20 @@ def test_corners_chosen_by_colour_give_the_sides_counts_nearer_their_lengths(set
     say. On the built-in pavilion at 0.4 m the nodes nearest the corners held sides
     1.5-1.7 edges long by one edge and the largest window's (3.5-3.8 edges) by three each:
     the sides' counts were off their lengths by 0.49 edges on average. With the corners
-    chosen by colour (``parity_stops``, the default) they are off by 0.38."""
+    chosen by colour (``parity_stops``, the default) they were off by 0.38; with the
+    chains chosen once the planes have drawn the rows (``anchor_after``), by 0.35 (the
+    nearest corners then happen to be of the right colours on this scene)."""
     path, _ = settled_pavilion(settled)
     ideal, edges, differ = side_counts(zora.load(path).find("mesher"))
     assert (edges % 2 == np.array(differ)).all()
     nearest = quadmesher()
     nearest.find("mesher").parity_stops = False
+    nearest.find("mesher").anchor_after = 0.0  # as the nearest corners were chosen
     assert nearest.run(until_stable=True, max_steps=8000).stable
     ideal0, edges0, differ0 = side_counts(nearest.find("mesher"))
     assert (edges0 % 2 == np.array(differ0)).all()
     assert np.abs(edges0 - ideal0).mean() == pytest.approx(0.49, abs=0.01)
-    assert np.abs(edges - ideal).mean() < 0.45
+    assert np.abs(edges - ideal).mean() < 0.40
 
 
 def test_two_colours_tell_a_chains_parity_and_a_torus_of_three_has_none():
@@ -700,16 +703,18 @@ def cube_sphere(n: int) -> tuple[QuadMesh, dict[int, np.ndarray]]:
 @pytest.mark.slow
 def test_resume_is_exact_through_topology_edits_and_alignment(tmp_path):
     straight = quadmesher()
-    straight.run(steps=1500)
+    straight.run(steps=1650)
     first = quadmesher()
-    first.run(steps=1350)  # the planes are on and the chains anchored by now
-    assert len(first.find("mesher")._anchor_nodes) > 0
+    first.run(steps=1240)  # edits at steps 1,251-1,301, the chains anchored at 1,453
+    assert len(first.find("mesher")._anchor_nodes) == 0
     zora.save(first, tmp_path / "s.xml")
     resumed = zora.load(tmp_path / "s.xml")
+    resumed.run(steps=410)
+    mesher = resumed.find("mesher")
+    assert mesher.last_edit > first.time and len(mesher._anchor_nodes) > 0
     for key in ("anchor_nodes", "anchor_planes"):  # node indices and planes
-        np.testing.assert_array_equal(resumed.find("mesher").get_property(key),
-                                      first.find("mesher").get_property(key))
-    resumed.run(steps=150)
+        np.testing.assert_array_equal(mesher.get_property(key),
+                                      straight.find("mesher").get_property(key))
     assert np.array_equal(straight.world.bodies.col("pos"), resumed.world.bodies.col("pos"))
     assert np.array_equal(straight.find("mesher").mesh.face_array().shape,
                           resumed.find("mesher").mesh.face_array().shape)
@@ -748,8 +753,9 @@ def test_a_file_from_before_the_growth_by_strips_resumes_growing_by_nodes(tmp_pa
 def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_path):
     """A file without ``parity_stops`` chose the nearest node to each corner, and resumes
     doing so; one without ``split_stop`` split until its edit window closed, and goes on
-    so; one without ``floor_rows`` chose corners without the rows to the floor; a file
-    that has them keeps their values."""
+    so; one without ``floor_rows`` chose corners without the rows to the floor; one
+    without ``anchor_after`` chose the chains as the planes switched on; a file that has
+    them keeps their values."""
     from lxml import etree
 
     model = quadmesher()
@@ -760,11 +766,14 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     assert mesher_el.attrib.pop("parity_stops") == "true"
     assert float(mesher_el.attrib.pop("split_stop")) == 1.0
     assert float(mesher_el.attrib.pop("floor_rows")) == 1.0
+    assert float(mesher_el.attrib.pop("anchor_after")) == 2.5
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
     assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
+    assert old.anchor_after == 0.0
     new = zora.load(tmp_path / "new.xml").find("mesher")
     assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
+    assert new.anchor_after == 2.5
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -1045,6 +1054,9 @@ def test_a_window_near_the_floor_gets_the_rows_its_height_rounds_to(tmp_path):
         model = quadmesher(scene=str(path))
         mesher = model.find("mesher")
         mesher.floor_rows = weight
+        # the chains chosen as the planes switch on, as they were when this was measured
+        # (later, with anchor_after, the planes have drawn the rows: 5 such edges either way)
+        mesher.anchor_after = 0.0
         while not (len(mesher.anchor_nodes) and model.time >= mesher.last_check):
             model.run(steps=20)
             assert model.step_count < 4000

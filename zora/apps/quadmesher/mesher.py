@@ -97,6 +97,14 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                  doc="when the sphere reached its target radius (-1: not yet)")
     plane_stiffness = zora.Property("float", 40.0, unit="N/m", min=0.0,
                                     doc="pull of the magnetic planes once on")
+    anchor_after = zora.Property(
+        "float", 2.5, unit="s", min=0.0, max=1e6, absent=0.0,
+        doc="the chains are chosen and pulled onto their lines this long after the "
+            "planes switch on: the planes first draw the rows near them onto their "
+            "lines, so the chains then lie 0.08 edge lengths from their lines on "
+            "average instead of 0.25, and their snap shears the quads beside them "
+            "less; or half-way through the edit window if that is shorter. 0: at "
+            "once, as files saved before it have")
     snap_time = zora.Property("float", 1.5, unit="s", min=0.0, max=100.0,
                               doc="the grammar waits this long after the paths are pulled "
                                   "onto the planes")
@@ -307,11 +315,15 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         wanted = v["plane_stiffness"] if planes_on and not frozen else 0.0
         if shape.plane_stiffness != wanted:
             shape.plane_stiffness = wanted
-            if wanted and v["align_edges"]:
-                self.anchor_paths()
-                # the snap onto the planes stretches edges for a moment: let it pass
-                # before the grammar judges them
-                self.set_property("last_check", model.time + v["snap_time"])
+        # the chains once the planes have been on for anchor_after (s), or for half the
+        # edit window if that is shorter
+        if wanted and v["align_edges"] and not len(self._anchor_nodes) and self.planes() \
+                and model.time - v["full_size_at"] - v["planes_after"] >= \
+                min(v["anchor_after"], v["edit_time"] / 2):
+            self.anchor_paths()
+            # the snap onto the planes stretches edges for a moment: let it pass
+            # before the grammar judges them
+            self.set_property("last_check", model.time + v["snap_time"])
         self._follow_working_length()
         self._shape_diagonals()
         if not frozen and model.time - v["last_check"] >= v["check_every"] - 1e-9:
@@ -320,7 +332,7 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                 self.set_property("last_edit", model.time)
                 self.rebuild_springs()
                 self._shape_diagonals()
-                if planes_on and v["align_edges"]:
+                if len(self._anchor_nodes) and v["align_edges"]:
                     self.anchor_paths()
 
     def _check_not_degenerate(self) -> None:
