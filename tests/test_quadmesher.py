@@ -1024,6 +1024,7 @@ SIX_WINDOWS = {
          [1.6795988795483214, 0.047416673208644185, 1.7599237029591785]],
     ]}
 
+
 def floor_rungs(model) -> int:
     """Edges longer than 1.4 edge lengths between a node of the floor's chain and a node
     of an opening's (both ends anchored: no split can reach them)."""
@@ -1078,6 +1079,35 @@ def test_a_corner_near_the_floor_takes_the_node_whose_rows_round_its_height():
     extra = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]])  # node 12: 0.09 + 0.5 now
     assert choose_stops(marks, np.array([1.7]), False, pos, ids, colour, 1.0,
                         extra=extra) == [10, 11]
+
+
+def test_the_chains_are_chosen_once_the_planes_have_drawn_the_rows():
+    """Chosen as the planes switch on, the built-in pavilion's chains lay 0.29 edge
+    lengths from their lines on average (up to 0.51) and the snap onto them sheared the
+    quads beside them; chosen ``anchor_after`` (2.5 s) later, once the planes have
+    drawn the rows onto the lines, 0.08 (up to 0.38)."""
+    from zora.physics.numerics import dot
+
+    found = []
+    for after in (0.0, 2.5):
+        model = quadmesher()
+        mesher = model.find("mesher")
+        mesher.anchor_after = after
+        model.run(steps=1100)  # growing: the planes switch on after step 1,200
+        assert not len(mesher.anchor_nodes)
+        while not len(mesher.anchor_nodes):
+            model.run(steps=1)
+            assert model.step_count < 3000
+        on_for = model.time - mesher.full_size_at - mesher.planes_after
+        assert after <= on_for < after + 0.05
+        planes = mesher.planes()
+        rows = mesher.nodes.rows_of(mesher._anchor_nodes)
+        points = np.array([planes[k][1] for k in mesher._anchor_planes])
+        normals = np.array([planes[k][2] for k in mesher._anchor_planes])
+        off = np.abs(dot(model.world.bodies.col("pos")[rows] - points, normals))
+        found.append(off.mean() / mesher.edge_length)
+    assert found[0] == pytest.approx(0.29, abs=0.02)
+    assert found[1] < 0.1
 
 
 def test_a_degenerate_mesh_stops_the_run_instead_of_settling():
