@@ -10,15 +10,28 @@ from __future__ import annotations
 
 import itertools
 import json
+from typing import Any, NamedTuple
 
 import numpy as np
-from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
 from zora.apps.quadmesher.stops import FLOOR_REACH, choose_stops, row_cost
 from zora.apps.quadmesher.topology import positions_in
 from zora.physics.numerics import dot
+
+
+class PlaneCache(NamedTuple):
+    """What the planes of one scene give, computed once per scene."""
+
+    scene: Any
+    planes: list  # (name, point, unit normal, arc ends or None)
+    sides: list  # per plane: its arc test (3, 2), or None for the floor
+    field_sides: tuple  # the openings' sides' normals and arc tests, for the field
+    arrays: tuple  # points, normals, arc tests, has-arc: for shape.plane_forces
+    floor_marks: np.ndarray  # (6, 3) m: the floor chain's waypoints
+    lengths: np.ndarray  # (P,) m: each opening side's arc along the sphere, 0 for the floor
+    floor_line: np.ndarray  # (400, 3) m: points along the floor line
 
 
 class Alignment:
@@ -58,15 +71,13 @@ class Alignment:
         scene = self.scene()
         nodes_out: list[int] = []
         planes_out: list[int] = []
-        colour = self.mesh.colours(ids) if self._values["parity_stops"] else None
+        colour = mesh.colours(ids) if self._values["parity_stops"] else None
         all_stops: list[list[int]] = [self._floor_stops(ids, pos)]
         hops = None  # each node's edges from the floor's chain, once it is chosen
         for k, (_, point, normal, arc) in enumerate(self.planes()):
             if k == 1 and colour is not None and self._values["floor_rows"] > 0:
-                graph = csr_matrix((np.ones(len(ei)), (ei[:, 0], ei[:, 1])),
-                                   shape=(len(ids), len(ids)))
-                hops = dijkstra(graph, directed=False, unweighted=True, min_only=True,
-                                indices=np.searchsorted(ids, nodes_out))
+                hops = dijkstra(mesh.graph(ids), directed=False, unweighted=True,
+                                min_only=True, indices=np.searchsorted(ids, nodes_out))
             if k % 4 == 1:  # an opening's first side: its four corners
                 all_stops.extend(self._corner_stops(ids, pos, k, colour, hops))
             d = np.abs(dot(pos - point, normal))
@@ -109,7 +120,7 @@ class Alignment:
         nearest its six marks round its line, the first again at the end. They are only
         waypoints: the floor's nodes slide along the line, which evens out any count
         between two marks, and its closed chain's count is even anyway."""
-        marks, _ = self._plane_cache()[5]
+        marks = self._plane_cache().floor_marks
         floor = choose_stops(marks, np.zeros(len(marks)), True, pos, ids, None,
                              self._values["edge_length"])
         return [*floor, floor[0]]
@@ -124,7 +135,7 @@ class Alignment:
         it."""
         planes = self.planes()
         h = self._values["edge_length"]
-        _, lengths = self._plane_cache()[5]
+        lengths = self._plane_cache().lengths
         corners = np.array([arc[0] for _, _, _, arc in planes[first:first + 4]])
         ideal = lengths[first:first + 4] / h
         # a corner node chosen before stays while it is there: it was pulled onto the
@@ -134,7 +145,7 @@ class Alignment:
         extra = None
         if colour is not None and hops is not None:
             # each corner's distance (edge lengths) from the floor line along the sphere
-            gap = np.linalg.norm(corners[:, None] - self._plane_cache()[6][None],
+            gap = np.linalg.norm(corners[:, None] - self._plane_cache().floor_line[None],
                                  axis=2).min(axis=1) / h
             near = gap < FLOOR_REACH
             if near.any():
@@ -151,11 +162,11 @@ class Alignment:
 
     def planes(self) -> list:
         """The scene's magnetic planes (computed once per scene)."""
-        return self._plane_cache()[1]
+        return self._plane_cache().planes
 
-    def _plane_cache(self) -> tuple:
+    def _plane_cache(self) -> PlaneCache:
         cached = self.__dict__.get("_planes")
-        if cached is None or cached[0] is not self.scene():
+        if cached is None or cached.scene is not self.scene():
             from zora.apps.quadmesher.metrics import plane_curve
 
             planes = self.scene().planes()
@@ -185,15 +196,15 @@ class Alignment:
                     lengths[k] = np.linalg.norm(np.diff(curve, axis=0), axis=1).sum()
             marks = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=6)
             floor_line = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=400)
-            cached = (self.scene(), planes, sides, field_sides, arrays, (marks, lengths),
-                      floor_line)
+            cached = PlaneCache(self.scene(), planes, sides, field_sides, arrays, marks,
+                                lengths, floor_line)
             self._planes = cached
         return cached
 
     def plane_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The magnetic planes for ``shape.plane_forces``: points (P, 3), unit normals
         (P, 3), arc tests (P, 3, 2) and whether each plane has an arc (P,)."""
-        return self._plane_cache()[4]
+        return self._plane_cache().arrays
 
     def plane_node_rows(self) -> np.ndarray:
         """Body rows of the nodes the planes act on: every node of a face but the anchored
@@ -214,12 +225,12 @@ class Alignment:
     def field_sides(self) -> tuple[np.ndarray, np.ndarray]:
         """The openings' sides for the direction field: their planes' normals (S, 3) and
         arc tests (S, 3, 2), as ``field.cross_field`` takes them."""
-        return self._plane_cache()[3]
+        return self._plane_cache().field_sides
 
     def within_arc(self, points: np.ndarray, plane: int) -> np.ndarray:
         """Which points lie (seen from the centre) between the ends of plane number
         ``plane``'s arc; all of them for a plane without one (the floor)."""
-        sides = self._plane_cache()[2][plane]
+        sides = self._plane_cache().sides[plane]
         if sides is None:
             return np.ones(len(points), dtype=bool)
         offsets = points - self.scene().centre

@@ -317,7 +317,7 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             shape.plane_stiffness = wanted
         # the chains once the planes have been on for anchor_after (s), or for half the
         # edit window if that is shorter
-        if wanted and v["align_edges"] and not len(self._anchor_nodes) and self.planes() \
+        if wanted and v["align_edges"] and not len(self._anchor_nodes) \
                 and model.time - v["full_size_at"] - v["planes_after"] >= \
                 min(v["anchor_after"], v["edit_time"] / 2):
             self.anchor_paths()

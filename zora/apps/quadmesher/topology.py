@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ class QuadMesh:
         self._around: dict[int, set[int]] = defaultdict(set)
         self._version = 0  # grows with every face added or removed
         self._edges: tuple[int, np.ndarray] | None = None
+        self._graph: tuple[int, Any, np.ndarray] | None = None  # version, matrix, edges
         for f in faces:
             self._add(tuple(int(v) for v in f))
 
@@ -106,18 +108,32 @@ class QuadMesh:
             self._edges = (self._version, pairs.reshape(-1, 2))
         return self._edges[1].copy()
 
+    def graph(self, ids: np.ndarray) -> Any:
+        """The edges as a symmetric scipy sparse matrix over the positions in the sorted
+        id array ``ids`` (all the mesh's nodes), for its graph searches (cached until the
+        next edit)."""
+        from scipy.sparse import csr_matrix
+
+        cached = self._graph
+        if cached is None or cached[0] != self._version:
+            e = positions_in(ids, self.edges())
+            n = len(ids)
+            cached = (self._version, csr_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])),
+                                                shape=(n, n)), e)
+            self._graph = cached
+        return cached[1]
+
     def colours(self, ids: np.ndarray) -> np.ndarray | None:
         """0 or 1 for every node in the sorted id array ``ids`` (all the mesh's nodes), the
         two ends of every edge told apart; None if no such colouring exists. A closed quad
         mesh of a sphere always has one (its faces' four-cycles make every cycle even),
         and every edit keeps it: so an edge chain between two nodes of one colour has an
         even number of edges, between two of different colours an odd one."""
-        from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import breadth_first_order
 
-        e = positions_in(ids, self.edges())
+        graph = self.graph(ids)
+        e = self._graph[2]
         n = len(ids)
-        graph = csr_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
         colour = np.full(n, -1, dtype=np.int64)
         for start in range(n):  # every connected part from its first node
             if colour[start] >= 0:
