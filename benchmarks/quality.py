@@ -16,8 +16,12 @@ generated from the same seed (an L- or plain rectangle of 40-90 x 30-50 m, 0-2 o
 the slab carried, rule violations, columns per covering bound (the fewest circles of the
 largest bearing radius that can cover the area; target <= 1.2), then the spread.
 
+With ``--peers`` each scene's sphere is also remeshed by Instant Meshes (``peers.py``, the
+field-aligned remesher, which follows no feature line), and the QuadMesher's CV and angle
+are printed as ratios to its, the median over the scenes.
+
     python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials N]
-                                 [--growth strips|nodes]
+                                 [--growth strips|nodes] [--peers]
 """
 
 from __future__ import annotations
@@ -132,7 +136,9 @@ def twister_row(job: tuple[str, str, int | None]) -> dict:
             "met": all(t.met(m) for t in model.targets())}
 
 
-def mesh_row(name: str, scene: str, growth: str = "strips") -> dict | None:
+def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False) -> dict | None:
+    """Run one scene ('' for the built-in pavilion) to its stable state and print its
+    figures; with ``peers`` also Instant Meshes' on the same sphere (``peers.py``)."""
     model = quadmesher(scene=scene, growth=growth)
     start = time.perf_counter()
     try:
@@ -151,6 +157,16 @@ def mesh_row(name: str, scene: str, growth: str = "strips") -> dict | None:
           f"edge {row['edge']:+6.1%}  CV {row['cv']:.3f}  angle {row['dev']:5.2f} deg  "
           f"floor {row['floor']:4.0%}  openings {row['opening']:4.0%}  "
           f"{row['s']:5.1f} s{'' if result.stable else '  NOT SETTLED'}")
+    if peers:
+        from peers import instant_meshes
+
+        mesher = model.find("mesher")
+        peer = instant_meshes(mesher.scene(), target)
+        row["peer"] = peer
+        print(f"{'Instant Meshes':>22}: {'closed quads' if peer['closed'] else 'BROKEN MESH':12} "
+              f"{peer['faces']:5d} faces  edge {peer['edge']:+6.1%}  CV {peer['cv']:.3f}  "
+              f"angle {peer['dev']:5.2f} deg  floor {peer['floor']:4.0%}  "
+              f"openings {peer['opening']:4.0%}  {peer['s']:5.1f} s")
     return row
 
 
@@ -161,6 +177,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--growth", default="strips", choices=("strips", "nodes"),
                         help="the QuadMesher's growth (mesher.growth; nodes: the paper's)")
+    parser.add_argument("--peers", action="store_true",
+                        help="also Instant Meshes on every scene's sphere (peers.py; "
+                             "pip install .[bench])")
     parser.add_argument("--trials", type=int, default=None,
                         help="the Twister's trials after the thinning (swarm.thin_trials; "
                              "default: the model's own, 0: none)")
@@ -172,8 +191,8 @@ def main() -> None:
                   ("lantern", str(ROOT / "examples" / "scenes" / "lantern.json"))]
         scenes += [(p.stem, str(p)) for p in generated_scenes(args.scenes, args.seed,
                                                                Path(tmp))]
-        rows = [r for r in (mesh_row(name, scene, args.growth) for name, scene in scenes)
-                if r]
+        rows = [r for r in (mesh_row(name, scene, args.growth, args.peers)
+                            for name, scene in scenes) if r]
     if rows:
         for key, label in (("cv", "edge CV"), ("dev", "angle deviation (deg)"),
                            ("s", "seconds to settle")):
@@ -182,6 +201,17 @@ def main() -> None:
                   f"(median {statistics.median(values):.3f})")
         meets = sum(r["met"] for r in rows)  # the targets the mesher states
         print(f"{'targets met':>22}: {meets} of {len(scenes)} scenes")
+        if args.peers:
+            ours = min(min(r["floor"], r["opening"]) for r in rows)
+            theirs = max(max(r["peer"]["floor"], r["peer"]["opening"]) for r in rows)
+            for key, label in (("cv", "edge CV"), ("dev", "angle deviation")):
+                ratio = [r[key] / r["peer"][key] for r in rows]
+                print(f"{'QuadMesher / peer':>22}: {label} x{statistics.median(ratio):.2f} "
+                      f"median ({min(ratio):.2f}..{max(ratio):.2f})")
+            print(f"{'lines followed':>22}: at least {ours:.0%}, the peer at most "
+                  f"{theirs:.0%}; the peer at CV <= 0.12 and angle <= 5.9 deg in "
+                  f"{sum(r['peer']['cv'] <= 0.12 and r['peer']['dev'] <= 5.9 for r in rows)}"
+                  f" of {len(rows)}")
     print("Twister (targets: >= 99 % carried, no violations, <= 1.2 x the covering bound)")
     with tempfile.TemporaryDirectory() as tmp:
         jobs = [("built-in plan", "", args.trials),

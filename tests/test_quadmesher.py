@@ -1283,3 +1283,29 @@ def test_frames_of_a_folded_mesh_are_refused_and_nothing_is_written(pavilion_sta
         err = capsys.readouterr().err.strip()
         assert "its quad is folded" in err and len(err.splitlines()) == 1, err
         assert out.read_text() == "kept"
+
+
+def test_the_peer_benchmark_measures_a_mesh_as_the_mesher_does(settled):
+    """``benchmarks/peers.py`` judges another remesher's quads by the QuadMesher's own
+    measures: on the settled pavilion's quads it gives the figures ``metrics`` gives,
+    and a broken mesh (a quad gone) is not called closed."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "peers", Path(__file__).resolve().parents[1] / "benchmarks" / "peers.py")
+    peers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(peers)
+    path, _ = settled_pavilion(settled)
+    mesher = zora.load(path).find("mesher")
+    m = mesher.model.metrics()
+    pos, faces = mesher.mesh_geometry()
+    row = peers.quad_figures(mesher.scene(), mesher.edge_length, pos, faces)
+    assert row["closed"] and row["faces"] == m["faces"]
+    assert row["cv"] == pytest.approx(m["edge_length_cv"], rel=1e-12)
+    assert row["dev"] == pytest.approx(m["angle_deviation_mean_deg"], rel=1e-12)
+    assert row["edge"] == pytest.approx(m["edge_length_mean_m"] / mesher.edge_length - 1)
+    assert (row["floor"], row["opening"]) == (m["floor_alignment"],
+                                             m["opening_alignment_min"])
+    assert not peers.quad_figures(mesher.scene(), mesher.edge_length, pos,
+                                  faces[1:])["closed"]

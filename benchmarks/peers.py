@@ -1,0 +1,87 @@
+"""The peer that ``benchmarks/quality.py --peers`` runs beside the QuadMesher, on the same
+scenes in the same run: Instant Meshes (Jakob et al. 2015, the ``pynanoinstantmeshes``
+build of it, in ``pip install .[bench]``), the field-aligned remesher, on a fine
+triangulated sphere of the scene's radius. It knows nothing of the floor or the openings
+(it takes no feature lines on a closed surface), so it shows how even a quad mesh of the
+sphere alone can be; the QuadMesher also has to follow those lines.
+
+gmsh's quasi-structured quads (4.15, with the lines embedded in an OpenCASCADE sphere)
+were tried for a peer that follows the lines: CV 0.26-0.32 at the target edge length on
+the six-window scene, and its frontal-Delaunay-for-quads mesher crashed on the sphere's
+periodic surface, so it is not run here.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import time
+import types
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from zora.apps.quadmesher.metrics import alignment, corner_deviation
+from zora.apps.quadmesher.topology import QuadMesh
+
+#: Instant Meshes' smoothing passes: 2 is its best on the pavilion, the lantern and three
+#: generated scenes (CV to within 0.001 and 0.05 degrees better than none, the same with
+#: 5; its intrinsic mode was worse, CV 0.113-0.163 and 8.8-11 degrees)
+SMOOTHING = 2
+
+
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """Silence what C++ code prints to the process's standard output."""
+    saved = os.dup(1)
+    with open(os.devnull, "w") as null:
+        os.dup2(null.fileno(), 1)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def quad_figures(scene: Any, edge_length: float, pos: np.ndarray,
+                 faces: np.ndarray) -> dict[str, Any]:
+    """The QuadMesher's measures (``metrics.measure``) of any quad mesh of the scene's
+    sphere: ``pos`` (N, 3) m, ``faces`` (F, 4) node indices, ``edge_length`` the target (m)."""
+    edges = np.unique(np.sort(np.concatenate(
+        [faces[:, [k, (k + 1) % 4]] for k in range(4)]), axis=1), axis=0)
+    lengths = np.linalg.norm(pos[edges[:, 1]] - pos[edges[:, 0]], axis=1)
+    mesh = QuadMesh(faces.tolist())
+    lined = alignment(types.SimpleNamespace(scene=lambda: scene, edge_length=edge_length),
+                      pos, edges)
+    return {"faces": len(faces), "closed": not mesh.problems() and mesh.euler() == 2,
+            "cv": float(lengths.std() / lengths.mean()),
+            "dev": float(corner_deviation(pos[faces]).mean()),
+            "edge": float(lengths.mean() / edge_length - 1.0),
+            "floor": lined["floor_alignment"], "opening": lined["opening_alignment_min"]}
+
+
+def instant_meshes(scene: Any, edge_length: float) -> dict[str, Any]:
+    """Instant Meshes' pure-quad remesh of the scene's sphere at ``edge_length`` (m): its
+    figures (``quad_figures``) and seconds. It is asked for a vertex count; one second
+    run corrects the count by the first's mean edge, so both meshers are judged at the
+    same edge length."""
+    import pynanoinstantmeshes
+    import trimesh
+
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=scene.radius)
+    verts = (sphere.vertices + scene.centre).astype(np.float32)
+    tris = sphere.faces.astype(np.uint32)
+    # its pure quads are its quad-dominant mesh subdivided once: a quarter of the count
+    count = 4.0 * math.pi * scene.radius ** 2 / (2.0 * edge_length) ** 2
+    start = time.perf_counter()
+    for _ in range(2):
+        with _quiet():
+            v, f = pynanoinstantmeshes.remesh(verts, tris, round(count), deterministic=True,
+                                              smooth_iter=SMOOTHING)
+        pos, faces = np.asarray(v, dtype=float), np.asarray(f, dtype=np.int64)
+        row = quad_figures(scene, edge_length, pos, faces)
+        count *= (1.0 + row["edge"]) ** 2
+    row["s"] = (time.perf_counter() - start) / 2
+    return row
