@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import importlib.util
 import json
 import multiprocessing
 import statistics
@@ -184,6 +185,8 @@ def main() -> None:
                         help="the Twister's trials after the thinning (swarm.thin_trials; "
                              "default: the model's own, 0: none)")
     args = parser.parse_args()
+    if args.peers and importlib.util.find_spec("pynanoinstantmeshes") is None:
+        parser.error("--peers needs Instant Meshes: pip install .[bench]")
     print(f"QuadMesher, growth by {args.growth} (targets: CV <= 0.12, angle <= 5.9 deg, "
           "edge within 5 %, 100 % followed)")
     with tempfile.TemporaryDirectory() as tmp:
