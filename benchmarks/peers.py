@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from zora.apps.quadmesher.metrics import alignment, corner_deviation
+from zora.apps.quadmesher.metrics import alignment, corner_deviation, face_edges
 from zora.apps.quadmesher.topology import QuadMesh
 
 #: Instant Meshes' smoothing passes: 2 is its best on the pavilion, the lantern and three
@@ -49,8 +49,7 @@ def quad_figures(scene: Any, edge_length: float, pos: np.ndarray,
                  faces: np.ndarray) -> dict[str, Any]:
     """The QuadMesher's measures (``metrics.measure``) of any quad mesh of the scene's
     sphere: ``pos`` (N, 3) m, ``faces`` (F, 4) node indices, ``edge_length`` the target (m)."""
-    edges = np.unique(np.sort(np.concatenate(
-        [faces[:, [k, (k + 1) % 4]] for k in range(4)]), axis=1), axis=0)
+    edges = face_edges(faces)
     lengths = np.linalg.norm(pos[edges[:, 1]] - pos[edges[:, 0]], axis=1)
     mesh = QuadMesh(faces.tolist())
     lined = alignment(types.SimpleNamespace(scene=lambda: scene, edge_length=edge_length),

@@ -19,8 +19,7 @@ def measure(mesher: Any) -> dict[str, Any]:
     mesh = mesher.mesh
     pos, faces = mesher.mesh_geometry()
     scene = mesher.scene()
-    index_edges = np.unique(np.sort(np.concatenate(
-        [faces[:, [k, (k + 1) % 4]] for k in range(4)]), axis=1), axis=0)
+    index_edges = face_edges(faces)
     lengths = np.linalg.norm(pos[index_edges[:, 1]] - pos[index_edges[:, 0]], axis=1)
     p = pos[faces]
     angle_dev = corner_deviation(p)
@@ -55,6 +54,12 @@ def measure(mesher: Any) -> dict[str, Any]:
     out["folded_quads"] = int(folded_corners(p, scene.centre).any(axis=1).sum())
     out.update(alignment(mesher, pos, index_edges))
     return out
+
+
+def face_edges(faces: np.ndarray) -> np.ndarray:
+    """The edges (E, 2) of quads ``faces`` (F, 4), each once, its lower index first."""
+    return np.unique(np.sort(np.concatenate(
+        [faces[:, [k, (k + 1) % 4]] for k in range(4)]), axis=1), axis=0)
 
 
 def corner_deviation(p: np.ndarray) -> np.ndarray:
