@@ -1309,3 +1309,55 @@ def test_the_peer_benchmark_measures_a_mesh_as_the_mesher_does(settled):
                                              m["opening_alignment_min"])
     assert not peers.quad_figures(mesher.scene(), mesher.edge_length, pos,
                                   faces[1:])["closed"]
+
+
+# five windows on a 2.7 m sphere (benchmarks/quality.py, seed 1, its fourth scene), kept
+# exact: a rounded copy grows another mesh
+CLOSE_WINDOWS = json.loads("""{"radius": 2.736408042482597, "centre": [0.0, 0.0,
+1.196785024486721], "floor_z": 0.0, "edge_length": 0.47252523017846854, "openings":
+[[[-0.3362932734601364, -2.7039934792707427, 0.9452794117258765], [1.2723683035040754,
+-2.4095129802413164, 0.9452794117258765], [1.1172351298913514, -2.1157337384475188,
+2.5247102435766293], [-0.2952908037877885, -2.3743097794236583, 2.5247102435766293]],
+[[0.6435855325690528, 2.653743953313292, 1.019670181843912], [-0.6515123429500846,
+2.6518090003736585, 1.019670181843912], [-0.6069621369513487, 2.4704791475868175,
+2.2048816074635713], [0.5995773593333322, 2.4722817890622224, 2.2048816074635713]],
+[[-2.245551957491233, 1.516336291034356, 1.5790802424307913], [-2.7095569790610186,
+-0.008962060157299629, 1.5790802424307913], [-2.0003805196095583, -0.006616406553828529,
+3.0639655125205763], [-1.657820236389063, 1.1194632927827528, 3.0639655125205763]],
+[[1.8317231593098313, -1.8613369971146692, 2.014185676421618], [2.552000356463928,
+-0.5541473899494864, 2.014185676421618], [1.9773061893515307, -0.4293569400116984,
+3.039023289907173], [1.4192308127653914, -1.4421758035972476, 3.039023289907173]],
+[[2.694526389751559, 0.36023678557380473, 1.509332570014311], [1.917724095217804,
+1.9268049463734445, 1.509332570014311], [1.4825814559187809, 1.4896018096604289,
+2.9492026830902747], [2.083122837060526, 0.27849698471398476, 2.9492026830902747]]]}""")
+
+
+@pytest.mark.slow
+def test_a_corner_is_not_taken_on_another_windows_chain(tmp_path, monkeypatch):
+    """Two windows about an edge length apart: with the edges stiffer (75 N/m) and the
+    edges 1.12 times the scene's, the corner chosen for one window lay on the other's side
+    chain, the node settled 0.7 edge lengths off both planes and that side was followed
+    nowhere. A node of a chain chosen before now costs a corner ``stops.TAKEN_COST``:
+    every side is followed, and no corner is on another opening's chain."""
+    import zora.apps.quadmesher.alignment as alignment
+
+    path = tmp_path / "close.json"
+    path.write_text(json.dumps(CLOSE_WINDOWS))
+
+    def settle() -> tuple[float, int]:
+        m = quadmesher(scene=str(path), edge_length=CLOSE_WINDOWS["edge_length"] * 1.12)
+        m.find("edges").stiffness = 75.0
+        assert m.run(until_stable=True, max_steps=20000).stable
+        mesher = m.find("mesher")
+        nodes, planes = mesher._anchor_nodes, mesher._anchor_planes
+        shared = 0
+        for k in range(1, len(mesher.planes())):
+            corner = nodes[planes == k][0]
+            others = nodes[((planes - 1) // 4 != (k - 1) // 4) & (planes > 0)]
+            shared += int(corner in others)
+        return m.metrics()["opening_alignment_min"], shared
+
+    assert settle() == (1.0, 0)
+    monkeypatch.setattr(alignment, "TAKEN_COST", 0.0)
+    followed, shared = settle()
+    assert followed == 0.0 and shared > 0

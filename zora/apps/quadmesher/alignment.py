@@ -16,7 +16,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
-from zora.apps.quadmesher.stops import FLOOR_REACH, choose_stops, row_cost
+from zora.apps.quadmesher.stops import FLOOR_REACH, TAKEN_COST, choose_stops, row_cost
 from zora.apps.quadmesher.topology import positions_in
 from zora.physics.numerics import dot
 
@@ -79,7 +79,8 @@ class Alignment:
                 hops = dijkstra(mesh.graph(ids), directed=False, unweighted=True,
                                 min_only=True, indices=np.searchsorted(ids, nodes_out))
             if k % 4 == 1:  # an opening's first side: its four corners
-                all_stops.extend(self._corner_stops(ids, pos, k, colour, hops))
+                all_stops.extend(self._corner_stops(ids, pos, k, colour, hops,
+                                                    np.isin(ids, nodes_out)))
             d = np.abs(dot(pos - point, normal))
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
             stops = list(all_stops[k])
@@ -126,13 +127,17 @@ class Alignment:
         return [*floor, floor[0]]
 
     def _corner_stops(self, ids: np.ndarray, pos: np.ndarray, first: int,
-                      colour: np.ndarray | None, hops: np.ndarray | None) -> list[list[int]]:
+                      colour: np.ndarray | None, hops: np.ndarray | None,
+                      taken: np.ndarray) -> list[list[int]]:
         """The corners of the opening whose first side is plane ``first``, as each side's
         two stops. With ``parity_stops`` (``colour`` given) its four corners are chosen
         together by the mesh's colours (``stops.choose_stops``), and with ``floor_rows``
         a corner near the floor also by the rows between it and the floor's chain
         (``hops``: each node's edges from that chain); else each is the node nearest
-        it."""
+        it. A node on a chain chosen before (``taken``, per node of ``ids``: the
+        floor's, another opening's) pays ``stops.TAKEN_COST``: it cannot lie on both
+        planes, and the side settled off both (a window's corner on the side of a
+        window an edge length away: that side 0 % followed)."""
         planes = self.planes()
         h = self._values["edge_length"]
         lengths = self._plane_cache().lengths
@@ -152,6 +157,9 @@ class Alignment:
                 extra = np.zeros((4, len(ids)))
                 extra[near] = self._values["floor_rows"] * row_cost(hops[None, :],
                                                                     gap[near, None])
+        if colour is not None and taken.any():
+            extra = np.zeros((4, len(ids))) if extra is None else extra
+            extra[:, taken] += TAKEN_COST
         at = choose_stops(corners, ideal, True, pos, ids, colour, h, kept, extra)
         return [[at[m], at[(m + 1) % 4]] for m in range(4)]
 

@@ -36,6 +36,14 @@ COUNT_WEIGHT = 0.5
 FLOOR_REACH = 2.0
 
 
+#: the cost of an opening's corner on a node of a chain chosen before, against a
+#: corner's squared distance (edge lengths) from its node: such a node cannot lie on both
+#: planes. No run of 60 (33 and 27 neighbouring ones) has one at the default settings;
+#: with edges stiffer (75 N/m) generated-1-3 at 1.12 times its edge length did, and
+#: lost a side
+TAKEN_COST = 100.0
+
+
 def row_cost(hops: np.ndarray, gap: np.ndarray) -> np.ndarray:
     """The squared relative miscount of ``hops`` rows (edges on the shortest way to
     the floor's chain) that span ``gap`` edge lengths: (hops - gap)^2 / hops, the sum of
