@@ -78,17 +78,18 @@ class Alignment:
             if k == 1 and colour is not None and self._values["floor_rows"] > 0:
                 hops = dijkstra(mesh.graph(ids), directed=False, unweighted=True,
                                 min_only=True, indices=np.searchsorted(ids, nodes_out))
+            held = np.isin(ids, nodes_out)  # on the chains chosen so far
             if k % 4 == 1:  # an opening's first side: its four corners
-                all_stops.extend(self._corner_stops(ids, pos, k, colour, hops,
-                                                    np.isin(ids, nodes_out)))
+                all_stops.extend(self._corner_stops(ids, pos, k, colour, hops, held))
             d = np.abs(dot(pos - point, normal))
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
             stops = list(all_stops[k])
+            free = ~np.isin(ids, stops)
             # a node another plane's path holds (but a shared corner) cannot lie on both
-            taken = np.isin(ids, nodes_out) & ~np.isin(ids, stops)
+            taken = held & free
             # a chain that runs past an opening's corner and back folds the corner quad
             if arc is not None:
-                taken |= ~self.within_arc(pos, k) & ~np.isin(ids, stops)
+                taken |= ~self.within_arc(pos, k) & free
             cost = d / h + np.where(was, 0.0, 0.25) + np.where(taken, 10.0, 0.0)
             w = length * (1.0 + 6.0 * (cost[ei[:, 0]] + cost[ei[:, 1]]))
             # an edge far from the edge length once on the plane is a bad board: its
@@ -147,19 +148,14 @@ class Alignment:
         # corner, and another node would have to be pulled there again
         before = [self._anchor_nodes[self._anchor_planes == first + m][:1] for m in range(4)]
         kept = [int(b[0]) if len(b) and np.isin(b[0], ids) else None for b in before]
-        extra = None
+        extra = np.where(taken, TAKEN_COST, 0.0)[None, :].repeat(4, axis=0)
         if colour is not None and hops is not None:
             # each corner's distance (edge lengths) from the floor line along the sphere
             gap = np.linalg.norm(corners[:, None] - self._plane_cache().floor_line[None],
                                  axis=2).min(axis=1) / h
             near = gap < FLOOR_REACH
-            if near.any():
-                extra = np.zeros((4, len(ids)))
-                extra[near] = self._values["floor_rows"] * row_cost(hops[None, :],
-                                                                    gap[near, None])
-        if colour is not None and taken.any():
-            extra = np.zeros((4, len(ids))) if extra is None else extra
-            extra[:, taken] += TAKEN_COST
+            extra[near] += self._values["floor_rows"] * row_cost(hops[None, :],
+                                                                 gap[near, None])
         at = choose_stops(corners, ideal, True, pos, ids, colour, h, kept, extra)
         return [[at[m], at[(m + 1) % 4]] for m in range(4)]
 

@@ -38,7 +38,7 @@ class QuadMesh:
         self._around: dict[int, set[int]] = defaultdict(set)
         self._version = 0  # grows with every face added or removed
         self._edges: tuple[int, np.ndarray] | None = None
-        self._graph: tuple[int, Any, np.ndarray] | None = None  # version, matrix, edges
+        self._graph: tuple[int, Any] | None = None  # version, sparse matrix
         for f in faces:
             self._add(tuple(int(v) for v in f))
 
@@ -119,7 +119,7 @@ class QuadMesh:
             e = positions_in(ids, self.edges())
             n = len(ids)
             cached = (self._version, csr_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])),
-                                                shape=(n, n)), e)
+                                                shape=(n, n)))
             self._graph = cached
         return cached[1]
 
@@ -132,7 +132,6 @@ class QuadMesh:
         from scipy.sparse.csgraph import breadth_first_order
 
         graph = self.graph(ids)
-        e = self._graph[2]
         n = len(ids)
         colour = np.full(n, -1, dtype=np.int64)
         for start in range(n):  # every connected part from its first node
@@ -142,7 +141,8 @@ class QuadMesh:
             colour[start] = 0
             for v in order[1:].tolist():  # a node comes after its predecessor
                 colour[v] = 1 - colour[pred[v]]
-        if (colour[e[:, 0]] == colour[e[:, 1]]).any():
+        a, b = graph.nonzero()  # every edge
+        if (colour[a] == colour[b]).any():
             return None
         return colour
 
