@@ -250,6 +250,35 @@ def test_split_and_collapse_are_inverse_in_counts():
     assert mesh.split(0, 0, 100) is None  # a node of three faces cannot split
 
 
+def test_a_join_keeps_an_openings_corner_node_where_it_is():
+    """A deformed quad joined along the diagonal that would take an opening's corner
+    node keeps that node, at the corner; any other join merges the two midway."""
+    model = quadmesher()
+    mesher = model.find("mesher")
+    mesh = mesher.mesh
+    fid = min(mesh.faces)
+    a, _, c, _ = mesh.faces[fid]
+    mesher._anchor_nodes = np.array([c], dtype=np.int64)
+    mesher._anchor_planes = np.array([1], dtype=np.int64)  # an opening's first side
+    assert mesher.corner_nodes() == {c}
+    pos = model.world.bodies.col("pos")
+    at = pos[mesher.nodes.rows_of(np.array([a, c]))].copy()
+    assert mesher._collapse(fid, 0, pos, mesher.corner_nodes())  # c would merge into a
+    assert c in mesh.nodes() and a not in mesh.nodes()
+    np.testing.assert_array_equal(model.world.bodies.col("pos")[mesher.nodes.rows_of(
+        np.array([c]))][0], at[1])
+    fid = min(mesh.faces)
+    a, _, c, _ = mesh.faces[fid]
+    pa, pc = (model.world.bodies.col("pos")[mesher.nodes.rows_of(np.array([v]))][0].copy()
+              for v in (a, c))
+    pos = model.world.bodies.col("pos")
+    assert mesher._collapse(fid, 0, pos, set())
+    assert a in mesh.nodes() and c not in mesh.nodes()
+    np.testing.assert_allclose(model.world.bodies.col("pos")[mesher.nodes.rows_of(
+        np.array([a]))][0], (pa + pc) / 2)
+    check_closed_quad_manifold(mesh)
+
+
 def assert_mesh_topology(metrics, edge_length):
     assert metrics["all_quads"] and metrics["closed_manifold"]
     assert metrics["euler_characteristic"] == 2
@@ -493,6 +522,36 @@ def test_straight_chains_follow_grid_lines():
     assert finder.chain(cost, a, a, 1.0) == [a]
     # without a price for turning, the same two nodes are joined as briefly, by any route
     assert len(finder.chain(cost, a, b, turn_cost=0.0)) == len(chain)
+
+
+def test_a_line_chain_runs_through_its_stops_in_turn_and_never_round_over_the_others():
+    """The equator of a cube sphere through four stops, the short way between the first
+    two dear (30 an edge, as over nodes off the plane): the way round over the other
+    stops (12 edges of 1) was cheaper, and the rest of the line then had no way back
+    but off it; with the detour on the other stops, each stretch takes its own part."""
+    from zora.apps.quadmesher.paths import ChainFinder
+
+    mesh, points = cube_sphere(4)
+    finder = ChainFinder(mesh)
+    ends = np.array([[points[a], points[b]] for a, b in finder.edges.tolist()])
+    on_line = (np.abs(ends[:, :, 2]) < 1e-9).all(axis=1)
+    angle = np.arctan2(ends[:, :, 1], ends[:, :, 0]).mean(axis=1)  # first quarter: 0-90 deg
+    cost = np.where(on_line, 1.0, 1000.0)
+    cost[on_line & (angle > 0) & (angle < np.pi / 2)] = 30.0
+    equator = [v for v in mesh.nodes() if abs(points[v][2]) < 1e-9]
+    stops = [min(equator, key=lambda v, d=d: np.linalg.norm(points[v] - d))
+             for d in ([1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0])]
+    stops.append(stops[0])
+    assert len(finder.chain(cost, stops[0], stops[1], 0.0)) == 13  # round the back
+    chain = finder.through(cost, stops, 0.0, np.full(len(cost), 100.0))
+    assert len(chain) == 16 + 4  # each stretch's 5 nodes, its ends shared
+    assert all(abs(points[v][2]) < 1e-9 for v in chain)
+    at = [i for i, v in enumerate(chain) if v in stops]
+    assert [chain[i] for i in at] == [stops[0], stops[1], stops[1], stops[2], stops[2],
+                                      stops[3], stops[3], stops[0]]
+    # with no detour the first stretch runs round over the other stops
+    loose = finder.through(cost, stops, 0.0, np.zeros(len(cost)))
+    assert {stops[2], stops[3]} <= set(loose[:13])
 
 
 def test_try_rotate_and_undo_put_the_mesh_back_exactly():
@@ -1333,31 +1392,35 @@ CLOSE_WINDOWS = json.loads("""{"radius": 2.736408042482597, "centre": [0.0, 0.0,
 
 
 @pytest.mark.slow
-def test_a_corner_is_not_taken_on_another_windows_chain(tmp_path, monkeypatch):
-    """Two windows about an edge length apart: with the edges stiffer (75 N/m) and the
-    edges 1.12 times the scene's, the corner chosen for one window lay on the other's side
-    chain, the node settled 0.7 edge lengths off both planes and that side was followed
-    nowhere. A node of a chain chosen before now costs a corner ``stops.TAKEN_COST``:
-    every side is followed, and no corner is on another opening's chain."""
-    import zora.apps.quadmesher.alignment as alignment
-
+def test_two_windows_an_edge_apart_keep_every_side_with_stiffer_edges(tmp_path):
+    """Two windows about an edge length apart, the edges stiffer (75 N/m) and 1.12 times
+    the scene's: the corner chosen for one window lay on the other's side chain, the node
+    settled 0.7 edge lengths off both planes and that side was followed nowhere. Now
+    every side is followed and no corner is on another opening's chain."""
     path = tmp_path / "close.json"
     path.write_text(json.dumps(CLOSE_WINDOWS))
+    m = quadmesher(scene=str(path), edge_length=CLOSE_WINDOWS["edge_length"] * 1.12)
+    m.find("edges").stiffness = 75.0
+    assert m.run(until_stable=True, max_steps=20000).stable
+    mesher = m.find("mesher")
+    nodes, planes = mesher._anchor_nodes, mesher._anchor_planes
+    for k in range(1, len(mesher.planes())):
+        others = nodes[((planes - 1) // 4 != (k - 1) // 4) & (planes > 0)]
+        assert nodes[planes == k][0] not in others
+    assert m.metrics()["opening_alignment_min"] == 1.0
 
-    def settle() -> tuple[float, int]:
-        m = quadmesher(scene=str(path), edge_length=CLOSE_WINDOWS["edge_length"] * 1.12)
-        m.find("edges").stiffness = 75.0
-        assert m.run(until_stable=True, max_steps=20000).stable
-        mesher = m.find("mesher")
-        nodes, planes = mesher._anchor_nodes, mesher._anchor_planes
-        shared = 0
-        for k in range(1, len(mesher.planes())):
-            corner = nodes[planes == k][0]
-            others = nodes[((planes - 1) // 4 != (k - 1) // 4) & (planes > 0)]
-            shared += int(corner in others)
-        return m.metrics()["opening_alignment_min"], shared
 
-    assert settle() == (1.0, 0)
-    monkeypatch.setattr(alignment, "TAKEN_COST", 0.0)
-    followed, shared = settle()
-    assert followed == 0.0 and shared > 0
+def test_a_corner_is_not_taken_on_a_node_of_a_chain_chosen_before():
+    """A node on a chain chosen before (the floor's, another opening's) cannot lie on an
+    opening's two planes as well: it costs a corner ``stops.TAKEN_COST``, and the corners
+    move off the nodes they took with none taken."""
+    model = quadmesher()
+    mesher = model.find("mesher")
+    ids = np.array(sorted(mesher.mesh.nodes()), dtype=np.int64)
+    pos = model.world.bodies.col("pos")[mesher.nodes.rows_of(ids)]
+    colour = mesher.mesh.colours(ids)
+    free = mesher._corner_stops(ids, pos, 1, colour, None, np.zeros(len(ids), dtype=bool))
+    corners = {side[0] for side in free}
+    taken = np.isin(ids, list(corners))
+    guarded = mesher._corner_stops(ids, pos, 1, colour, None, taken)
+    assert not {side[0] for side in guarded} & corners

@@ -8,7 +8,6 @@ plane (``QuadShape`` applies the pull). The plane arrays are computed once per s
 
 from __future__ import annotations
 
-import itertools
 import json
 from typing import Any, NamedTuple
 
@@ -49,6 +48,11 @@ class Alignment:
             normals = np.array([planes[k][2] for k in self._anchor_planes])
             self._anchor_rows = (key, (self.nodes.rows_of(self._anchor_nodes), points, normals))
         return self._anchor_rows[1]
+
+    def corner_nodes(self) -> set[int]:
+        """The node ids the openings' corners are anchored at (each side's first node)."""
+        firsts = np.flatnonzero(np.diff(self._anchor_planes, prepend=-1) != 0)
+        return {int(self._anchor_nodes[i]) for i in firsts if self._anchor_planes[i] > 0}
 
     def anchor_paths(self) -> None:
         """Choose, for the floor line and every side of every opening, the chain of mesh
@@ -98,18 +102,7 @@ class Alignment:
             on = scene.centre + on * (scene.radius / np.linalg.norm(on, axis=1))[:, None]
             snapped = np.linalg.norm(on[ei[:, 1]] - on[ei[:, 0]], axis=1) / h
             w += self._values["chain_length_weight"] * h * (snapped - 1.0) ** 2
-            chain: list[int] = []
-            # a stretch never runs back over the line's stretches before it: where the
-            # line had no chain, the way round the whole floor along the chain cost less
-            # than the short way over nodes off the plane, so the chain went back and
-            # that part of the floor stayed without one, for good (10 % of a floor)
-            used = np.zeros(len(ids), dtype=bool)
-            for a, b in itertools.pairwise(stops):
-                ends = np.isin(ids, (a, b))
-                back = (used & ~ends)[ei].any(axis=1)
-                segment = finder.chain(np.where(back, w + 60.0 * length, w), a, b, turn)
-                used |= np.isin(ids, segment)
-                chain.extend(segment)
+            chain = finder.through(w, stops, turn, 60.0 * length)
             for v in dict.fromkeys(chain):
                 nodes_out.append(v)
                 planes_out.append(k)

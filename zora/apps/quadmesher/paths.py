@@ -9,6 +9,8 @@ and reused for every line and every set of edge costs.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -87,3 +89,23 @@ class ChainFinder:
             out.append(int(self.tail[k]))
             k = int(pred[k])
         return list(reversed(out))
+
+    def through(self, costs: np.ndarray, stops: list[int], turn_cost: float,
+                detour: np.ndarray) -> list[int]:
+        """Node ids of the chain through ``stops`` in turn, each stretch between two stops
+        the cheapest (``chain``), where an edge that touches a node of a stretch before, or
+        another stop, costs ``detour[k]`` more. Without it, the way round the whole floor
+        along the chain chosen so far cost less than the short way over nodes off the
+        plane: a stretch ran back (10 % of a floor held by no chain), or, where a join had
+        left a gap in its own part of the line, round over the stops to come, and the
+        stretches after it ran off the line to reach them (a window's sill taken for the
+        floor, and that window's side lost)."""
+        chain: list[int] = []
+        avoid = set(stops)
+        for a, b in itertools.pairwise(stops):
+            others = np.fromiter(avoid - {a, b}, dtype=np.int64)
+            touching = np.isin(self.edges, others).any(axis=1)
+            segment = self.chain(np.where(touching, costs + detour, costs), a, b, turn_cost)
+            avoid.update(segment)
+            chain.extend(segment)
+        return chain

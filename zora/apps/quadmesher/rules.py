@@ -147,6 +147,7 @@ class GrammarRules:
         mesh = self.mesh
         changed = False
         blocked: set[int] = set(held)
+        corners = self.corner_nodes()
         # a face the loop reaches is untouched, so its nodes are where they are now: the
         # test runs over all faces at once
         fids = sorted(mesh.faces)
@@ -158,12 +159,7 @@ class GrammarRules:
             f = mesh.faces.get(fid)
             if f is None or blocked & set(f):
                 continue
-            kept = mesh.collapse(fid, 0 if d0[i] < d1[i] else 1)
-            if kept is not None:
-                a, c = kept
-                ra, rc = self.nodes.rows_of(np.array([a, c]))
-                pos[ra] = (pos[ra] + pos[rc]) / 2
-                self._drop_node(c)
+            if self._collapse(fid, 0 if d0[i] < d1[i] else 1, pos, corners):
                 blocked.update(f)
                 changed = True
         return changed
@@ -278,6 +274,7 @@ class GrammarRules:
         mesh = self.mesh
         changed = False
         blocked: set[int] = set(held)
+        corners = self.corner_nodes()
 
         def irregular(n: int) -> int:
             return abs(4 - n)
@@ -308,11 +305,7 @@ class GrammarRules:
                 p = pos[self.nodes.rows_of(np.array(f))]
                 if np.linalg.norm(p - np.roll(p, -1, axis=0), axis=1).mean() > target:
                     continue
-                kept = mesh.collapse(fid, k)
-                if kept is not None:
-                    ra, rc = self.nodes.rows_of(np.array(kept))
-                    pos[ra] = (pos[ra] + pos[rc]) / 2
-                    self._drop_node(kept[1])
+                if self._collapse(fid, k, pos, corners):
                     blocked.update(f)
                     changed = True
                     break
@@ -392,6 +385,24 @@ class GrammarRules:
     def _row(self, key: int) -> int:
         """The body-table row of the node with ``key``."""
         return int(self.nodes.rows_of([key])[0])
+
+    def _collapse(self, fid: int, k: int, pos: np.ndarray, corners: set[int]) -> bool:
+        """Collapse face ``fid`` along its diagonal from corner ``k`` (``QuadMesh.collapse``),
+        the merged node midway; an opening's corner node (``corners``) is the one kept,
+        where it is: joined away, the corner went to a node a split had just made,
+        which the next join took too, over and over until the edit window closed (a
+        window's side then held by no chain)."""
+        f = self.mesh.faces[fid]
+        if f[(k + 2) % 4] in corners and f[k] not in corners:
+            k += 2
+        kept = self.mesh.collapse(fid, k)
+        if kept is None:
+            return False
+        ra, rc = self.nodes.rows_of(np.array(kept))
+        if kept[0] not in corners:
+            pos[ra] = (pos[ra] + pos[rc]) / 2
+        self._drop_node(kept[1])
+        return True
 
     def _drop_node(self, node_id: int) -> None:
         self.nodes.remove_rows(self.nodes.indices_of([node_id]))
