@@ -1410,6 +1410,25 @@ def test_two_windows_an_edge_apart_keep_every_side_with_stiffer_edges(tmp_path):
     assert m.metrics()["opening_alignment_min"] == 1.0
 
 
+@pytest.mark.slow
+def test_the_floors_chain_does_not_take_a_node_a_sills_chain_held_before_an_edit():
+    """The lantern at 0.52 m with its edges at 70 N/m and diagonals at 35: after an edit
+    the floor's chain, chosen first, ran through a node of the lowest window's sill chain
+    (nothing chosen before it held one then), the node settled between the two lines and
+    the sill was followed over 55 % of it. A node another line's chain held before the
+    edit now costs a chain as one held by a chain chosen before it."""
+    m = quadmesher(scene="examples/scenes/lantern.json", edge_length=0.52)
+    m.find("edges").stiffness = 70.0
+    m.find("diagonals").stiffness = 35.0
+    assert m.run(until_stable=True, max_steps=20000).stable
+    mesher = m.find("mesher")
+    nodes, planes = mesher._anchor_nodes, mesher._anchor_planes
+    floor = set(nodes[planes == 0].tolist())
+    assert not floor & set(nodes[planes > 0].tolist())
+    metrics = m.metrics()
+    assert metrics["floor_alignment"] == metrics["opening_alignment_min"] == 1.0
+
+
 def test_a_corner_is_not_taken_on_a_node_of_a_chain_chosen_before():
     """A node on a chain chosen before (the floor's, another opening's) cannot lie on an
     opening's two planes as well: it costs a corner ``stops.TAKEN_COST``, and the corners

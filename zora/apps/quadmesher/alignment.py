@@ -89,8 +89,11 @@ class Alignment:
             was = np.isin(ids, self._anchor_nodes[self._anchor_planes == k])
             stops = list(all_stops[k])
             free = ~np.isin(ids, stops)
-            # a node another plane's path holds (but a shared corner) cannot lie on both
-            taken = held & free
+            # a node another plane's path holds (but a shared corner) cannot lie on both:
+            # one chosen before now, or one that held it before this edit (the floor,
+            # chosen first, took a node of a sill's chain and that side was lost)
+            other = np.isin(ids, self._anchor_nodes[self._anchor_planes != k])
+            taken = (held | other) & free
             # a chain that runs past an opening's corner and back folds the corner quad
             if arc is not None:
                 taken |= ~self.within_arc(pos, k) & free
