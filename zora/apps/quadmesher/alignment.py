@@ -57,10 +57,12 @@ class Alignment:
     def anchor_paths(self) -> None:
         """Choose, for the floor line and every side of every opening, the chain of mesh
         edges closest to it: the cheapest chain, where an edge costs more the farther its
-        ends are from the plane (less if they were anchored to it before) and turning
-        inside a quad costs ``turn_cost`` edge lengths. The floor's chain comes first,
-        then each opening's corners (``_corner_stops``) and sides. Its nodes are then
-        pulled onto the plane, so those edges follow the line."""
+        ends are from the plane (less if they were anchored to it before, more if another
+        line's chain holds them now or held them before this edit) and turning inside a
+        quad costs ``turn_cost`` edge lengths; it runs through the line's stops in turn
+        (``ChainFinder.through``). The floor's chain comes first, then each opening's
+        corners (``_corner_stops``) and sides. Its nodes are then pulled onto the plane,
+        so those edges follow the line."""
         from zora.apps.quadmesher.paths import ChainFinder
 
         mesh = self.mesh

@@ -142,8 +142,9 @@ class GrammarRules:
 
     def _join_deformed(self, pos: np.ndarray, held: set[int]) -> bool:
         """Collapse the quads deformed beyond ``join_ratio`` along their short diagonal,
-        on the anchored chains too (the chains are chosen again after every edit), not
-        two with a node in common in one check."""
+        on the anchored chains too (the chains are chosen again after every edit; an
+        opening's corner node is the one kept, ``_collapse``), not two with a node in
+        common in one check."""
         mesh = self.mesh
         changed = False
         blocked: set[int] = set(held)
