@@ -939,8 +939,13 @@ def test_a_turned_start_grows_another_mesh_of_the_same_kind(capsys):
     turn = np.degrees(np.arctan2(rb[:, 1], rb[:, 0]) - np.arctan2(ra[:, 1], ra[:, 0]))
     np.testing.assert_allclose((turn[off_axis] + 540) % 360 - 180, 30.0, atol=1e-9)
     mesher = turned.find("mesher")
-    while not mesher.planes_on():
+    while mesher.full_size_at < 0:
         turned.run(steps=50)
+    # to the step the planes come on, not past it: node splits may begin at once
+    ahead = mesher.full_size_at + mesher.planes_after - turned.time
+    turned.run(steps=max(int(ahead / turned.dt) - 2, 0))
+    while not mesher.planes_on():
+        turned.run(steps=1)
     assert sorted(mesher.mesh.valence(v) for v in mesher.mesh.nodes()
                   if mesher.mesh.valence(v) != 4) == [3] * 8
     plain.run(steps=turned.step_count)
