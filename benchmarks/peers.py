@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from zora.apps.quadmesher.metrics import alignment, corner_deviation, face_edges
-from zora.apps.quadmesher.topology import QuadMesh
+from zora.apps.quadmesher.metrics import alignment, corner_deviation
+from zora.apps.quadmesher.topology import QuadMesh, face_edges
 
 #: Instant Meshes' smoothing passes: 2 is its best on the pavilion, the lantern and three
 #: generated scenes (CV to within 0.001 and 0.05 degrees better than none, the same with

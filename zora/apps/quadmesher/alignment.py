@@ -74,6 +74,7 @@ class Alignment:
         length = np.linalg.norm(pos[ei[:, 1]] - pos[ei[:, 0]], axis=1)
         h = self._values["edge_length"]
         turn = self._values["turn_cost"] * h
+        detour = 60.0 * length  # per edge: see ChainFinder.through
         scene = self.scene()
         nodes_out: list[int] = []
         planes_out: list[int] = []
@@ -107,7 +108,7 @@ class Alignment:
             on = scene.centre + on * (scene.radius / np.linalg.norm(on, axis=1))[:, None]
             snapped = np.linalg.norm(on[ei[:, 1]] - on[ei[:, 0]], axis=1) / h
             w += self._values["chain_length_weight"] * h * (snapped - 1.0) ** 2
-            chain = finder.through(w, stops, turn, 60.0 * length)
+            chain = finder.through(w, stops, turn, detour)
             for v in dict.fromkeys(chain):
                 nodes_out.append(v)
                 planes_out.append(k)

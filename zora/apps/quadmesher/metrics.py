@@ -9,6 +9,7 @@ import numpy as np
 
 from zora.apps.quadmesher.boards import folded_corners
 from zora.apps.quadmesher.frames import kept_faces
+from zora.apps.quadmesher.topology import face_edges
 from zora.physics.numerics import dot, norm
 
 
@@ -54,12 +55,6 @@ def measure(mesher: Any) -> dict[str, Any]:
     out["folded_quads"] = int(folded_corners(p, scene.centre).any(axis=1).sum())
     out.update(alignment(mesher, pos, index_edges))
     return out
-
-
-def face_edges(faces: np.ndarray) -> np.ndarray:
-    """The edges (E, 2) of quads ``faces`` (F, 4), each once, its lower index first."""
-    return np.unique(np.sort(np.concatenate(
-        [faces[:, [k, (k + 1) % 4]] for k in range(4)]), axis=1), axis=0)
 
 
 def corner_deviation(p: np.ndarray) -> np.ndarray:

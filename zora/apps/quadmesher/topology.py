@@ -95,17 +95,7 @@ class QuadMesh:
         """(E, 2) unique edges (smaller id first), sorted (cached until the next edit; a
         copy, the caller may keep it)."""
         if self._edges is None or self._edges[0] != self._version:
-            f = self.face_array()
-            a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
-            lo, hi = np.minimum(a, b), np.maximum(a, b)
-            # one int64 key per pair sorts as the pairs do (ids are below 2^31 here)
-            span = int(hi.max()) + 1 if hi.size else 1
-            key = np.unique(lo * span + hi) if span < 2**31 else None
-            if key is None:
-                pairs = np.unique(np.stack([lo, hi], axis=1), axis=0)
-            else:
-                pairs = np.stack([key // span, key % span], axis=1)
-            self._edges = (self._version, pairs.reshape(-1, 2))
+            self._edges = (self._version, face_edges(self.face_array()))
         return self._edges[1].copy()
 
     def graph(self, ids: np.ndarray) -> Any:
@@ -492,6 +482,22 @@ def cube(radius: float = 1.0, cuts: int = 2) -> tuple[np.ndarray, list[tuple[int
                         quad.append(node(p))
                     faces.append(tuple(quad) if sign > 0 else tuple(quad[::-1]))
     return np.array(points), faces
+
+
+def face_edges(faces: np.ndarray) -> np.ndarray:
+    """The edges (E, 2) of quads ``faces`` (F, 4) of node ids or indices, each once, the
+    smaller first, sorted."""
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 4)
+    a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    # one int64 key per pair sorts as the pairs do (ids are below 2^31 here)
+    span = int(hi.max()) + 1 if hi.size else 1
+    key = np.unique(lo * span + hi) if span < 2**31 else None
+    if key is None:
+        pairs = np.unique(np.stack([lo, hi], axis=1), axis=0)
+    else:
+        pairs = np.stack([key // span, key % span], axis=1)
+    return pairs.reshape(-1, 2)
 
 
 def positions_in(base: np.ndarray, ids: np.ndarray) -> np.ndarray:
