@@ -39,8 +39,9 @@ GOLDEN = {
     # velocities after 700 steps are the bits of before); and when parity_stops came in
     # (a property in the state; the planes are not on yet at 700 steps, the positions
     # are the bits of before); and when split_stop came in (the same); and when
-    # floor_rows came in (the same), and anchor_after (the same)
-    "quadmesher": (700, "1083f1050847518e"),
+    # floor_rows came in (the same), and anchor_after (the same), and split_undo_time
+    # (the same)
+    "quadmesher": (700, "2d1b54e9f620c39f"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

@@ -826,13 +826,14 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     assert float(mesher_el.attrib.pop("split_stop")) == 1.0
     assert float(mesher_el.attrib.pop("floor_rows")) == 1.0
     assert float(mesher_el.attrib.pop("anchor_after")) == 2.5
+    assert float(mesher_el.attrib.pop("split_undo_time")) == 0.5
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
     assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
-    assert old.anchor_after == 0.0
+    assert old.anchor_after == 0.0 and old.split_undo_time == 0.0
     new = zora.load(tmp_path / "new.xml").find("mesher")
     assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
-    assert new.anchor_after == 2.5
+    assert new.anchor_after == 2.5 and new.split_undo_time == 0.5
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -989,6 +990,32 @@ def test_without_splits_along_a_chain_no_node_is_split_and_joined_again_and_agai
     assert metrics["irregular_nodes"] <= 12
     assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
     assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
+
+
+def test_the_memory_of_recent_splits_marks_a_node_whose_split_was_undone():
+    """``UndoneSplits``: a collapse of a split's two nodes within the horizon marks the
+    kept node; after it, or of two other nodes, it does not; a node that goes is
+    forgotten."""
+    from zora.apps.quadmesher.undone import UndoneSplits
+
+    memory = UndoneSplits()
+    memory.split(1, 2, now=10.0)
+    memory.split(3, 4, now=10.0)
+    memory.split(5, 6, now=10.0)
+    memory.collapsed(2, 1, now=10.25, horizon=0.5)  # either way round
+    memory.collapsed(3, 7, now=10.25, horizon=0.5)  # not a split pair
+    assert memory.marked_nodes().tolist() == [2]
+    memory.collapsed(4, 3, now=10.75, horizon=0.5)  # too late: the split had opened
+    assert memory.marked_nodes().tolist() == [2]
+    assert memory.pairs().tolist() == [[5, 6]]  # the collapses' removed nodes are gone
+    memory.expire(now=10.6, horizon=0.5)
+    assert memory.pairs().shape == (0, 2) and memory.times().shape == (0,)
+    memory.forget(2)
+    assert memory.marked_nodes().tolist() == []
+    again = UndoneSplits.from_keys(np.array([[8, 9]]), np.array([1.5]), np.array([4]))
+    assert again.recent == {(8, 9): 1.5} and again.marked_nodes().tolist() == [4]
+    with pytest.raises(ValueError, match="1 recent splits but 0 split times"):
+        UndoneSplits.from_keys(np.array([[8, 9]]), np.zeros(0), np.zeros(0, np.int64))
 
 
 def test_the_edit_window_closes_with_joins_and_leaves_fewer_irregular_nodes(monkeypatch):

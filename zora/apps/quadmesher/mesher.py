@@ -31,7 +31,11 @@ from zora.apps.quadmesher.rules import GrammarRules
 from zora.apps.quadmesher.scene import check_edge_length
 from zora.apps.quadmesher.shape import diagonal_rest_lengths
 from zora.apps.quadmesher.topology import QuadMesh
+from zora.apps.quadmesher.undone import UndoneSplits
 from zora.core.errors import ModelDegenerate
+
+#: the properties that save the mesher's memory of its recent splits (undone.py)
+_UNDONE = ("recent_splits", "recent_split_times", "unsplit_nodes")
 
 
 class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesher"):
@@ -156,6 +160,20 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                      "(indices; set with anchor_planes)")
     anchor_planes = zora.Property("array", dtype="int64", shape=(None,), min=0,
                                   doc="the plane each anchored node is held on")
+    split_undo_time = zora.Property(
+        "float", 0.5, unit="s", min=0.0, max=1e6, absent=0.0,
+        doc="a node whose split a join undoes within this long is not split again (a "
+            "split that cannot open was otherwise made and joined every half second to "
+            "the end of the edit window; see undone.py). 0: split again, as files saved "
+            "before it were")
+    recent_splits = zora.Property("array", dtype="int64", shape=(None, 2), min=0,
+                                  doc="the node pairs split in the last split_undo_time "
+                                      "(indices; set with recent_split_times)")
+    recent_split_times = zora.Property("array", dtype="float64", shape=(None,), unit="s",
+                                       doc="when each of recent_splits was made")
+    unsplit_nodes = zora.Property("array", dtype="int64", shape=(None,), min=0,
+                                  doc="the nodes whose split a join undid: not split "
+                                      "again (indices)")
 
     def __init__(self, name: str | None = None, faces: Any = None, **props: Any) -> None:
         self._saved_faces: np.ndarray | None = None
@@ -166,6 +184,8 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         self._anchor_nodes = np.zeros(0, dtype=np.int64)
         self._anchor_planes = np.zeros(0, dtype=np.int64)
         self._anchor_rows: tuple[Any, tuple] | None = None
+        self._undone_splits = UndoneSplits()
+        self._saved_undone: dict[str, np.ndarray] = {}  # node indices until the nodes are there
         super().__init__(name or "mesher", **props)
         if faces is not None:
             self.set_property("faces", faces)
@@ -205,6 +225,14 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             return self.nodes.indices_of(self._anchor_nodes)
         if prop.name == "anchor_planes":
             return self._anchor_planes.copy()
+        if prop.name in _UNDONE:
+            if prop.name in self._saved_undone:
+                return self._saved_undone[prop.name].copy()
+            undone = self.undone_splits
+            if prop.name == "recent_split_times":
+                return undone.times()
+            keys = undone.pairs() if prop.name == "recent_splits" else undone.marked_nodes()
+            return self.nodes.indices_of(keys) if self.nodes is not None else keys
         return super()._prop_get(prop)
 
     def _prop_set(self, prop: zora.Property, value: Any) -> None:
@@ -217,6 +245,11 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         elif prop.name == "anchor_planes":
             self._anchor_planes = value.reshape(-1)
             self._anchor_rows = None
+        elif prop.name in _UNDONE:
+            if not self._saved_undone:  # the others as they are now
+                self._saved_undone = {n: self._prop_get(self.properties()[n])
+                                      for n in _UNDONE}
+            self._saved_undone[prop.name] = value
         else:
             super()._prop_set(prop, value)
 
@@ -236,6 +269,20 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     def _anchor_nodes(self, value: np.ndarray) -> None:
         self._anchor_ids = value
         self._saved_anchors = None
+
+    @property
+    def undone_splits(self) -> UndoneSplits:
+        """The recent splits and the nodes whose split a join undid (node keys)."""
+        saved = self._saved_undone
+        if saved:
+            keys = self.nodes.keys
+            pairs, marked = saved["recent_splits"].reshape(-1, 2), saved["unsplit_nodes"]
+            if max(int(pairs.max(initial=-1)), int(marked.max(initial=-1))) >= len(keys):
+                raise ValueError("recent_splits or unsplit_nodes do not match the nodes")
+            self._undone_splits = UndoneSplits.from_keys(
+                keys[pairs], saved["recent_split_times"].reshape(-1), keys[marked])
+            self._saved_undone = {}
+        return self._undone_splits
 
     def face_rows(self) -> np.ndarray | None:
         """(F, 4) body rows of the faces' nodes (cached per structure)."""

@@ -5,8 +5,8 @@ collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (c
 small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
 pairs) and splits the most stretched nodes (with ``split_beside_chains`` off, none
 stretched along an anchored chain next to it; none in the window's last ``split_stop``
-seconds), never editing two neighbours, a held node or an anchored chain's edges in one
-pass. Until the planes switch on, a mesh with
+seconds; none whose split a join undid, ``undone.py``), never editing two neighbours, a
+held node or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
 ``growth`` "strips" refines by cutting whole strips of quads instead, with no joins
 while the sphere grows. The edits themselves are ``topology.py``'s.
 """
@@ -34,6 +34,8 @@ class GrammarRules:
         target = self._values["edge_length"]
         changed = False
         held = self._held_nodes()  # a node in the user's hand is not edited
+        undo = self._values["split_undo_time"]
+        self.undone_splits.expire(self.model.time, undo)
         if len(self._anchor_nodes) and self._values["straighten_steps"]:
             changed |= self._straighten_steps(held)
         by_strips = self._values["growth"] == "strips" and not self.planes_on()
@@ -59,9 +61,10 @@ class GrammarRules:
         anchored = set(self._anchor_nodes.tolist())
         blocked = anchored | held
         beside = self._values["split_beside_chains"]
+        unsplit = self.undone_splits.marked if undo > 0 else {}
         for k in candidates[np.argsort(-mean[candidates], kind="stable")].tolist():
             v = int(ids[k])
-            if v in blocked or mesh.valence(v) < 4:
+            if v in blocked or v in unsplit or mesh.valence(v) < 4:
                 continue
             _, nbrs = mesh.fan(v)
             offsets = self._tangent_offsets(rows[k], nbrs)
@@ -261,6 +264,7 @@ class GrammarRules:
         pos = world.bodies.col("pos")
         pos[self._row(v)] = p - step
         mesh.split(v, i, w)
+        self.undone_splits.split(v, w, self.model.time)
         # the moved faces are on the w side: make sure w sits on their side
         moved = [f for f in mesh.faces_of(w)]
         others = {x for fid in moved for x in mesh.faces[fid]} - {v, w}
@@ -399,6 +403,7 @@ class GrammarRules:
         kept = self.mesh.collapse(fid, k)
         if kept is None:
             return False
+        self.undone_splits.collapsed(*kept, self.model.time, self._values["split_undo_time"])
         ra, rc = self.nodes.rows_of(np.array(kept))
         if kept[0] not in corners:
             pos[ra] = (pos[ra] + pos[rc]) / 2
@@ -406,6 +411,7 @@ class GrammarRules:
         return True
 
     def _drop_node(self, node_id: int) -> None:
+        self.undone_splits.forget(node_id)
         self.nodes.remove_rows(self.nodes.indices_of([node_id]))
 
     def _held_nodes(self) -> set[int]:
