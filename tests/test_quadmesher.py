@@ -129,7 +129,9 @@ def test_corners_chosen_by_colour_give_the_sides_counts_nearer_their_lengths(set
     the sides' counts were off their lengths by 0.49 edges on average. With the corners
     chosen by colour (``parity_stops``, the default) they were off by 0.38; with the
     chains chosen once the planes have drawn the rows (``anchor_after``), by 0.35 (the
-    nearest corners then happen to be of the right colours on this scene)."""
+    nearest corners then happen to be of the right colours on this scene). With the
+    stiffer edges (80 N/m) and diagonals (35 N/m): 0.51 with the nearest corners, 0.40
+    by colour."""
     path, _ = settled_pavilion(settled)
     ideal, edges, differ = side_counts(zora.load(path).find("mesher"))
     assert (edges % 2 == np.array(differ)).all()
@@ -139,8 +141,8 @@ def test_corners_chosen_by_colour_give_the_sides_counts_nearer_their_lengths(set
     assert nearest.run(until_stable=True, max_steps=8000).stable
     ideal0, edges0, differ0 = side_counts(nearest.find("mesher"))
     assert (edges0 % 2 == np.array(differ0)).all()
-    assert np.abs(edges0 - ideal0).mean() == pytest.approx(0.49, abs=0.01)
-    assert np.abs(edges - ideal).mean() < 0.40
+    assert np.abs(edges0 - ideal0).mean() == pytest.approx(0.51, abs=0.01)
+    assert np.abs(edges - ideal).mean() < 0.42
 
 
 def test_two_colours_tell_a_chains_parity_and_a_torus_of_three_has_none():
@@ -992,6 +994,75 @@ def test_without_splits_along_a_chain_no_node_is_split_and_joined_again_and_agai
     assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
 
 
+@pytest.mark.slow
+def test_a_split_a_join_undid_is_not_made_again(monkeypatch):
+    """A node stretched where its quads cannot open splits, the next check joins the
+    two halves and the node, still stretched, splits again: on the built-in pavilion
+    (edges 80 N/m, diagonals 35) three nodes beside the chains went round that cycle
+    13-14 times each, every half second to the end of the edit window, and the mesh
+    settled with 12 nodes without four faces. A split undone within ``split_undo_time``
+    (0.5 s) marks the kept node, which is not split again: no node is split more than
+    twice, and 8 such nodes are left (the cube's eight corners' count)."""
+    from zora.apps.quadmesher.rules import GrammarRules
+
+    splits: dict[int, int] = {}
+    original = GrammarRules._split
+
+    def counted(self, v, *args):
+        splits[v] = splits.get(v, 0) + 1
+        return original(self, v, *args)
+
+    monkeypatch.setattr(GrammarRules, "_split", counted)
+    found = []
+    for undo in (0.0, 0.5):
+        splits.clear()
+        model = quadmesher()
+        mesher = model.find("mesher")
+        mesher.split_undo_time = undo
+        assert model.run(until_stable=True, max_steps=8000).stable
+        metrics = model.metrics()
+        assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
+        assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
+        found.append((max(splits.values()), metrics["irregular_nodes"], len(mesher.unsplit_nodes)))
+    (cycled, irregular0, marked0), (most, irregular, marked) = found
+    assert cycled >= 10 and irregular0 >= 12 and marked0 == 0
+    assert most <= 2 and irregular <= 8 and marked > 0
+
+
+def test_splits_made_while_the_sphere_grows_are_not_remembered(monkeypatch):
+    """The paper's growth (node splits) joins some of its splits again while the sphere
+    grows; such a node may open later, the sphere grown round it, so none is marked
+    (marked, they held that growth back: the pavilion at 0.15 m settled with 1,816 quads
+    and CV 0.186, against 2,281 and 0.106 unmarked)."""
+    from zora.apps.quadmesher.rules import GrammarRules
+    from zora.apps.quadmesher.topology import QuadMesh
+
+    made: set[frozenset[int]] = set()
+    undone = []
+    split, collapse = GrammarRules._split, QuadMesh.collapse
+
+    def splitting(self, v, *args):
+        before = set(self.mesh.nodes())
+        split(self, v, *args)
+        made.add(frozenset({v, *(set(self.mesh.nodes()) - before)}))
+
+    def collapsing(self, fid, k):
+        kept = collapse(self, fid, k)
+        if kept is not None and frozenset(kept) in made:
+            undone.append(kept)
+        return kept
+
+    monkeypatch.setattr(GrammarRules, "_split", splitting)
+    monkeypatch.setattr(QuadMesh, "collapse", collapsing)
+    model = quadmesher(growth="nodes")
+    mesher = model.find("mesher")
+    while not mesher.planes_on():
+        model.run(steps=20)
+        assert model.step_count < 3000
+    assert len(undone) >= 5
+    assert len(mesher.unsplit_nodes) == 0 and len(mesher.recent_splits) == 0
+
+
 def test_the_memory_of_recent_splits_marks_a_node_whose_split_was_undone():
     """``UndoneSplits``: a collapse of a split's two nodes within the horizon marks the
     kept node; after it, or of two other nodes, it does not; a node that goes is
@@ -1016,6 +1087,28 @@ def test_the_memory_of_recent_splits_marks_a_node_whose_split_was_undone():
     assert again.recent == {(8, 9): 1.5} and again.marked_nodes().tolist() == [4]
     with pytest.raises(ValueError, match="1 recent splits but 0 split times"):
         UndoneSplits.from_keys(np.array([[8, 9]]), np.zeros(0), np.zeros(0, np.int64))
+
+
+@pytest.mark.slow
+def test_resume_is_exact_between_a_split_and_the_join_that_undoes_it(tmp_path):
+    """Saved at step 1,630 of the built-in pavilion, 0.02 s after three splits and with
+    nodes marked by undone ones, the file holds them (node indices and times) and the
+    loaded model goes on with the same bits."""
+    straight = quadmesher()
+    straight.run(steps=2030)
+    first = quadmesher()
+    first.run(steps=1630)
+    mesher = first.find("mesher")
+    assert len(mesher.recent_splits) and len(mesher.unsplit_nodes)
+    zora.save(first, tmp_path / "s.xml")
+    resumed = zora.load(tmp_path / "s.xml")
+    again = resumed.find("mesher")
+    for key in ("recent_splits", "recent_split_times", "unsplit_nodes"):
+        np.testing.assert_array_equal(again.get_property(key), mesher.get_property(key))
+    resumed.run(steps=400)
+    assert np.array_equal(straight.world.bodies.col("pos"), resumed.world.bodies.col("pos"))
+    np.testing.assert_array_equal(resumed.find("mesher").unsplit_nodes,
+                                  straight.find("mesher").unsplit_nodes)
 
 
 def test_the_edit_window_closes_with_joins_and_leaves_fewer_irregular_nodes(monkeypatch):
@@ -1138,12 +1231,14 @@ def test_a_window_near_the_floor_gets_the_rows_its_height_rounds_to(tmp_path):
     were on their lines, where no split can reach (13 such edges at the grammar's first
     check). ``floor_rows`` chooses the corners so the rows round the sill's height:
     3 such edges are left (the mesh then settles to CV 0.141 and 5.6 degrees, against
-    0.165 and 6.2)."""
+    0.165 and 6.2). Shown with the edges and diagonals at 60 and 30 N/m, as they were
+    then: at 80 and 35 the rows near this floor come out right either way."""
     path = tmp_path / "six.json"
     path.write_text(json.dumps(SIX_WINDOWS))
     counts = []
     for weight in (0.0, 1.0):
         model = quadmesher(scene=str(path))
+        model.find("edges").stiffness, model.find("diagonals").stiffness = 60.0, 30.0
         mesher = model.find("mesher")
         mesher.floor_rows = weight
         # the chains chosen as the planes switch on, as they were when this was measured
@@ -1176,7 +1271,8 @@ def test_the_chains_are_chosen_once_the_planes_have_drawn_the_rows():
     """Chosen as the planes switch on, the built-in pavilion's chains lay 0.29 edge
     lengths from their lines on average (up to 0.51) and the snap onto them sheared the
     quads beside them; chosen ``anchor_after`` (2.5 s) later, once the planes have
-    drawn the rows onto the lines, 0.08 (up to 0.38)."""
+    drawn the rows onto the lines, 0.08 (up to 0.38). With the stiffer edges (80 N/m)
+    and diagonals (35 N/m), 0.20 at once and 0.10 later."""
     from zora.physics.numerics import dot
 
     found = []
@@ -1197,8 +1293,8 @@ def test_the_chains_are_chosen_once_the_planes_have_drawn_the_rows():
         normals = np.array([planes[k][2] for k in mesher._anchor_planes])
         off = np.abs(dot(model.world.bodies.col("pos")[rows] - points, normals))
         found.append(off.mean() / mesher.edge_length)
-    assert found[0] == pytest.approx(0.29, abs=0.02)
-    assert found[1] < 0.1
+    assert found[0] == pytest.approx(0.20, abs=0.02)
+    assert found[1] < 0.6 * found[0]
 
 
 def test_a_degenerate_mesh_stops_the_run_instead_of_settling():

@@ -20,7 +20,18 @@ START_EDGES = 2.5  # the start's radius, at most, in target edge lengths
 #: edges even out better with softer diagonals: over 23 runs (the shipped scenes at
 #: 0.35-0.55 m, ten generated) 30 N/m gave mean edge CV 0.117 and 5.4 degrees, 60 N/m
 #: 0.127 and 4.6, 20 N/m 0.114 and 6.2.
-DIAGONAL_STIFFNESS = {"strips": 30.0, "nodes": 60.0}
+#: Later, with the chains chosen once the planes have drawn the rows, both stiffer: edges
+#: at 80 N/m and diagonals at 35, with a split a join undid not made again
+#: (``split_undo_time``), met every target in 158 of 240 runs (33 scenes and 27
+#: neighbouring settings, the start turned 0, 15, 30 and 45 degrees) against 138 at 60
+#: and 30 (154 without the memory of undone splits), mean CV 0.115 against 0.118, mean
+#: angle 5.05 degrees either way, 10.1 nodes without four faces against 11.3; the
+#: built-in pavilion alone comes out a little less even (0.4 m: CV 0.125 and 5.7
+#: degrees against 0.123 and 5.3, its strips one fewer). Edges at 90 N/m and more
+#: folded a quad at an opening's corner in 1 run of 60.
+DIAGONAL_STIFFNESS = {"strips": 35.0, "nodes": 60.0}
+#: the edges' stiffness (N/m) by growth (see DIAGONAL_STIFFNESS)
+EDGE_STIFFNESS = {"strips": 80.0, "nodes": 60.0}
 
 
 class Scene(zora.Component, type_name="quadmesher.Scene"):
@@ -95,8 +106,8 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
     nodes = mesher.add(zora.ParticleGroup("nodes", positions=points + sc.centre))
     mesher.add(zora.Spring(nodes, centre, stiffness=2000.0, damping=5.0, rest_length=start,
                            name="radial"))
-    mesher.add(zora.SpringGroup("edges", nodes, pairs=np.zeros((0, 2)), stiffness=60.0,
-                                damping=1.0))
+    mesher.add(zora.SpringGroup("edges", nodes, pairs=np.zeros((0, 2)),
+                                stiffness=EDGE_STIFFNESS[growth], damping=1.0))
     mesher.add(zora.SpringGroup("diagonals", nodes, pairs=np.zeros((0, 2)),
                                 stiffness=DIAGONAL_STIFFNESS[growth], damping=0.5))
     mesher.add(QuadShape())

@@ -162,10 +162,10 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                   doc="the plane each anchored node is held on")
     split_undo_time = zora.Property(
         "float", 0.5, unit="s", min=0.0, max=1e6, absent=0.0,
-        doc="a node whose split a join undoes within this long is not split again (a "
-            "split that cannot open was otherwise made and joined every half second to "
-            "the end of the edit window; see undone.py). 0: split again, as files saved "
-            "before it were")
+        doc="once the planes are on, a node whose split a join undoes within this long "
+            "is not split again (a split that cannot open was otherwise made and joined "
+            "every half second to the end of the edit window; see undone.py). 0: split "
+            "again, as files saved before it were")
     recent_splits = zora.Property("array", dtype="int64", shape=(None, 2), min=0,
                                   doc="the node pairs split in the last split_undo_time "
                                       "(indices; set with recent_split_times)")

@@ -264,7 +264,8 @@ class GrammarRules:
         pos = world.bodies.col("pos")
         pos[self._row(v)] = p - step
         mesh.split(v, i, w)
-        self.undone_splits.split(v, w, self.model.time)
+        if self.planes_on():  # while the sphere grows, a split may open later: see undone.py
+            self.undone_splits.split(v, w, self.model.time)
         # the moved faces are on the w side: make sure w sits on their side
         moved = [f for f in mesh.faces_of(w)]
         others = {x for fid in moved for x in mesh.faces[fid]} - {v, w}

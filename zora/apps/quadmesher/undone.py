@@ -7,8 +7,12 @@ quads cannot open, and the next check joins the two halves again; the node is st
 stretched, so it splits again: on the built-in pavilion with edges at 80 N/m three nodes
 went round that cycle 13-14 times each, every half second, to the end of the edit
 window, and the mesh settled with 12 nodes without four faces where it could have 8.
-A split undone by a collapse within ``split_undo_time`` marks the kept node: it is not
-split again.
+A split made once the planes are on and undone by a collapse within ``split_undo_time``
+marks the kept node: it is not split again. Splits made while the sphere grows (the
+paper's growth, by node splits) are not remembered: a node that could not open then may
+later, the sphere grown round it (remembered, the marks held that growth back: the
+pavilion at 0.15 m settled with 1,816 quads and 234 nodes without four faces, CV 0.186,
+against 2,281, 162 and 0.106).
 """
 
 from __future__ import annotations
