@@ -181,3 +181,39 @@ def test_mesh_faces_that_name_nodes_it_does_not_have_are_one_line(tmp_path, caps
         assert err.count("\n") == 1 and f"{bad}:" in err and "Traceback" not in err
     assert not out.exists()
     assert zora.load(good).find("mesher").faces.max() < nodes  # the good file still loads
+
+
+def test_a_memory_of_splits_that_names_missing_nodes_or_lacks_times_is_one_line(tmp_path,
+                                                                                capsys):
+    """The mesher's memory of its recent splits (node indices, and a time per split):
+    an index beyond the nodes, or a count of times that is not the count of splits, is
+    refused at load with the file, place and reason, before any step."""
+    from zora.apps.quadmesher import quadmesher
+
+    m = quadmesher()
+    m.run(steps=1630)  # 0.02 s after three splits, with nodes marked by undone ones
+    mesher = m.find("mesher")
+    assert len(mesher.recent_splits) == 3 and len(mesher.unsplit_nodes)
+    good = tmp_path / "mesh.xml"
+    zora.save(m, good)
+    nodes = len(mesher.nodes)
+    text = good.read_text()
+
+    def changed(name: str, shape: str, body: str) -> str:
+        start = text.index(f'<array name="{name}"')
+        head = text[:start] + f'<array name="{name}" dtype="{mesher.properties()[name].dtype}"'
+        return f'{head} shape="{shape}">{body}' + text[text.index("</array>", start):]
+
+    marked = mesher.unsplit_nodes.tolist()
+    cases = [(changed("unsplit_nodes", str(len(marked)),
+                      " ".join(map(str, [nodes + 3, *marked[1:]]))),
+              f"unsplit_nodes: node index {nodes + 3} is beyond its {nodes} nodes"),
+             (changed("recent_split_times", "2", "1.0 2.0"),
+              "3 recent splits but 2 of the other")]
+    for body, reason in cases:
+        bad = tmp_path / "bad.xml"
+        bad.write_text(body)
+        assert main(["validate", str(bad)]) == 2
+        err = capsys.readouterr().err
+        assert reason in err and f"{bad}:" in err and err.count("\n") == 1
+    assert zora.load(good).find("mesher").unsplit_nodes.max() < nodes

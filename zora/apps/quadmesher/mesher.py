@@ -408,7 +408,8 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
 
     def _check(self, name: str, value: Any) -> None:
         v = self._values
-        if name in ("faces", "anchor_nodes") and value is not None and len(value):
+        if name in ("faces", "anchor_nodes", "recent_splits", "unsplit_nodes") and \
+                value is not None and len(value):
             nodes = self.nodes
             if nodes is not None and int(value.max()) >= len(nodes):
                 raise ValueError(f"{self.label}.{name}: node index {int(value.max())} is "
@@ -416,6 +417,12 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         if name in ("anchor_nodes", "anchor_planes") and value is not None:
             other = self.get_property("anchor_planes" if name == "anchor_nodes"
                                       else "anchor_nodes")
+            if len(value) != len(other):
+                raise ValueError(f"{self.label}: {len(value)} {name.replace('_', ' ')} but "
+                                 f"{len(other)} of the other (set both at once)")
+        if name in ("recent_splits", "recent_split_times") and value is not None:
+            other = self.get_property("recent_split_times" if name == "recent_splits"
+                                      else "recent_splits")
             if len(value) != len(other):
                 raise ValueError(f"{self.label}: {len(value)} {name.replace('_', ' ')} but "
                                  f"{len(other)} of the other (set both at once)")
