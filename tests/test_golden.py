@@ -41,8 +41,9 @@ GOLDEN = {
     # are the bits of before); and when split_stop came in (the same); and when
     # floor_rows came in (the same), and anchor_after (the same), and split_undo_time
     # (the same); and when the edges and diagonals became stiffer, 80 and 35 N/m (a
-    # change of behaviour)
-    "quadmesher": (700, "d820b47e058fa1b2"),
+    # change of behaviour); and when split_against_mesh came in (a property in the state;
+    # the positions after 700 steps are the bits of before)
+    "quadmesher": (700, "bac1ba33f4f5b10b"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

@@ -191,9 +191,10 @@ def test_a_memory_of_splits_that_names_missing_nodes_or_lacks_times_is_one_line(
     from zora.apps.quadmesher import quadmesher
 
     m = quadmesher()
-    m.run(steps=1630)  # 0.02 s after three splits, with nodes marked by undone ones
+    m.run(steps=1630)  # 0.02 s after a split, with nodes marked by undone ones
     mesher = m.find("mesher")
-    assert len(mesher.recent_splits) == 3 and len(mesher.unsplit_nodes)
+    splits = len(mesher.recent_splits)
+    assert splits and len(mesher.unsplit_nodes)
     good = tmp_path / "mesh.xml"
     zora.save(m, good)
     nodes = len(mesher.nodes)
@@ -208,8 +209,9 @@ def test_a_memory_of_splits_that_names_missing_nodes_or_lacks_times_is_one_line(
     cases = [(changed("unsplit_nodes", str(len(marked)),
                       " ".join(map(str, [nodes + 3, *marked[1:]]))),
               f"unsplit_nodes: node index {nodes + 3} is beyond its {nodes} nodes"),
-             (changed("recent_split_times", "2", "1.0 2.0"),
-              "3 recent splits but 2 of the other")]
+             (changed("recent_split_times", str(splits + 1),
+                      " ".join(["16.0"] * (splits + 1))),
+              f"{splits} recent splits but {splits + 1} of the other")]
     for body, reason in cases:
         bad = tmp_path / "bad.xml"
         bad.write_text(body)

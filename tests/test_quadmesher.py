@@ -829,13 +829,16 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     assert float(mesher_el.attrib.pop("floor_rows")) == 1.0
     assert float(mesher_el.attrib.pop("anchor_after")) == 2.5
     assert float(mesher_el.attrib.pop("split_undo_time")) == 0.5
+    assert mesher_el.attrib.pop("split_against_mesh") == "true"
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
     assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
     assert old.anchor_after == 0.0 and old.split_undo_time == 0.0
+    assert old.split_against_mesh is False
     new = zora.load(tmp_path / "new.xml").find("mesher")
     assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
     assert new.anchor_after == 2.5 and new.split_undo_time == 0.5
+    assert new.split_against_mesh is True
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -1002,7 +1005,10 @@ def test_a_split_a_join_undid_is_not_made_again(monkeypatch):
     13-14 times each, every half second to the end of the edit window, and the mesh
     settled with 12 nodes without four faces. A split undone within ``split_undo_time``
     (0.5 s) marks the kept node, which is not split again: no node is split more than
-    twice, and 8 such nodes are left (the cube's eight corners' count)."""
+    twice, and 8 such nodes are left (the cube's eight corners' count). (With the splits
+    judged against the mesh's mean edge, ``split_against_mesh``, one node still goes
+    round the cycle 17 times without the memory, but the window closes with it joined:
+    8 such nodes either way.)"""
     from zora.apps.quadmesher.rules import GrammarRules
 
     splits: dict[int, int] = {}
@@ -1024,9 +1030,43 @@ def test_a_split_a_join_undid_is_not_made_again(monkeypatch):
         assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
         assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
         found.append((max(splits.values()), metrics["irregular_nodes"], len(mesher.unsplit_nodes)))
-    (cycled, irregular0, marked0), (most, irregular, marked) = found
-    assert cycled >= 10 and irregular0 >= 12 and marked0 == 0
+    (cycled, _, marked0), (most, irregular, marked) = found
+    assert cycled >= 10 and marked0 == 0
     assert most <= 2 and irregular <= 8 and marked > 0
+
+
+@pytest.mark.slow
+def test_a_mesh_a_little_coarse_all_over_is_not_refined_node_by_node(monkeypatch):
+    """The built-in at 0.43 m with the start turned 45 degrees: its strips stop one short
+    (edges 6 % long as the planes come on) and a fifth of its nodes average over
+    ``split_ratio`` target edges. Split node by node against the target, 255 splits were
+    made, their 3-5 pairs could not open and were joined again, and the mesh settled
+    with 18 nodes without four faces, CV 0.171 and 7.6 degrees. Split against the
+    mesh's own mean edge (``split_against_mesh``): 10 splits, 8 such nodes, CV 0.139
+    and 5.6 degrees."""
+    from zora.apps.quadmesher.rules import GrammarRules
+
+    count = [0]
+    original = GrammarRules._split
+
+    def counted(self, *args):
+        count[0] += 1
+        return original(self, *args)
+
+    monkeypatch.setattr(GrammarRules, "_split", counted)
+    found = []
+    for against in (False, True):
+        count[0] = 0
+        model = quadmesher(edge_length=0.43, start_turn=45.0)
+        model.find("mesher").split_against_mesh = against
+        assert model.run(until_stable=True, max_steps=8000).stable
+        metrics = model.metrics()
+        assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
+        assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
+        found.append((count[0], metrics["irregular_nodes"], metrics["edge_length_cv"]))
+    (splits0, irregular0, cv0), (splits, irregular, cv) = found
+    assert splits0 > 100 and irregular0 >= 16 and cv0 > 0.16
+    assert splits <= 20 and irregular <= 8 and cv < 0.145
 
 
 def test_splits_made_while_the_sphere_grows_are_not_remembered(monkeypatch):

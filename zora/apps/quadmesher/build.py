@@ -27,8 +27,9 @@ START_EDGES = 2.5  # the start's radius, at most, in target edge lengths
 #: and 30 (154 without the memory of undone splits), mean CV 0.115 against 0.118, mean
 #: angle 5.05 degrees either way, 10.1 nodes without four faces against 11.3; the
 #: built-in pavilion alone comes out a little less even (0.4 m: CV 0.125 and 5.7
-#: degrees against 0.123 and 5.3, its strips one fewer). Edges at 90 N/m and more
-#: folded a quad at an opening's corner in 1 run of 60.
+#: degrees against 0.123 and 5.3, its strips one fewer); with the splits judged against
+#: the mesh's own mean edge (``split_against_mesh``) 156, worst CV 0.141 against 0.171.
+#: Edges at 90 N/m and more folded a quad at an opening's corner in 1 run of 60.
 DIAGONAL_STIFFNESS = {"strips": 35.0, "nodes": 60.0}
 #: the edges' stiffness (N/m) by growth (see DIAGONAL_STIFFNESS)
 EDGE_STIFFNESS = {"strips": 80.0, "nodes": 60.0}

@@ -73,6 +73,13 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             "window 1.6 edges above the floor gets two rows of 0.8, not one edge of 1.6 "
             "that no split can reach, both its ends anchored). 0: off, as files saved "
             "before it have")
+    split_against_mesh = zora.Property(
+        "bool", True, absent=False,
+        doc="once the planes are on, a node splits when its edges average split_ratio "
+            "times the mesh's mean edge, where that is longer than the target: a mesh a "
+            "little coarser than the target all over (its strips one short) cannot be "
+            "refined node by node, each split's 3-5 pair cannot open and is joined again. "
+            "Off: against the target alone, as files saved before it were")
     split_beside_chains = zora.Property(
         "bool", True,
         doc="split a node stretched along an anchored chain next to it too. Such a split "

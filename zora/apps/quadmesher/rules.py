@@ -3,7 +3,8 @@
 Every ``check_every`` seconds ``_edit_topology`` straightens the anchored chains' steps,
 collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (collapses
 small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
-pairs) and splits the most stretched nodes (with ``split_beside_chains`` off, none
+pairs) and splits the most stretched nodes (once the planes are on, stretched against
+the mesh's own mean edge if that is longer than the target; with ``split_beside_chains`` off, none
 stretched along an anchored chain next to it; none in the window's last ``split_stop``
 seconds; none whose split a join undid, ``undone.py``), never editing two neighbours, a
 held node or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
@@ -57,7 +58,10 @@ class GrammarRules:
         total = np.bincount(ei.ravel(), weights=np.repeat(length, 2), minlength=len(ids))
         count = np.bincount(ei.ravel(), minlength=len(ids))
         mean = total / np.maximum(count, 1)
-        candidates = np.flatnonzero(mean > self._values["split_ratio"] * target)
+        # see QuadMesher.split_against_mesh
+        against = max(target, float(length.mean())) \
+            if self._values["split_against_mesh"] and self.planes_on() else target
+        candidates = np.flatnonzero(mean > self._values["split_ratio"] * against)
         anchored = set(self._anchor_nodes.tolist())
         blocked = anchored | held
         beside = self._values["split_beside_chains"]
