@@ -1070,7 +1070,7 @@ def test_a_mesh_a_little_coarse_all_over_is_not_refined_node_by_node(monkeypatch
 
 
 def test_splits_made_while_the_sphere_grows_are_not_remembered(monkeypatch):
-    """The paper's growth (node splits) joins some of its splits again while the sphere
+    """The paper's growth (node splits) joins 131 of its 644 splits again while the sphere
     grows; such a node may open later, the sphere grown round it, so none is marked
     (marked, they held that growth back: the pavilion at 0.15 m settled with 1,816 quads
     and CV 0.186, against 2,281 and 0.106 unmarked)."""
@@ -1099,7 +1099,7 @@ def test_splits_made_while_the_sphere_grows_are_not_remembered(monkeypatch):
     while not mesher.planes_on():
         model.run(steps=20)
         assert model.step_count < 3000
-    assert len(undone) >= 5
+    assert len(undone) >= 50
     assert len(mesher.unsplit_nodes) == 0 and len(mesher.recent_splits) == 0
 
 
