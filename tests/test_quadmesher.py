@@ -830,15 +830,16 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     assert float(mesher_el.attrib.pop("anchor_after")) == 2.5
     assert float(mesher_el.attrib.pop("split_undo_time")) == 0.5
     assert mesher_el.attrib.pop("split_against_mesh") == "true"
+    assert mesher_el.attrib.pop("strips_to_mean_edge") == "false"
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
     assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
     assert old.anchor_after == 0.0 and old.split_undo_time == 0.0
-    assert old.split_against_mesh is False
+    assert old.split_against_mesh is False and old.strips_to_mean_edge is False
     new = zora.load(tmp_path / "new.xml").find("mesher")
     assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
     assert new.anchor_after == 2.5 and new.split_undo_time == 0.5
-    assert new.split_against_mesh is True
+    assert new.split_against_mesh is True and new.strips_to_mean_edge is False
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -1033,6 +1034,29 @@ def test_a_split_a_join_undid_is_not_made_again(monkeypatch):
     (cycled, _, marked0), (most, irregular, marked) = found
     assert cycled >= 10 and marked0 == 0
     assert most <= 2 and irregular <= 8 and marked > 0
+
+
+def test_the_strips_follow_the_mesh_mean_edge_once_the_sphere_is_full_size():
+    """The built-in at 0.43 m with the start turned 45 degrees: every family of strips
+    stopped just short of its next cut (six strips at 1.06 times the target are nearer
+    it than seven at 0.91), and the planes came on over a mesh 6 % coarse, 240 quads,
+    that no node split can refine. Cut on while that brings the mesh's mean edge nearer
+    the target (``strips_to_mean_edge``): 266 quads, mean edge 1.01 times the target,
+    and still no node without four faces but the cube's eight corners."""
+    found = []
+    for on in (False, True):
+        model = quadmesher(edge_length=0.43, start_turn=45.0)
+        mesher = model.find("mesher")
+        mesher.strips_to_mean_edge = on
+        while not mesher.planes_on():
+            model.run(steps=20)
+            assert model.step_count < 3000
+        metrics = mesher.metrics()
+        found.append((metrics["faces"], metrics["edge_length_mean_m"] / 0.43,
+                      metrics["irregular_nodes"]))
+    (faces0, edge0, _), (faces, edge, irregular) = found
+    assert faces0 == 240 and edge0 > 1.05
+    assert faces > faces0 and abs(edge - 1.0) < 0.02 and irregular == 8
 
 
 @pytest.mark.slow

@@ -89,7 +89,9 @@ class GrammarRules:
         to it). A family of k strips, w wide on average, gains a strip while that
         brings it nearer the target edge length (w k / (k + 1) nearer than w), so the
         mesh is as fine as the target at every size (a strip judged by its own width
-        made the 0.1 m pavilion 1.11 times too fine). In one check the widest strips
+        made the 0.1 m pavilion 1.11 times too fine); at full size, with
+        ``strips_to_mean_edge``, the widest strip is also cut (one a check) while that
+        brings the mesh's mean edge nearer the target. In one check the widest strips
         go first, at most an eighth of a family (one at least), never two side by
         side.
 
@@ -117,6 +119,9 @@ class GrammarRules:
         crossing = [{j for fid, _ in st for j in on[fid]} for st in strips]
         total = np.add.reduceat(length, np.concatenate([[0], np.cumsum(sizes)[:-1]]))
         cut: dict[int, set[int]] = {}  # strip -> its nodes
+        # see QuadMesher.strips_to_mean_edge: each edge is the rung of one strip
+        whole = self._values["strips_to_mean_edge"] and self._values["full_size_at"] >= 0
+        edge_now, faces_now = float(length.mean()), len(mesh.faces)
         for k in np.argsort(-total / sizes, kind="stable").tolist():
             family = [j for j in range(len(strips)) if j not in crossing[k]] + [k]
             count = len(family)
@@ -124,7 +129,10 @@ class GrammarRules:
             beside = [j for j in cut if j not in crossing[k]]
             now, then = count + len(beside), count + len(beside) + 1
             if abs(mean * count / then - target) >= abs(mean * count / now - target):
-                continue
+                # the mesh's mean edge after the cut, its area shared by more faces
+                after = edge_now * math.sqrt(faces_now / (faces_now + sizes[k]))
+                if not (whole and not cut and abs(after - target) < abs(edge_now - target)):
+                    continue
             nodes = {v for _, f in strips[k] for v in f}
             if nodes & held or len(beside) >= max(1, count // 8) or \
                     any(nodes & cut[j] for j in beside):
