@@ -965,6 +965,21 @@ def test_a_turned_start_grows_another_mesh_of_the_same_kind(capsys):
                        f"not {float(bad)}"]
 
 
+def count_splits(monkeypatch) -> dict[int, int]:
+    """Node id -> how many times the grammar split it, from now to the test's end."""
+    from zora.apps.quadmesher.rules import GrammarRules
+
+    splits: dict[int, int] = {}
+    original = GrammarRules._split
+
+    def counted(self, v, *args):
+        splits[v] = splits.get(v, 0) + 1
+        return original(self, v, *args)
+
+    monkeypatch.setattr(GrammarRules, "_split", counted)
+    return splits
+
+
 def test_without_splits_along_a_chain_no_node_is_split_and_joined_again_and_again(
         monkeypatch):
     """A node stretched along an anchored chain next to it cannot be relieved by a
@@ -977,16 +992,7 @@ def test_without_splits_along_a_chain_no_node_is_split_and_joined_again_and_agai
     the built-in's chains are others, and one node next to a chain is split and joined
     again 21 times though its stretch does not run along the chain: the rule is shown
     here on the chains of the nearest corners.)"""
-    from zora.apps.quadmesher.rules import GrammarRules
-
-    splits: dict[int, int] = {}
-    original = GrammarRules._split
-
-    def counted(self, v, *args):
-        splits[v] = splits.get(v, 0) + 1
-        return original(self, v, *args)
-
-    monkeypatch.setattr(GrammarRules, "_split", counted)
+    splits = count_splits(monkeypatch)
     model = quadmesher()
     model.find("mesher").split_beside_chains = False
     model.find("mesher").parity_stops = False
@@ -1010,16 +1016,7 @@ def test_a_split_a_join_undid_is_not_made_again(monkeypatch):
     judged against the mesh's mean edge, ``split_against_mesh``, one node still goes
     round the cycle 17 times without the memory, but the window closes with it joined:
     8 such nodes either way.)"""
-    from zora.apps.quadmesher.rules import GrammarRules
-
-    splits: dict[int, int] = {}
-    original = GrammarRules._split
-
-    def counted(self, v, *args):
-        splits[v] = splits.get(v, 0) + 1
-        return original(self, v, *args)
-
-    monkeypatch.setattr(GrammarRules, "_split", counted)
+    splits = count_splits(monkeypatch)
     found = []
     for undo in (0.0, 0.5):
         splits.clear()
@@ -1068,26 +1065,18 @@ def test_a_mesh_a_little_coarse_all_over_is_not_refined_node_by_node(monkeypatch
     with 18 nodes without four faces, CV 0.171 and 7.6 degrees. Split against the
     mesh's own mean edge (``split_against_mesh``): 10 splits, 8 such nodes, CV 0.139
     and 5.6 degrees."""
-    from zora.apps.quadmesher.rules import GrammarRules
-
-    count = [0]
-    original = GrammarRules._split
-
-    def counted(self, *args):
-        count[0] += 1
-        return original(self, *args)
-
-    monkeypatch.setattr(GrammarRules, "_split", counted)
+    splits = count_splits(monkeypatch)
     found = []
     for against in (False, True):
-        count[0] = 0
+        splits.clear()
         model = quadmesher(edge_length=0.43, start_turn=45.0)
         model.find("mesher").split_against_mesh = against
         assert model.run(until_stable=True, max_steps=8000).stable
         metrics = model.metrics()
         assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
         assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
-        found.append((count[0], metrics["irregular_nodes"], metrics["edge_length_cv"]))
+        found.append((sum(splits.values()), metrics["irregular_nodes"],
+                      metrics["edge_length_cv"]))
     (splits0, irregular0, cv0), (splits, irregular, cv) = found
     assert splits0 > 100 and irregular0 >= 16 and cv0 > 0.16
     assert splits <= 20 and irregular <= 8 and cv < 0.145

@@ -36,6 +36,9 @@ from zora.core.errors import ModelDegenerate
 
 #: the properties that save the mesher's memory of its recent splits (undone.py)
 _UNDONE = ("recent_splits", "recent_split_times", "unsplit_nodes")
+#: array properties with one row per row of another
+_ROW_PARTNER = {"anchor_nodes": "anchor_planes", "anchor_planes": "anchor_nodes",
+                "recent_splits": "recent_split_times", "recent_split_times": "recent_splits"}
 
 
 class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesher"):
@@ -430,15 +433,8 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             if nodes is not None and int(value.max()) >= len(nodes):
                 raise ValueError(f"{self.label}.{name}: node index {int(value.max())} is "
                                  f"beyond its {len(nodes)} nodes")
-        if name in ("anchor_nodes", "anchor_planes") and value is not None:
-            other = self.get_property("anchor_planes" if name == "anchor_nodes"
-                                      else "anchor_nodes")
-            if len(value) != len(other):
-                raise ValueError(f"{self.label}: {len(value)} {name.replace('_', ' ')} but "
-                                 f"{len(other)} of the other (set both at once)")
-        if name in ("recent_splits", "recent_split_times") and value is not None:
-            other = self.get_property("recent_split_times" if name == "recent_splits"
-                                      else "recent_splits")
+        if name in _ROW_PARTNER and value is not None:
+            other = self.get_property(_ROW_PARTNER[name])
             if len(value) != len(other):
                 raise ValueError(f"{self.label}: {len(value)} {name.replace('_', ' ')} but "
                                  f"{len(other)} of the other (set both at once)")
