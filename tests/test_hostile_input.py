@@ -191,6 +191,7 @@ def test_a_memory_of_splits_that_names_missing_nodes_or_lacks_times_is_one_line(
     from zora.apps.quadmesher import quadmesher
 
     m = quadmesher()
+    m.find("mesher").strips_to_mean_edge = False  # where the built-in undoes splits
     m.run(steps=1630)  # 0.02 s after a split, with nodes marked by undone ones
     mesher = m.find("mesher")
     splits = len(mesher.recent_splits)

@@ -131,7 +131,8 @@ def test_corners_chosen_by_colour_give_the_sides_counts_nearer_their_lengths(set
     chains chosen once the planes have drawn the rows (``anchor_after``), by 0.35 (the
     nearest corners then happen to be of the right colours on this scene). With the
     stiffer edges (80 N/m) and diagonals (35 N/m): 0.51 with the nearest corners, 0.40
-    by colour."""
+    by colour; with the strips cut to the mesh's mean edge (``strips_to_mean_edge``),
+    0.53 and 0.35."""
     path, _ = settled_pavilion(settled)
     ideal, edges, differ = side_counts(zora.load(path).find("mesher"))
     assert (edges % 2 == np.array(differ)).all()
@@ -141,7 +142,7 @@ def test_corners_chosen_by_colour_give_the_sides_counts_nearer_their_lengths(set
     assert nearest.run(until_stable=True, max_steps=8000).stable
     ideal0, edges0, differ0 = side_counts(nearest.find("mesher"))
     assert (edges0 % 2 == np.array(differ0)).all()
-    assert np.abs(edges0 - ideal0).mean() == pytest.approx(0.51, abs=0.01)
+    assert np.abs(edges0 - ideal0).mean() == pytest.approx(0.53, abs=0.01)
     assert np.abs(edges - ideal).mean() < 0.42
 
 
@@ -830,7 +831,7 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     assert float(mesher_el.attrib.pop("anchor_after")) == 2.5
     assert float(mesher_el.attrib.pop("split_undo_time")) == 0.5
     assert mesher_el.attrib.pop("split_against_mesh") == "true"
-    assert mesher_el.attrib.pop("strips_to_mean_edge") == "false"
+    assert mesher_el.attrib.pop("strips_to_mean_edge") == "true"
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
     assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
@@ -839,7 +840,7 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     new = zora.load(tmp_path / "new.xml").find("mesher")
     assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
     assert new.anchor_after == 2.5 and new.split_undo_time == 0.5
-    assert new.split_against_mesh is True and new.strips_to_mean_edge is False
+    assert new.split_against_mesh is True and new.strips_to_mean_edge is True
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -1015,13 +1016,16 @@ def test_a_split_a_join_undid_is_not_made_again(monkeypatch):
     twice, and 8 such nodes are left (the cube's eight corners' count). (With the splits
     judged against the mesh's mean edge, ``split_against_mesh``, one node still goes
     round the cycle 17 times without the memory, but the window closes with it joined:
-    8 such nodes either way.)"""
+    8 such nodes either way.) Shown with the strips cut by each family's width alone
+    (``strips_to_mean_edge`` off), where it arose: with them cut to the mesh's mean edge
+    as well the built-in makes 4 splits after the planes are on, none undone."""
     splits = count_splits(monkeypatch)
     found = []
     for undo in (0.0, 0.5):
         splits.clear()
         model = quadmesher()
         mesher = model.find("mesher")
+        mesher.strips_to_mean_edge = False
         mesher.split_undo_time = undo
         assert model.run(until_stable=True, max_steps=8000).stable
         metrics = model.metrics()
@@ -1064,12 +1068,14 @@ def test_a_mesh_a_little_coarse_all_over_is_not_refined_node_by_node(monkeypatch
     made, their 3-5 pairs could not open and were joined again, and the mesh settled
     with 18 nodes without four faces, CV 0.171 and 7.6 degrees. Split against the
     mesh's own mean edge (``split_against_mesh``): 10 splits, 8 such nodes, CV 0.139
-    and 5.6 degrees."""
+    and 5.6 degrees. (Shown with the strips cut by each family's width alone: cut to
+    the mesh's mean edge as well, ``strips_to_mean_edge``, this mesh is not coarse.)"""
     splits = count_splits(monkeypatch)
     found = []
     for against in (False, True):
         splits.clear()
         model = quadmesher(edge_length=0.43, start_turn=45.0)
+        model.find("mesher").strips_to_mean_edge = False
         model.find("mesher").split_against_mesh = against
         assert model.run(until_stable=True, max_steps=8000).stable
         metrics = model.metrics()
@@ -1144,12 +1150,15 @@ def test_the_memory_of_recent_splits_marks_a_node_whose_split_was_undone():
 
 @pytest.mark.slow
 def test_resume_is_exact_between_a_split_and_the_join_that_undoes_it(tmp_path):
-    """Saved at step 1,630 of the built-in pavilion, 0.02 s after three splits and with
-    nodes marked by undone ones, the file holds them (node indices and times) and the
-    loaded model goes on with the same bits."""
+    """Saved at step 1,630 of the built-in pavilion (its strips cut by each family's
+    width alone, ``strips_to_mean_edge`` off, where the split-and-join cycle arises),
+    0.02 s after three splits and with nodes marked by undone ones, the file holds them
+    (node indices and times) and the loaded model goes on with the same bits."""
     straight = quadmesher()
+    straight.find("mesher").strips_to_mean_edge = False
     straight.run(steps=2030)
     first = quadmesher()
+    first.find("mesher").strips_to_mean_edge = False
     first.run(steps=1630)
     mesher = first.find("mesher")
     assert len(mesher.recent_splits) and len(mesher.unsplit_nodes)
@@ -1168,8 +1177,11 @@ def test_the_edit_window_closes_with_joins_and_leaves_fewer_irregular_nodes(monk
     """Splits beside a chain that cannot open are joined at the next check; those
     standing when the window closed stayed as nodes without four faces. With no splits
     in the window's last ``split_stop`` seconds (1 s) the built-in pavilion at 0.4 m
-    settles with 10 irregular nodes (14 with ``split_stop`` 0, measured when it came
-    in), and no split is made in that last second."""
+    settled with 10 irregular nodes (14 with ``split_stop`` 0, measured when it came
+    in), and no split is made in that last second. (Since the memory of undone splits,
+    ``split_undo_time``, the built-in settles alike with ``split_stop`` 0: 8 such nodes
+    with the strips cut by each family's width alone, 12 with them cut to the mesh's
+    mean edge, ``strips_to_mean_edge``, where 4 splits are made, none in that second.)"""
     from zora.apps.quadmesher.rules import GrammarRules
 
     left: list[float] = []
@@ -1185,7 +1197,7 @@ def test_the_edit_window_closes_with_joins_and_leaves_fewer_irregular_nodes(monk
     mesher = model.find("mesher")
     assert left and min(left) >= mesher.split_stop == 1.0
     metrics = model.metrics()
-    assert metrics["irregular_nodes"] <= 10
+    assert metrics["irregular_nodes"] <= 12
     assert metrics["closed_manifold"] and metrics["euler_characteristic"] == 2
     assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
 
@@ -1284,8 +1296,9 @@ def test_a_window_near_the_floor_gets_the_rows_its_height_rounds_to(tmp_path):
     were on their lines, where no split can reach (13 such edges at the grammar's first
     check). ``floor_rows`` chooses the corners so the rows round the sill's height:
     3 such edges are left (the mesh then settles to CV 0.141 and 5.6 degrees, against
-    0.165 and 6.2). Shown with the edges and diagonals at 60 and 30 N/m, as they were
-    then: at 80 and 35 the rows near this floor come out right either way."""
+    0.165 and 6.2). Shown with the edges and diagonals at 60 and 30 N/m and the strips
+    cut by each family's width alone, as they were then: at 80 and 35 the rows near
+    this floor come out right either way."""
     path = tmp_path / "six.json"
     path.write_text(json.dumps(SIX_WINDOWS))
     counts = []
@@ -1294,6 +1307,7 @@ def test_a_window_near_the_floor_gets_the_rows_its_height_rounds_to(tmp_path):
         model.find("edges").stiffness, model.find("diagonals").stiffness = 60.0, 30.0
         mesher = model.find("mesher")
         mesher.floor_rows = weight
+        mesher.strips_to_mean_edge = False
         # the chains chosen as the planes switch on, as they were when this was measured
         # (later, with anchor_after, the planes have drawn the rows: 5 such edges either way)
         mesher.anchor_after = 0.0
@@ -1325,7 +1339,8 @@ def test_the_chains_are_chosen_once_the_planes_have_drawn_the_rows():
     lengths from their lines on average (up to 0.51) and the snap onto them sheared the
     quads beside them; chosen ``anchor_after`` (2.5 s) later, once the planes have
     drawn the rows onto the lines, 0.08 (up to 0.38). With the stiffer edges (80 N/m)
-    and diagonals (35 N/m), 0.20 at once and 0.10 later."""
+    and diagonals (35 N/m), 0.20 at once and 0.10 later; with the strips cut to the
+    mesh's mean edge too (``strips_to_mean_edge``), over more quads, 0.29 and 0.08."""
     from zora.physics.numerics import dot
 
     found = []
@@ -1346,7 +1361,7 @@ def test_the_chains_are_chosen_once_the_planes_have_drawn_the_rows():
         normals = np.array([planes[k][2] for k in mesher._anchor_planes])
         off = np.abs(dot(model.world.bodies.col("pos")[rows] - points, normals))
         found.append(off.mean() / mesher.edge_length)
-    assert found[0] == pytest.approx(0.20, abs=0.02)
+    assert found[0] == pytest.approx(0.29, abs=0.02)
     assert found[1] < 0.6 * found[0]
 
 

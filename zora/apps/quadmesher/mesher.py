@@ -77,14 +77,14 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             "that no split can reach, both its ends anchored). 0: off, as files saved "
             "before it have")
     strips_to_mean_edge = zora.Property(
-        "bool", False,
+        "bool", True, absent=False,
         doc="growth by strips, once the sphere is at full size: while no family of "
             "strips gains one by its own width, cut the widest strip still (one a check) "
             "if that brings the mesh's mean edge nearer the target. A cube's families "
             "come in whole strips, and each family may stop just short of its next cut: "
             "the mesh then came out up to 6 % coarse, and node splits cannot refine a "
-            "mesh that is coarse all over. Off (the default until the grammar's tests "
-            "are measured again with it): each family by its own width")
+            "mesh that is coarse all over. Off: each family by its own width, as files "
+            "saved before it were")
     split_against_mesh = zora.Property(
         "bool", True, absent=False,
         doc="once the planes are on, a node splits when its edges average split_ratio "
