@@ -122,22 +122,32 @@ class GrammarRules:
         # see QuadMesher.strips_to_mean_edge: each edge is the rung of one strip
         whole = self._values["strips_to_mean_edge"] and self._values["full_size_at"] >= 0
         edge_now, faces_now = float(length.mean()), len(mesh.faces)
-        for k in np.argsort(-total / sizes, kind="stable").tolist():
+        widest = np.argsort(-total / sizes, kind="stable").tolist()
+        for k in widest:
             family = [j for j in range(len(strips)) if j not in crossing[k]] + [k]
             count = len(family)
             mean = total[family].sum() / sizes[family].sum()  # the family's width
             beside = [j for j in cut if j not in crossing[k]]
             now, then = count + len(beside), count + len(beside) + 1
             if abs(mean * count / then - target) >= abs(mean * count / now - target):
-                # the mesh's mean edge after the cut, its area shared by more faces
-                after = edge_now * math.sqrt(faces_now / (faces_now + sizes[k]))
-                if not (whole and not cut and abs(after - target) < abs(edge_now - target)):
-                    continue
+                continue
             nodes = {v for _, f in strips[k] for v in f}
             if nodes & held or len(beside) >= max(1, count // 8) or \
                     any(nodes & cut[j] for j in beside):
                 continue
             cut[k] = nodes
+        # one strip more in a check no family gains one: judged on the mesh as it is (a
+        # cut beside a family's cuts was judged on the mean edge before them, and the two
+        # together made a run 5 % fine), the mesh's mean edge after it, its area shared
+        # by more faces
+        for k in widest if whole and not cut else ():
+            after = edge_now * math.sqrt(faces_now / (faces_now + sizes[k]))
+            if abs(after - target) >= abs(edge_now - target):
+                continue
+            nodes = {v for _, f in strips[k] for v in f}
+            if not nodes & held:
+                cut[k] = nodes
+                break
         world = self.model.world
         centre, radius = self.scene().centre, self._values["radius"]
         for k in cut:
