@@ -78,8 +78,8 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             "before it have")
     strips_to_mean_edge = zora.Property(
         "bool", True, absent=False,
-        doc="growth by strips, once the sphere is at full size: while no family of "
-            "strips gains one by its own width, cut the widest strip still (one a check) "
+        doc="growth by strips, once the sphere is at full size: in a check where no "
+            "family of strips gains one by its own width, cut the widest strip still "
             "if that brings the mesh's mean edge nearer the target. A cube's families "
             "come in whole strips, and each family may stop just short of its next cut: "
             "the mesh then came out up to 6 % coarse, and node splits cannot refine a "

@@ -90,8 +90,9 @@ class GrammarRules:
         brings it nearer the target edge length (w k / (k + 1) nearer than w), so the
         mesh is as fine as the target at every size (a strip judged by its own width
         made the 0.1 m pavilion 1.11 times too fine); at full size, with
-        ``strips_to_mean_edge``, the widest strip is also cut (one a check) while that
-        brings the mesh's mean edge nearer the target. In one check the widest strips
+        ``strips_to_mean_edge``, in a check where no family gains one, the widest strip
+        is cut still while that brings the mesh's mean edge nearer the target. In one
+        check the widest strips
         go first, at most an eighth of a family (one at least), never two side by
         side.
 
