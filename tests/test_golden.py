@@ -44,8 +44,9 @@ GOLDEN = {
     # change of behaviour); and when split_against_mesh came in (a property in the state;
     # the positions after 700 steps are the bits of before), and strips_to_mean_edge
     # (off; the same), and when it became the default (the sphere is not at full size
-    # at 700 steps: the positions are the bits of before)
-    "quadmesher": (700, "20b0a6f73031b9fa"),
+    # at 700 steps: the positions are the bits of before), and strips_by_lines (the
+    # same)
+    "quadmesher": (700, "1f8c7020183e6127"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

@@ -132,7 +132,8 @@ def test_corners_chosen_by_colour_give_the_sides_counts_nearer_their_lengths(set
     nearest corners then happen to be of the right colours on this scene). With the
     stiffer edges (80 N/m) and diagonals (35 N/m): 0.51 with the nearest corners, 0.40
     by colour; with the strips cut to the mesh's mean edge (``strips_to_mean_edge``),
-    0.53 and 0.35."""
+    0.53 and 0.35; with that strip one that brings the lines' counts nearer
+    (``strips_by_lines``), 0.35 and 0.30."""
     path, _ = settled_pavilion(settled)
     ideal, edges, differ = side_counts(zora.load(path).find("mesher"))
     assert (edges % 2 == np.array(differ)).all()
@@ -142,8 +143,8 @@ def test_corners_chosen_by_colour_give_the_sides_counts_nearer_their_lengths(set
     assert nearest.run(until_stable=True, max_steps=8000).stable
     ideal0, edges0, differ0 = side_counts(nearest.find("mesher"))
     assert (edges0 % 2 == np.array(differ0)).all()
-    assert np.abs(edges0 - ideal0).mean() == pytest.approx(0.53, abs=0.01)
-    assert np.abs(edges - ideal).mean() < 0.42
+    assert np.abs(edges0 - ideal0).mean() == pytest.approx(0.35, abs=0.01)
+    assert np.abs(edges - ideal).mean() < 0.33
 
 
 def test_two_colours_tell_a_chains_parity_and_a_torus_of_three_has_none():
@@ -492,7 +493,7 @@ def test_small_openings_get_a_note_and_the_run_goes_on(capsys):
 def test_the_grammar_leaves_held_nodes_alone():
     """A node in the user's hand (dragged in the GUI) is never split, merged or removed."""
     m = quadmesher()
-    m.run(steps=1300)  # growing, planes on: the grammar is busy
+    m.run(steps=1020)  # growing: the grammar cuts strips at step 1,026
     mesher = m.find("mesher")
     ids = mesher.nodes._ids.copy()
     pos = m.world.bodies.col("pos")[m.world.bodies.rows(ids)].copy()
@@ -767,11 +768,11 @@ def test_resume_is_exact_through_topology_edits_and_alignment(tmp_path):
     straight = quadmesher()
     straight.run(steps=1650)
     first = quadmesher()
-    first.run(steps=1240)  # edits at steps 1,251-1,301, the chains anchored at 1,453
+    first.run(steps=1000)  # strips cut at step 1,026, the chains anchored at 1,453
     assert len(first.find("mesher")._anchor_nodes) == 0
     zora.save(first, tmp_path / "s.xml")
     resumed = zora.load(tmp_path / "s.xml")
-    resumed.run(steps=410)
+    resumed.run(steps=650)
     mesher = resumed.find("mesher")
     assert mesher.last_edit > first.time and len(mesher._anchor_nodes) > 0
     for key in ("anchor_nodes", "anchor_planes"):  # node indices and planes
@@ -832,15 +833,18 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     assert float(mesher_el.attrib.pop("split_undo_time")) == 0.5
     assert mesher_el.attrib.pop("split_against_mesh") == "true"
     assert mesher_el.attrib.pop("strips_to_mean_edge") == "true"
+    assert mesher_el.attrib.pop("strips_by_lines") == "true"
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
     assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
     assert old.anchor_after == 0.0 and old.split_undo_time == 0.0
     assert old.split_against_mesh is False and old.strips_to_mean_edge is False
+    assert old.strips_by_lines is False
     new = zora.load(tmp_path / "new.xml").find("mesher")
     assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
     assert new.anchor_after == 2.5 and new.split_undo_time == 0.5
     assert new.split_against_mesh is True and new.strips_to_mean_edge is True
+    assert new.strips_by_lines is True
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -1181,7 +1185,9 @@ def test_the_edit_window_closes_with_joins_and_leaves_fewer_irregular_nodes(monk
     in), and no split is made in that last second. (Since the memory of undone splits,
     ``split_undo_time``, the built-in settles alike with ``split_stop`` 0: 8 such nodes
     with the strips cut by each family's width alone, 12 with them cut to the mesh's
-    mean edge, ``strips_to_mean_edge``, where 4 splits are made, none in that second.)"""
+    mean edge, ``strips_to_mean_edge``, where 4 splits are made, none in that second;
+    with that cut only where it brings the lines' counts nearer, ``strips_by_lines``,
+    the default, none is made: shown without it.)"""
     from zora.apps.quadmesher.rules import GrammarRules
 
     left: list[float] = []
@@ -1193,6 +1199,7 @@ def test_the_edit_window_closes_with_joins_and_leaves_fewer_irregular_nodes(monk
 
     monkeypatch.setattr(GrammarRules, "_split", timed)
     model = quadmesher(edge_length=0.4)
+    model.find("mesher").strips_by_lines = False
     assert model.run(until_stable=True, max_steps=8000).stable
     mesher = model.find("mesher")
     assert left and min(left) >= mesher.split_stop == 1.0
@@ -1340,7 +1347,9 @@ def test_the_chains_are_chosen_once_the_planes_have_drawn_the_rows():
     quads beside them; chosen ``anchor_after`` (2.5 s) later, once the planes have
     drawn the rows onto the lines, 0.08 (up to 0.38). With the stiffer edges (80 N/m)
     and diagonals (35 N/m), 0.20 at once and 0.10 later; with the strips cut to the
-    mesh's mean edge too (``strips_to_mean_edge``), over more quads, 0.29 and 0.08."""
+    mesh's mean edge too (``strips_to_mean_edge``), over more quads, 0.29 and 0.08;
+    with that strip one that brings the lines' counts nearer (``strips_by_lines``),
+    0.18 and 0.07."""
     from zora.physics.numerics import dot
 
     found = []
@@ -1361,7 +1370,7 @@ def test_the_chains_are_chosen_once_the_planes_have_drawn_the_rows():
         normals = np.array([planes[k][2] for k in mesher._anchor_planes])
         off = np.abs(dot(model.world.bodies.col("pos")[rows] - points, normals))
         found.append(off.mean() / mesher.edge_length)
-    assert found[0] == pytest.approx(0.29, abs=0.02)
+    assert found[0] == pytest.approx(0.18, abs=0.02)
     assert found[1] < 0.6 * found[0]
 
 
@@ -1639,3 +1648,53 @@ def test_a_corner_is_not_taken_on_a_node_of_a_chain_chosen_before():
     taken = np.isin(ids, list(corners))
     guarded = mesher._corner_stops(ids, pos, 1, colour, None, taken)
     assert not {side[0] for side in guarded} & corners
+
+
+def test_a_strip_crosses_a_line_once_for_each_chain_edge_it_will_give():
+    """``strip_crossings`` on a cube of 4 x 4 quads a side, on the unit sphere: the
+    equator (a closed line, like the floor) is crossed twice by each of the 8 strips
+    that run round the vertical axes' way and never by the 4 that run beside it: 16
+    crossings, the equator ring's 16 edges; the arc between two of the cube's side
+    centres is a quarter of it, 4. ``count_cost`` is (n - l)^2 / n summed."""
+    from zora.apps.quadmesher.crossings import count_cost, line_lengths, strip_crossings
+
+    points, faces = cube(1.0, cuts=4)
+    mesh = QuadMesh(faces)
+    strips = mesh.strips()
+    assert len(strips) == 12
+    centre = np.zeros(3)
+    up = np.array([0.0, 0.0, 1.0])
+    arc = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    planes = [("equator", centre, up, None), ("quarter", centre, up, arc)]
+    cents = [points[np.array([f for _, f in st])].mean(axis=1) for st in strips]
+    x = strip_crossings(cents, centre, planes)
+    assert sorted(x[:, 0].tolist()) == [0] * 4 + [2] * 8
+    assert x.sum(axis=0).tolist() == [16, 4]
+    scene = SimpleNamespace(centre=centre, radius=1.0)
+    np.testing.assert_allclose(line_lengths(scene, planes), [2 * np.pi, np.pi / 2])
+    assert count_cost(np.array([2, 0]), np.array([1.6, 0.5])) == pytest.approx(0.08 + 0.25)
+
+
+@pytest.mark.slow
+def test_the_strip_cut_to_the_mean_edge_is_one_that_brings_a_lines_chain_nearer():
+    """The built-in at 0.35 m: its strips end 3 % coarse, and cut on to the mesh's mean
+    edge (the widest strip each check) four strips that cross no line were cut; the
+    field between the lines grew finer and the chains kept their counts, CV 0.125
+    and 6.7 degrees against 0.104 and 5.1 uncut. Only a strip that brings the lines'
+    counts nearer their lengths (``strips_by_lines``): none is cut here, and the mesh
+    is the uncut one."""
+    found = []
+    for by_lines in (False, True):
+        model = quadmesher(edge_length=0.35)
+        model.find("mesher").strips_by_lines = by_lines
+        assert model.run(until_stable=True, max_steps=8000).stable
+        metrics = model.metrics()
+        assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
+        found.append((metrics["faces"], metrics["edge_length_cv"]))
+    uncut = quadmesher(edge_length=0.35)
+    uncut.find("mesher").strips_to_mean_edge = False
+    assert uncut.run(until_stable=True, max_steps=8000).stable
+    (faces0, cv0), (faces, cv) = found
+    assert faces0 > faces == uncut.metrics()["faces"]
+    assert cv0 > 0.12 and cv == pytest.approx(uncut.metrics()["edge_length_cv"], abs=1e-9)
+    assert cv < 0.11

@@ -85,6 +85,14 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             "the mesh then came out up to 6 % coarse, and node splits cannot refine a "
             "mesh that is coarse all over. Off: each family by its own width, as files "
             "saved before it were")
+    strips_by_lines = zora.Property(
+        "bool", True, absent=False,
+        doc="with strips_to_mean_edge: cut only a strip that brings the lines' chain "
+            "counts nearer their lengths (each strip that crosses a line gives its chain "
+            "one edge), the one that brings them nearest; a strip that crosses no line "
+            "refines only the field between the lines, whose chains keep their counts "
+            "(the built-in at 0.35 m came out at CV 0.125, against 0.104 uncut). Off: "
+            "the widest strip, as files saved before it were")
     split_against_mesh = zora.Property(
         "bool", True, absent=False,
         doc="once the planes are on, a node splits when its edges average split_ratio "

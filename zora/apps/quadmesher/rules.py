@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from zora.apps.quadmesher.crossings import count_cost, line_lengths, strip_crossings
 from zora.apps.quadmesher.dipoles import DipoleSearch
 from zora.apps.quadmesher.topology import positions_in
 from zora.physics.numerics import dot, norm
@@ -122,7 +123,6 @@ class GrammarRules:
         cut: dict[int, set[int]] = {}  # strip -> its nodes
         # see QuadMesher.strips_to_mean_edge: each edge is the rung of one strip
         whole = self._values["strips_to_mean_edge"] and self._values["full_size_at"] >= 0
-        edge_now, faces_now = float(length.mean()), len(mesh.faces)
         widest = np.argsort(-total / sizes, kind="stable").tolist()
         for k in widest:
             family = [j for j in range(len(strips)) if j not in crossing[k]] + [k]
@@ -141,14 +141,9 @@ class GrammarRules:
         # cut beside a family's cuts was judged on the mean edge before them, and the two
         # together made a run 5 % fine), the mesh's mean edge after it, its area shared
         # by more faces
-        for k in widest if whole and not cut else ():
-            after = edge_now * math.sqrt(faces_now / (faces_now + sizes[k]))
-            if abs(after - target) >= abs(edge_now - target):
-                continue
-            nodes = {v for _, f in strips[k] for v in f}
-            if not nodes & held:
-                cut[k] = nodes
-                break
+        if whole and not cut:
+            self._cut_to_mean_edge(strips, widest, pos, sizes, float(length.mean()), target,
+                                   held, cut)
         world = self.model.world
         centre, radius = self.scene().centre, self._values["radius"]
         for k in cut:
@@ -165,6 +160,39 @@ class GrammarRules:
             rows = self.nodes.append(mid, velocities=(vel[ends[:, 0]] + vel[ends[:, 1]]) / 2)
             mesh.split_strip(st, [int(x) for x in self.nodes.keys[rows]])
         return bool(cut)
+
+    def _cut_to_mean_edge(self, strips: list, widest: list[int], pos: np.ndarray,
+                          sizes: np.ndarray, edge_now: float, target: float,
+                          held: set[int], cut: dict[int, set[int]]) -> None:
+        """``strips_to_mean_edge``, in a check where no family gains a strip: cut the
+        widest strip still (into ``cut``) if that brings the mesh's mean edge nearer the
+        target, its area shared by more faces (judged on the mesh as it is: a cut beside
+        a family's cuts was judged on the mean edge before them, and the two together
+        made a run 5 % fine). With ``strips_by_lines``, only a strip that brings the
+        lines' chain counts nearer their lengths (``crossings.py``), the one that brings
+        them nearest: a strip that crosses no line refines only the field between the
+        lines, whose chains keep their counts (the built-in at 0.35 m went from CV
+        0.104 to 0.125 so, by four cuts crossing none)."""
+        faces_now = len(self.mesh.faces)
+        if self._values["strips_by_lines"]:
+            planes = self.planes()
+            centroids = [pos[self.nodes.rows_of(np.array([f for _, f in st], dtype=np.int64))]
+                         .mean(axis=1) for st in strips]
+            crossing = strip_crossings(centroids, self.scene().centre, planes)
+            lengths = line_lengths(self.scene(), planes) / target
+            counts = crossing.sum(axis=0)
+            now = count_cost(counts, lengths)
+            gain = np.array([now - count_cost(counts + x, lengths) for x in crossing])
+            # the greatest gain first, the widest among equals
+            widest = [k for k in sorted(widest, key=lambda k: -gain[k]) if gain[k] > 0]
+        for k in widest:
+            after = edge_now * math.sqrt(faces_now / (faces_now + sizes[k]))
+            if abs(after - target) >= abs(edge_now - target):
+                continue
+            nodes = {v for _, f in strips[k] for v in f}
+            if not nodes & held:
+                cut[k] = nodes
+                return
 
     def _join_deformed(self, pos: np.ndarray, held: set[int]) -> bool:
         """Collapse the quads deformed beyond ``join_ratio`` along their short diagonal,

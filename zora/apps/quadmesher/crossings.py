@@ -1,0 +1,66 @@
+"""How many times each strip of quads crosses each line (the floor and the openings' sides).
+
+A strip that crosses a line has its rungs along it there, so the chain that will follow
+the line gets one edge per crossing: cutting a strip in two adds an edge to the chain of
+every line it crosses. ``count_cost`` is what the lines' counts cost against their
+lengths, the stops' ``row_cost`` summed: n edges over a line l edge lengths long cost
+(n - l)^2 / n.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from zora.physics.numerics import dot
+
+#: a strip crosses a line where its centre line meets it at more than 45 degrees
+SLANT = math.sqrt(0.5)
+
+
+def line_lengths(scene: object, planes: list) -> np.ndarray:
+    """Each plane's line on the sphere, in metres: the floor's circle all round, an
+    opening side's great-circle arc between its corners."""
+    c, r = scene.centre, scene.radius
+    out = []
+    for _, point, normal, arc in planes:
+        if arc is None:
+            h = float(dot(point - c, normal))
+            out.append(2 * math.pi * math.sqrt(max(r * r - h * h, 0.0)))
+            continue
+        a, b = arc[0] - c, arc[1] - c
+        cos = float(dot(a, b)) / (float(np.linalg.norm(a)) * float(np.linalg.norm(b)))
+        out.append(r * math.acos(min(max(cos, -1.0), 1.0)))
+    return np.array(out)
+
+
+def strip_crossings(centroids: list[np.ndarray], centre: np.ndarray, planes: list) -> np.ndarray:
+    """(strips x planes) how many times each closed strip, given by its faces' centroids
+    in order (m), crosses each plane's line: its centre line changes side of the plane
+    between two faces, at a point within the side's arc."""
+    out = np.zeros((len(centroids), len(planes)), dtype=np.int64)
+    for j, (_, point, normal, arc) in enumerate(planes):
+        if arc is not None:
+            a, b = arc[0] - centre, arc[1] - centre
+            n = np.cross(a, b)
+            tests = np.stack([np.cross(n, a), np.cross(b, n)], axis=1)
+        for k, f in enumerate(centroids):
+            g = np.roll(f, -1, axis=0)
+            s, t = dot(f - point, normal), dot(g - point, normal)
+            # across the line, not along it: a strip that runs beside a line and wanders
+            # over it gives the rows beside the line, not its chain's edges
+            hit = ((s < 0) != (t < 0)) & (np.abs(s - t) > SLANT * np.linalg.norm(g - f, axis=1))
+            if arc is not None and hit.any():
+                w = (s[hit] / (s[hit] - t[hit]))[:, None]
+                d = f[hit] + w * (g[hit] - f[hit]) - centre
+                hit = (d @ tests > 0).all(axis=1)
+            out[k, j] = int(np.count_nonzero(hit))
+    return out
+
+
+def count_cost(counts: np.ndarray, lengths: np.ndarray) -> float:
+    """The lines' counts against their lengths (both in edges): sum of (n - l)^2 / n, a
+    line no strip crosses counted as one edge."""
+    n = np.maximum(counts, 1).astype(np.float64)
+    return float(((n - lengths) ** 2 / n).sum())
