@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from zora.physics.numerics import dot
+from zora.physics.numerics import dot, norm
 
 #: a strip crosses a line where its centre line meets it at more than 45 degrees
 SLANT = math.sqrt(0.5)
@@ -30,7 +30,7 @@ def line_lengths(scene: object, planes: list) -> np.ndarray:
             out.append(2 * math.pi * math.sqrt(max(r * r - h * h, 0.0)))
             continue
         a, b = arc[0] - c, arc[1] - c
-        cos = float(dot(a, b)) / (float(np.linalg.norm(a)) * float(np.linalg.norm(b)))
+        cos = float(dot(a, b)) / (float(norm(a)) * float(norm(b)))
         out.append(r * math.acos(min(max(cos, -1.0), 1.0)))
     return np.array(out)
 
@@ -38,23 +38,25 @@ def line_lengths(scene: object, planes: list) -> np.ndarray:
 def strip_crossings(centroids: list[np.ndarray], centre: np.ndarray, planes: list) -> np.ndarray:
     """(strips x planes) how many times each closed strip, given by its faces' centroids
     in order (m), crosses each plane's line: its centre line changes side of the plane
-    between two faces, at a point within the side's arc."""
+    between two faces, at more than 45 degrees to it and, for an opening's side, at a
+    point between the side's corners. The same bits on every CPU (``numerics.dot``)."""
     out = np.zeros((len(centroids), len(planes)), dtype=np.int64)
     for j, (_, point, normal, arc) in enumerate(planes):
         if arc is not None:
             a, b = arc[0] - centre, arc[1] - centre
             n = np.cross(a, b)
-            tests = np.stack([np.cross(n, a), np.cross(b, n)], axis=1)
+            tests = np.stack([np.cross(n, a), np.cross(b, n)])
         for k, f in enumerate(centroids):
             g = np.roll(f, -1, axis=0)
             s, t = dot(f - point, normal), dot(g - point, normal)
             # across the line, not along it: a strip that runs beside a line and wanders
             # over it gives the rows beside the line, not its chain's edges
-            hit = ((s < 0) != (t < 0)) & (np.abs(s - t) > SLANT * np.linalg.norm(g - f, axis=1))
+            hit = ((s < 0) != (t < 0)) & (np.abs(s - t) > SLANT * norm(g - f))
             if arc is not None and hit.any():
                 w = (s[hit] / (s[hit] - t[hit]))[:, None]
                 d = f[hit] + w * (g[hit] - f[hit]) - centre
-                hit = (d @ tests > 0).all(axis=1)
+                # (a x d).n > 0 and (d x b).n > 0: between the corners, not beyond them
+                hit = (dot(d[:, None, :], tests) > 0).all(axis=1)
             out[k, j] = int(np.count_nonzero(hit))
     return out
 

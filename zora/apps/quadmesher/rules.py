@@ -91,11 +91,10 @@ class GrammarRules:
         brings it nearer the target edge length (w k / (k + 1) nearer than w), so the
         mesh is as fine as the target at every size (a strip judged by its own width
         made the 0.1 m pavilion 1.11 times too fine); at full size, with
-        ``strips_to_mean_edge``, in a check where no family gains one, the widest strip
-        is cut still while that brings the mesh's mean edge nearer the target. In one
-        check the widest strips
-        go first, at most an eighth of a family (one at least), never two side by
-        side.
+        ``strips_to_mean_edge``, in a check where no family gains one, a strip is cut
+        still while that brings the mesh's mean edge nearer the target
+        (``_cut_to_mean_edge``). In one check the widest strips go first, at most an
+        eighth of a family (one at least), never two side by side.
 
         Why strips: a node split leaves two nodes of three faces and two of five, and
         the collapses and turns that should cancel them leave many (the paper's growth
@@ -137,11 +136,7 @@ class GrammarRules:
                     any(nodes & cut[j] for j in beside):
                 continue
             cut[k] = nodes
-        # one strip more in a check no family gains one: judged on the mesh as it is (a
-        # cut beside a family's cuts was judged on the mean edge before them, and the two
-        # together made a run 5 % fine), the mesh's mean edge after it, its area shared
-        # by more faces
-        if whole and not cut:
+        if whole and not cut:  # one strip more, by the mesh's mean edge
             self._cut_to_mean_edge(strips, widest, pos, sizes, float(length.mean()), target,
                                    held, cut)
         world = self.model.world
