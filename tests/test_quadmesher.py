@@ -1673,6 +1673,12 @@ def test_a_strip_crosses_a_line_once_for_each_chain_edge_it_will_give():
     scene = SimpleNamespace(centre=centre, radius=1.0)
     np.testing.assert_allclose(line_lengths(scene, planes), [2 * np.pi, np.pi / 2])
     assert count_cost(np.array([2, 0]), np.array([1.6, 0.5])) == pytest.approx(0.08 + 0.25)
+    # a strip that runs beside the equator and wanders over it at every face crosses it
+    # at a slant of a few degrees: the rows beside the line, not its chain's edges
+    turn = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
+    beside = np.stack([np.cos(turn), np.sin(turn), 0.01 * (-1.0) ** np.arange(24)], axis=1)
+    across = np.stack([np.cos(turn), np.zeros(24), np.sin(turn)], axis=1)
+    assert strip_crossings([beside, across], centre, planes[:1]).ravel().tolist() == [0, 2]
 
 
 @pytest.mark.slow
