@@ -1656,7 +1656,7 @@ def test_a_strip_crosses_a_line_once_for_each_chain_edge_it_will_give():
     that run round the vertical axes' way and never by the 4 that run beside it: 16
     crossings, the equator ring's 16 edges; the arc between two of the cube's side
     centres is a quarter of it, 4. ``count_cost`` is (n - l)^2 / n summed."""
-    from zora.apps.quadmesher.crossings import count_cost, line_lengths, strip_crossings
+    from zora.apps.quadmesher.crossings import count_cost, strip_crossings
 
     points, faces = cube(1.0, cuts=4)
     mesh = QuadMesh(faces)
@@ -1670,9 +1670,14 @@ def test_a_strip_crosses_a_line_once_for_each_chain_edge_it_will_give():
     x = strip_crossings(cents, centre, planes)
     assert sorted(x[:, 0].tolist()) == [0] * 4 + [2] * 8
     assert x.sum(axis=0).tolist() == [16, 4]
-    scene = SimpleNamespace(centre=centre, radius=1.0)
-    np.testing.assert_allclose(line_lengths(scene, planes), [2 * np.pi, np.pi / 2])
     assert count_cost(np.array([2, 0]), np.array([1.6, 0.5])) == pytest.approx(0.08 + 0.25)
+    # the lines' lengths the counts are judged by: the floor's circle all round and each
+    # opening side's arc (the built-in: radius 2 m, centre 1 m above the floor)
+    mesher = quadmesher().find("mesher")
+    sc = mesher.scene()
+    lengths = mesher._plane_cache().lengths
+    floor = 2 * np.pi * np.sqrt(sc.radius**2 - (sc.centre[2] - sc.floor_z) ** 2)
+    assert lengths[0] == pytest.approx(floor, rel=1e-4) and (lengths[1:] > 0).all()
     # a strip that runs beside the equator and wanders over it at every face crosses it
     # at a slant of a few degrees: the rows beside the line, not its chain's edges
     turn = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)

@@ -29,7 +29,7 @@ class PlaneCache(NamedTuple):
     field_sides: tuple  # the openings' sides' normals and arc tests, for the field
     arrays: tuple  # points, normals, arc tests, has-arc: for shape.plane_forces
     floor_marks: np.ndarray  # (6, 3) m: the floor chain's waypoints
-    lengths: np.ndarray  # (P,) m: each opening side's arc along the sphere, 0 for the floor
+    lengths: np.ndarray  # (P,) m: each plane's line along the sphere (arc, floor circle)
     floor_line: np.ndarray  # (400, 3) m: points along the floor line
 
 
@@ -191,14 +191,15 @@ class Alignment:
             _, normals, arc_tests, has_arc = arrays
             field_sides = (normals[has_arc], arc_tests[has_arc])  # the openings' sides
             # the floor's six marks for its chain, and each plane's line length (m) along
-            # the sphere (an opening side's arc; 0 for the floor)
+            # the sphere (an opening side's arc; the floor's circle all round)
+            marks = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=6)
+            floor_line = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=400)
             lengths = np.zeros(len(planes))
+            lengths[0] = np.linalg.norm(floor_line - np.roll(floor_line, 1, axis=0), axis=1).sum()
             for k, (_, point, normal, arc) in enumerate(planes):
                 if arc is not None:
                     curve = plane_curve(self.scene(), point, normal, arc, count=200)
                     lengths[k] = np.linalg.norm(np.diff(curve, axis=0), axis=1).sum()
-            marks = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=6)
-            floor_line = plane_curve(self.scene(), planes[0][1], planes[0][2], None, count=400)
             cached = PlaneCache(self.scene(), planes, sides, field_sides, arrays, marks,
                                 lengths, floor_line)
             self._planes = cached

@@ -19,22 +19,6 @@ from zora.physics.numerics import dot, norm
 SLANT = math.sqrt(0.5)
 
 
-def line_lengths(scene: object, planes: list) -> np.ndarray:
-    """Each plane's line on the sphere, in metres: the floor's circle all round, an
-    opening side's great-circle arc between its corners."""
-    c, r = scene.centre, scene.radius
-    out = []
-    for _, point, normal, arc in planes:
-        if arc is None:
-            h = float(dot(point - c, normal))
-            out.append(2 * math.pi * math.sqrt(max(r * r - h * h, 0.0)))
-            continue
-        a, b = arc[0] - c, arc[1] - c
-        cos = float(dot(a, b)) / (float(norm(a)) * float(norm(b)))
-        out.append(r * math.acos(min(max(cos, -1.0), 1.0)))
-    return np.array(out)
-
-
 def strip_crossings(centroids: list[np.ndarray], centre: np.ndarray, planes: list) -> np.ndarray:
     """(strips x planes) how many times each closed strip, given by its faces' centroids
     in order (m), crosses each plane's line: its centre line changes side of the plane

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from zora.apps.quadmesher.crossings import count_cost, line_lengths, strip_crossings
+from zora.apps.quadmesher.crossings import count_cost, strip_crossings
 from zora.apps.quadmesher.dipoles import DipoleSearch
 from zora.apps.quadmesher.topology import positions_in
 from zora.physics.numerics import dot, norm
@@ -174,7 +174,7 @@ class GrammarRules:
             centroids = [pos[self.nodes.rows_of(np.array([f for _, f in st], dtype=np.int64))]
                          .mean(axis=1) for st in strips]
             crossing = strip_crossings(centroids, self.scene().centre, planes)
-            lengths = line_lengths(self.scene(), planes) / target
+            lengths = self._plane_cache().lengths / target
             counts = crossing.sum(axis=0)
             now = count_cost(counts, lengths)
             gain = np.array([now - count_cost(counts + x, lengths) for x in crossing])
