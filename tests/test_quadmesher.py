@@ -1667,7 +1667,10 @@ def test_a_strip_crosses_a_line_once_for_each_chain_edge_it_will_give():
     arc = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     planes = [("equator", centre, up, None), ("quarter", centre, up, arc)]
     cents = [points[np.array([f for _, f in st])].mean(axis=1) for st in strips]
-    x = strip_crossings(cents, centre, planes)
+    def within_arc(points: np.ndarray, plane: int) -> np.ndarray:  # +x to +y
+        return (points[:, 0] > 0) & (points[:, 1] > 0) if plane else np.ones(len(points), bool)
+
+    x = strip_crossings(cents, planes, within_arc)
     assert sorted(x[:, 0].tolist()) == [0] * 4 + [2] * 8
     assert x.sum(axis=0).tolist() == [16, 4]
     assert count_cost(np.array([2, 0]), np.array([1.6, 0.5])) == pytest.approx(0.08 + 0.25)
@@ -1683,7 +1686,7 @@ def test_a_strip_crosses_a_line_once_for_each_chain_edge_it_will_give():
     turn = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
     beside = np.stack([np.cos(turn), np.sin(turn), 0.01 * (-1.0) ** np.arange(24)], axis=1)
     across = np.stack([np.cos(turn), np.zeros(24), np.sin(turn)], axis=1)
-    assert strip_crossings([beside, across], centre, planes[:1]).ravel().tolist() == [0, 2]
+    assert strip_crossings([beside, across], planes[:1], within_arc).ravel().tolist() == [0, 2]
 
 
 @pytest.mark.slow

@@ -4,12 +4,13 @@ Every ``check_every`` seconds ``_edit_topology`` straightens the anchored chains
 collapses quads deformed beyond ``join_ratio``, removes doublets, regularises (collapses
 small quads and turns edges that leave fewer irregular nodes, moves and cancels 3-5
 pairs) and splits the most stretched nodes (once the planes are on, stretched against
-the mesh's own mean edge if that is longer than the target; with ``split_beside_chains`` off, none
-stretched along an anchored chain next to it; none in the window's last ``split_stop``
-seconds; none whose split a join undid, ``undone.py``), never editing two neighbours, a
-held node or an anchored chain's edges in one pass. Until the planes switch on, a mesh with
-``growth`` "strips" refines by cutting whole strips of quads instead, with no joins
-while the sphere grows. The edits themselves are ``topology.py``'s.
+the mesh's own mean edge if that is longer than the target; with
+``split_beside_chains`` off, none stretched along an anchored chain next to it; none in
+the window's last ``split_stop`` seconds; none whose split a join undid,
+``undone.py``), never editing two neighbours, a held node or an anchored chain's edges
+in one pass. Until the planes switch on, a mesh with ``growth`` "strips" refines by
+cutting whole strips of quads instead, with no joins while the sphere grows. The edits
+themselves are ``topology.py``'s.
 """
 
 from __future__ import annotations
@@ -169,11 +170,12 @@ class GrammarRules:
         lines, whose chains keep their counts (the built-in at 0.35 m went from CV
         0.104 to 0.125 so, by four cuts crossing none)."""
         faces_now = len(self.mesh.faces)
-        if self._values["strips_by_lines"]:
-            planes = self.planes()
+        after = edge_now * np.sqrt(faces_now / (faces_now + sizes))
+        widest = [k for k in widest if abs(after[k] - target) < abs(edge_now - target)]
+        if widest and self._values["strips_by_lines"]:
             centroids = [pos[self.nodes.rows_of(np.array([f for _, f in st], dtype=np.int64))]
                          .mean(axis=1) for st in strips]
-            crossing = strip_crossings(centroids, self.scene().centre, planes)
+            crossing = strip_crossings(centroids, self.planes(), self.within_arc)
             lengths = self._plane_cache().lengths / target
             counts = crossing.sum(axis=0)
             now = count_cost(counts, lengths)
@@ -181,9 +183,6 @@ class GrammarRules:
             # the greatest gain first, the widest among equals
             widest = [k for k in sorted(widest, key=lambda k: -gain[k]) if gain[k] > 0]
         for k in widest:
-            after = edge_now * math.sqrt(faces_now / (faces_now + sizes[k]))
-            if abs(after - target) >= abs(edge_now - target):
-                continue
             nodes = {v for _, f in strips[k] for v in f}
             if not nodes & held:
                 cut[k] = nodes
