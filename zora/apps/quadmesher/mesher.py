@@ -108,7 +108,7 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             "that leaves the settled mesh's extra irregular nodes; off, those nodes are "
             "not split: a third fewer irregular nodes and better corners, but a "
             "slightly less even edge length, and the joins beside the chains are no "
-            "longer made good (see the README)")
+            "longer made good (see docs/quadmesher-notes.md)")
     join_ratio = zora.Property("float", 0.55, min=0.0, max=1.0,
                                doc="a quad collapses when its short diagonal is this share "
                                    "of its long one")
@@ -147,7 +147,7 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         doc="no node splits in this last part of the edit window, only joins and the "
             "other edits: a split beside a chain that cannot open is joined at the next "
             "check, and those standing when the window closed stayed as nodes without "
-            "four faces (33 runs: 21 on average, 11 with 1 s; see the README)")
+            "four faces (33 runs: 21 on average, 11 with 1 s; see docs/quadmesher-notes.md)")
     calm_time = zora.Property("float", 4.0, unit="s", min=0.0, max=1000.0,
                               doc="settled once the topology did not change for this long")
     board_depth = zora.Property("float", 0.12, unit="m", min=0.001, max=10.0,
