@@ -787,6 +787,53 @@ def test_resume_is_exact_through_topology_edits_and_alignment(tmp_path):
         assert table.slots < 1.2 * table.n
 
 
+def test_the_edges_rest_over_the_mean_edge_once_the_edits_stop_and_resume_exactly(tmp_path):
+    """Until the edit window closes the edges pull towards the target edge length (0.4
+    m); from then on towards ``rest_edge_ratio`` (1.05) times the mesh's mean edge at
+    that moment, held in ``rest_edge`` (m) so that a run saved in its last relaxation
+    resumes with the same bits."""
+    model = quadmesher()
+    mesher = model.find("mesher")
+    edges = model.find("edges")
+    model.run(steps=2400)  # the window closes at 25 s, step 2,500
+    while mesher.rest_edge == 0:
+        assert float(edges.rest_lengths.max()) == mesher.edge_length
+        before = mesher.mean_edge()
+        model.run(steps=1)
+        assert model.step_count < 4000
+    assert mesher.frozen()
+    assert mesher.rest_edge == pytest.approx(mesher.rest_edge_ratio * before, rel=1e-3)
+    assert (edges.rest_lengths == mesher.rest_edge).all()
+    model.run(steps=50)
+    zora.save(model, tmp_path / "rest.xml")
+    resumed = zora.load(tmp_path / "rest.xml")
+    assert resumed.find("mesher").rest_edge == mesher.rest_edge
+    model.run(steps=150)
+    resumed.run(steps=150)
+    assert np.array_equal(model.world.bodies.col("pos"), resumed.world.bodies.col("pos"))
+
+
+@pytest.mark.slow
+def test_edges_that_rest_over_the_mean_edge_even_it_out_at_some_cost_in_angle():
+    """The built-in at 0.4 m, its last relaxation towards the target edge length
+    (``rest_edge_ratio`` 0): CV 0.1163, 5.51 degrees; towards 1.05 times the mean edge
+    then (the default): CV 0.1155, 5.64 degrees; at 1.1, 0.1146 and 5.84. Over the 240
+    runs of docs/quadmesher-notes.md 1.05 took the runs at every target from 163 to 166,
+    1.1 to 174 (but 59 of 80 held-out runs against 61; 1.05: 62)."""
+    found = []
+    for ratio in (0.0, 1.05):
+        model = quadmesher()
+        model.find("mesher").rest_edge_ratio = ratio
+        assert model.run(until_stable=True, max_steps=8000).stable
+        metrics = model.metrics()
+        assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
+        assert metrics["sphere_distance_max"] < 0.002 * 2.0
+        found.append((metrics["edge_length_cv"], metrics["angle_deviation_mean_deg"]))
+    (cv0, angle0), (cv, angle) = found
+    assert cv0 == pytest.approx(0.1163, abs=5e-4) and angle0 == pytest.approx(5.51, abs=0.01)
+    assert cv == pytest.approx(0.1155, abs=5e-4) and angle == pytest.approx(5.64, abs=0.01)
+
+
 def test_a_file_from_before_the_growth_by_strips_resumes_growing_by_nodes(tmp_path):
     """A file without ``growth`` was made by the paper's growth (the only one then): it
     loads with growth="nodes" and resumes exactly. With the new default, a mesh grown by
@@ -834,17 +881,18 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     assert mesher_el.attrib.pop("split_against_mesh") == "true"
     assert mesher_el.attrib.pop("strips_to_mean_edge") == "true"
     assert mesher_el.attrib.pop("strips_by_lines") == "true"
+    assert float(mesher_el.attrib.pop("rest_edge_ratio")) == 1.05
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
     assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
     assert old.anchor_after == 0.0 and old.split_undo_time == 0.0
     assert old.split_against_mesh is False and old.strips_to_mean_edge is False
-    assert old.strips_by_lines is False
+    assert old.strips_by_lines is False and old.rest_edge_ratio == 0.0
     new = zora.load(tmp_path / "new.xml").find("mesher")
     assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
     assert new.anchor_after == 2.5 and new.split_undo_time == 0.5
     assert new.split_against_mesh is True and new.strips_to_mean_edge is True
-    assert new.strips_by_lines is True
+    assert new.strips_by_lines is True and new.rest_edge_ratio == 1.05
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):

@@ -116,6 +116,17 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                 doc="edges pull at most as hard as an edge this many times "
                                     "its rest length: while the mesh is much coarser than "
                                     "the target, their rest length follows the mesh")
+    rest_edge_ratio = zora.Property(
+        "float", 1.05, min=0.0, max=2.0, absent=0.0,
+        doc="once the edit window is over, the edges pull towards this many times the "
+            "mesh's mean edge then (rest_edge): a little over 1 holds the edges in "
+            "compression and evens their lengths out, at some cost in corner angles "
+            "(see docs/quadmesher-notes.md). 0: towards the target edge length, as "
+            "files saved before it were")
+    rest_edge = zora.Property("float", 0.0, unit="m", min=0.0, readonly=True,
+                              doc="the edges' rest length since the edit window closed "
+                                  "(rest_edge_ratio times the mean edge then; 0: not "
+                                  "yet, or the ratio is 0)")
     check_every = zora.Property("float", 0.25, unit="s", min=0.0, max=100.0,
                                 doc="how often the topology is checked")
     last_check = zora.Property("float", -1e9, unit="s", readonly=True,
@@ -341,9 +352,17 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         3 alone still collapsed (121 faces after 1,200 steps, then 2), 2.5 grew (3,633).
         """
         v = self._values
+        if v["rest_edge"] > 0:  # the edit window is over: see rest_edge_ratio
+            return v["rest_edge"]
         faces = max(len(self.mesh.faces), 1)
         spacing = math.sqrt(4 * math.pi * v["radius"] ** 2 / faces)
         return max(v["edge_length"], spacing / v["max_stretch"])
+
+    def mean_edge(self) -> float:
+        """The mesh's mean edge length now (m)."""
+        rows = self.nodes.rows_of(self.mesh.edges())
+        pos = self.model.world.bodies.col("pos")
+        return float(np.linalg.norm(pos[rows[:, 1]] - pos[rows[:, 0]], axis=1).mean())
 
     def _follow_working_length(self) -> None:
         """Set the edges' rest length to ``working_edge_length()`` when it has moved."""
@@ -398,6 +417,8 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             # the snap onto the planes stretches edges for a moment: let it pass
             # before the grammar judges them
             self.set_property("last_check", model.time + v["snap_time"])
+        if frozen and v["rest_edge_ratio"] > 0 and v["rest_edge"] == 0:
+            self.set_property("rest_edge", v["rest_edge_ratio"] * self.mean_edge())
         self._follow_working_length()
         self._shape_diagonals()
         if not frozen and model.time - v["last_check"] >= v["check_every"] - 1e-9:
