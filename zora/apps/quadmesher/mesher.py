@@ -12,7 +12,8 @@ shape grammar of ``topology.py``). Alignment (``alignment.py``): while the mesh 
 edits, every edge turns towards a cross field (``field.py``); once the planes are on the
 cheapest edge chain near each line is anchored to its plane, and the rules clean up
 along it. After ``edit_time`` the edits, the planes and the field stop and the anchored
-chains hold the alignment while the physics comes to rest.
+chains hold the alignment while the physics comes to rest, the edges pulling towards
+``rest_edge_ratio`` times the mesh's mean edge as the window closed (``rest_edge``).
 
 The edge length has one home, ``QuadMesher.edge_length`` (the scene file only suggests
 it); an edit is refused once the grammar has stopped, when it could change nothing.
@@ -335,7 +336,7 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     def working_edge_length(self) -> float:
         """The rest length (m) the edges pull towards now: the target edge length, or,
         while the mesh is still far coarser than the target, the mesh's own spacing over
-        ``max_stretch``.
+        ``max_stretch``; once the edit window is over, ``rest_edge``.
 
         Why: edges that pull towards a length many times shorter than they are put the
         whole mesh under a tension that the sphere cannot hold. A stretched net on a
