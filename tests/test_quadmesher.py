@@ -814,17 +814,19 @@ def test_the_edges_rest_over_the_mean_edge_once_the_edits_stop_and_resume_exactl
 
 
 @pytest.mark.slow
-def test_edges_that_rest_over_the_mean_edge_even_it_out_at_some_cost_in_angle():
+def test_edges_that_rest_over_the_mean_edge_even_it_out_at_some_cost_in_angle(settled):
     """The built-in at 0.4 m, its last relaxation towards the target edge length
     (``rest_edge_ratio`` 0): CV 0.1163, 5.51 degrees; towards 1.05 times the mean edge
     then (the default): CV 0.1155, 5.64 degrees; at 1.1, 0.1146 and 5.84. Over the 240
     runs of docs/quadmesher-notes.md 1.05 took the runs at every target from 163 to 166,
     1.1 to 174 (but 59 of 80 held-out runs against 61; 1.05: 62)."""
+    target = quadmesher()
+    target.find("mesher").rest_edge_ratio = 0.0
+    assert target.run(until_stable=True, max_steps=8000).stable
+    default = zora.load(settled_pavilion(settled)[0])  # the default's settled run
+    assert default.find("mesher").rest_edge_ratio == 1.05
     found = []
-    for ratio in (0.0, 1.05):
-        model = quadmesher()
-        model.find("mesher").rest_edge_ratio = ratio
-        assert model.run(until_stable=True, max_steps=8000).stable
+    for model in (target, default):
         metrics = model.metrics()
         assert metrics["floor_alignment"] == 1.0 and metrics["opening_alignment_min"] == 1.0
         assert metrics["sphere_distance_max"] < 0.002 * 2.0
