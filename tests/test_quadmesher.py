@@ -798,7 +798,7 @@ def test_the_edges_rest_over_the_mean_edge_once_the_edits_stop_and_resume_exactl
     model.run(steps=2400)  # the window closes at 25 s, step 2,500
     while mesher.rest_edge == 0:
         assert float(edges.rest_lengths.max()) == mesher.edge_length
-        before = mesher.mean_edge()
+        before = float(edges.lengths.mean())  # the mesh's mean edge
         model.run(steps=1)
         assert model.step_count < 4000
     assert mesher.frozen()

@@ -359,12 +359,6 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
         spacing = math.sqrt(4 * math.pi * v["radius"] ** 2 / faces)
         return max(v["edge_length"], spacing / v["max_stretch"])
 
-    def mean_edge(self) -> float:
-        """The mesh's mean edge length now (m)."""
-        rows = self.nodes.rows_of(self.mesh.edges())
-        pos = self.model.world.bodies.col("pos")
-        return float(np.linalg.norm(pos[rows[:, 1]] - pos[rows[:, 0]], axis=1).mean())
-
     def _follow_working_length(self) -> None:
         """Set the edges' rest length to ``working_edge_length()`` when it has moved."""
         edges = self.find("edges")
@@ -419,7 +413,9 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
             # before the grammar judges them
             self.set_property("last_check", model.time + v["snap_time"])
         if frozen and v["rest_edge_ratio"] > 0 and v["rest_edge"] == 0:
-            self.set_property("rest_edge", v["rest_edge_ratio"] * self.mean_edge())
+            # the edge springs are the mesh's edges (rebuild_springs)
+            mean = float(self.find("edges").lengths.mean())
+            self.set_property("rest_edge", v["rest_edge_ratio"] * mean)
         self._follow_working_length()
         self._shape_diagonals()
         if not frozen and model.time - v["last_check"] >= v["check_every"] - 1e-9:
