@@ -6,8 +6,11 @@ two edge lengths, an edge length apart or more and an edge length or more above 
 floor line, the kind the targets are for; edges 0.35-0.5 m), each run to its
 stable state. Per scene: closed and all quads, Euler characteristic, faces, mean edge
 against the target, edge-length CV, mean corner-angle deviation from 90 degrees, the
-share of the floor line and of the worst opening side that mesh edges follow, seconds
-to settle; then the spread over the scenes. The targets (issue 15) are printed with it:
+share of the floor line and of the worst opening side that mesh edges follow, the
+frames' worst corner (degrees off square: a board meeting the next nearly straight is a
+fabrication problem the mean hides), seconds to settle; then the spread over the scenes.
+With ``--place-corners`` each start is turned so its valence-3 nodes lie away from the
+openings (``quadmesher(place_corners=True)``). The targets (issue 15) are printed with it:
 CV <= 0.12, angle deviation <= 5.9 deg, mean edge within 5 %, 100 % followed.
 
 Twister: the built-in plan, the shipped courtyard habitat and ``--habitats`` habitats
@@ -21,7 +24,7 @@ field-aligned remesher, which follows no feature line), and the QuadMesher's CV 
 are printed as ratios to its, the median over the scenes.
 
     python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials N]
-                                 [--growth strips|nodes] [--peers]
+                                 [--growth strips|nodes] [--peers] [--place-corners]
 """
 
 from __future__ import annotations
@@ -137,10 +140,11 @@ def twister_row(job: tuple[str, str, int | None]) -> dict:
             "met": all(t.met(m) for t in model.targets())}
 
 
-def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False) -> dict | None:
+def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False,
+             place_corners: bool = False) -> dict | None:
     """Run one scene ('' for the built-in pavilion) to its stable state and print its
     figures; with ``peers`` also Instant Meshes' on the same sphere (``peers.py``)."""
-    model = quadmesher(scene=scene, growth=growth)
+    model = quadmesher(scene=scene, growth=growth, place_corners=place_corners)
     start = time.perf_counter()
     try:
         result = model.run(until_stable=True, max_steps=20_000)
@@ -152,11 +156,13 @@ def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False)
     row = {"cv": m["edge_length_cv"], "dev": m["angle_deviation_mean_deg"],
            "edge": m["edge_length_mean_m"] / target - 1.0, "floor": m["floor_alignment"],
            "opening": m["opening_alignment_min"], "s": time.perf_counter() - start,
+           "frame": m["frame_angle_deviation_max_deg"],
            "met": all(t.met(m) for t in model.targets())}
     ok = m["closed_manifold"] and m["all_quads"] and m["euler_characteristic"] == 2
     print(f"{name:>22}: {'closed quads' if ok else 'BROKEN MESH':12} {m['faces']:5d} faces  "
           f"edge {row['edge']:+6.1%}  CV {row['cv']:.3f}  angle {row['dev']:5.2f} deg  "
           f"floor {row['floor']:4.0%}  openings {row['opening']:4.0%}  "
+          f"frames' worst corner {row['frame']:4.1f} deg  "
           f"{row['s']:5.1f} s{'' if result.stable else '  NOT SETTLED'}")
     if peers:
         from peers import instant_meshes
@@ -181,6 +187,9 @@ def main() -> None:
     parser.add_argument("--peers", action="store_true",
                         help="also Instant Meshes on every scene's sphere (peers.py; "
                              "pip install .[bench])")
+    parser.add_argument("--place-corners", action="store_true",
+                        help="turn each start so its valence-3 nodes lie away from the "
+                             "openings (quadmesher(place_corners=True))")
     parser.add_argument("--trials", type=int, default=None,
                         help="the Twister's trials after the thinning (swarm.thin_trials; "
                              "default: the model's own, 0: none)")
@@ -194,10 +203,12 @@ def main() -> None:
                   ("lantern", str(ROOT / "examples" / "scenes" / "lantern.json"))]
         scenes += [(p.stem, str(p)) for p in generated_scenes(args.scenes, args.seed,
                                                                Path(tmp))]
-        rows = [r for r in (mesh_row(name, scene, args.growth, args.peers)
+        rows = [r for r in (mesh_row(name, scene, args.growth, args.peers,
+                                     args.place_corners)
                             for name, scene in scenes) if r]
     if rows:
         for key, label in (("cv", "edge CV"), ("dev", "angle deviation (deg)"),
+                           ("frame", "frames' worst corner off square (deg)"),
                            ("s", "seconds to settle")):
             values = [r[key] for r in rows]
             print(f"{'spread':>22}: {label} {min(values):.3f}..{max(values):.3f} "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -1762,3 +1763,66 @@ def test_the_strip_cut_to_the_mean_edge_is_one_that_brings_a_lines_chain_nearer(
     assert faces0 > faces == uncut.metrics()["faces"]
     assert cv0 > 0.12 and cv == pytest.approx(uncut.metrics()["edge_length_cv"], abs=1e-9)
     assert cv < 0.11
+
+
+def test_the_start_turn_keeps_the_cube_corners_off_an_opening():
+    """``corner_turn``: the cube's upper corners lie at azimuth 45 + 90k degrees; an
+    opening centred on one (azimuth 45, elevation 40) is farthest from all four at a turn
+    of 45 (the corners then at 0 and 90 on either side of it); a scene without openings
+    keeps 0. A direction inside an opening is 0 from it, one across the sphere pi - its
+    angle from the nearest corner."""
+    from zora.apps.quadmesher.startturn import corner_turn, opening_gap, upper_corners
+
+    def direction(az: float, el: float) -> np.ndarray:
+        a, e = np.radians(az), np.radians(el)
+        return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+
+    centre = np.array([0.0, 0.0, 1.0])
+    corners = np.array([centre + 2.0 * direction(45 + da, 40 + de)
+                        for da, de in ((-8, -6), (8, -6), (8, 6), (-8, 6))])
+    scene = SimpleNamespace(centre=centre, openings=[corners])
+    assert corner_turn(scene) == 45.0
+    assert corner_turn(SimpleNamespace(centre=centre, openings=[])) == 0.0
+    assert opening_gap(direction(45, 40), corners, centre) == 0.0
+    far = opening_gap(-direction(45, 40), corners, centre)
+    nearest = min(np.arccos(np.clip(-direction(45, 40) @ ((c - centre) / 2.0), -1, 1))
+                  for c in corners)
+    assert far == pytest.approx(nearest)
+    np.testing.assert_allclose(np.linalg.norm(upper_corners(10.0), axis=1), 1.0)
+
+
+@pytest.mark.slow
+def test_placed_corners_grow_away_from_the_openings_and_the_frames_stay_square():
+    """A generated scene of four windows: unturned, one of the cube's upper corners lies
+    inside a window and the grown mesh's valence-3 node sits on its side. With
+    ``place_corners`` the start turns 59 degrees; the eight valence-3 nodes grow to
+    within 8 degrees of the corners' directions, every upper one at least 1.5 edge
+    lengths from every opening, and no frame has a corner more than 45 degrees off
+    square."""
+    from zora.apps.quadmesher.startturn import CORNER_ELEVATION, corner_turn, opening_gap
+
+    path = str(Path(__file__).parent / "scenes" / "four_windows.json")
+    sc = read(path)
+    assert corner_turn(sc) == 59.0
+    model = quadmesher(scene=path, place_corners=True)
+    assert model.run(until_stable=True, max_steps=20_000).stable
+    mesher = model.find("mesher")
+    pos, _ = mesher.mesh_geometry()
+    ids = np.array(mesher.mesh.nodes())
+    rays = pos[mesher.mesh.valences(ids) == 3] - sc.centre
+    rays /= np.linalg.norm(rays, axis=1)[:, None]
+    assert len(rays) == 8
+    cube = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    turn = np.radians(59.0)
+    cube = cube @ np.array([[np.cos(turn), np.sin(turn), 0.0],
+                            [-np.sin(turn), np.cos(turn), 0.0], [0.0, 0.0, 1.0]])
+    cube[:, :2] *= np.cos(np.radians(CORNER_ELEVATION)) / np.sqrt(2.0 / 3.0)
+    cube[:, 2] *= np.sin(np.radians(CORNER_ELEVATION)) * np.sqrt(3.0)
+    off = np.degrees(np.arccos(np.clip(rays @ cube.T, -1, 1))).min(axis=1)
+    assert off.max() < 8.0, off
+    upper = rays[rays[:, 2] > 0]
+    gap = min(opening_gap(r, o, sc.centre) for r in upper for o in sc.openings)
+    assert gap * sc.radius / sc.edge_length > 1.5
+    metrics = model.metrics()
+    assert metrics["frame_angle_deviation_max_deg"] < 45.0
+    assert all(t.met(metrics) for t in model.targets())

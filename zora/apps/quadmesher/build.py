@@ -56,7 +56,8 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
 def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
                dt: float = 0.01,
                start_radius: float = 1.0, start_edges: float = START_EDGES,
-               growth: str = "strips", start_turn: float = 0.0) -> zora.Model:
+               growth: str = "strips", start_turn: float = 0.0,
+               place_corners: bool = False) -> zora.Model:
     """The QuadMesher pavilion: a quad mesh grows on a sphere and aligns with floor and
     windows.
 
@@ -77,6 +78,10 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
             rules are chaotic, and another turn gives another mesh of the same scene:
             a sweep over a few (``zora sweep quadmesher --vary start_turn=0,15,30,45``)
             finds one that meets the targets more often than one run does.
+        place_corners: turn the start first so that the mesh's eight valence-3 nodes
+            (the cube's corners, with growth "strips") lie as far from the openings as
+            they can (``startturn.corner_turn``); ``start_turn`` adds to that turn. A
+            valence-3 node at an opening leaves a frame with a corner far off square.
     """
     from zora.apps.quadmesher.scene import check_edge_length, pavilion, read
 
@@ -97,6 +102,10 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
     if not -180.0 <= start_turn <= 180.0:  # NaN too
         raise ValueError(f"start_turn must lie in -180..180 degrees, not {start_turn}")
     points, faces = cube(start) if growth == "strips" else rhombic_dodecahedron(start)
+    if place_corners:
+        from zora.apps.quadmesher.startturn import corner_turn
+
+        start_turn += corner_turn(sc)
     if start_turn:
         turn = math.radians(start_turn)
         c, s = math.cos(turn), math.sin(turn)

@@ -1,0 +1,74 @@
+"""Where the mesh's eight valence-3 nodes go: the start's turn that keeps them off the
+openings.
+
+A closed quad mesh of a sphere has nodes whose valences sum to 8 short of four each
+(Euler characteristic 2). Grown from the cut cube by strips, the mesh keeps the cube's
+eight corners as its valence-3 nodes, and they stay near the corners' directions: within
+about 5 degrees of azimuth, at about 40 degrees of elevation above and below the centre
+(35 at the start; measured on a generated scene at steps 500-3,000). The four below lie
+under the floor of every shipped and generated scene. One of the four above that comes to
+lie on an opening's side or at its corner leaves a frame with a corner far off square: a
+valence-3 corner gives its two outer frames 135 degrees each, a valence-3 node on a side
+one frame with a corner of nearly 180.
+
+``corner_turn`` is the turn about the vertical (degrees, 0..90: the cube repeats every
+quarter turn) that keeps the four upper corners farthest, along the sphere, from every
+opening.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from zora.physics.numerics import dot, norm
+
+#: the upper valence-3 nodes' elevation over the centre once grown (degrees): 38-41 on a
+#: generated scene, 35 at the start
+CORNER_ELEVATION = 40.0
+
+
+def upper_corners(turn: float) -> np.ndarray:
+    """Unit directions (4, 3) of the cube's upper corners, turned ``turn`` degrees about
+    the vertical, at ``CORNER_ELEVATION``."""
+    el = math.radians(CORNER_ELEVATION)
+    az = np.radians(45.0 + 90.0 * np.arange(4) + turn)
+    return np.stack([math.cos(el) * np.cos(az), math.cos(el) * np.sin(az),
+                     np.full(4, math.sin(el))], axis=1)
+
+
+def opening_gap(direction: np.ndarray, corners: np.ndarray, centre: np.ndarray) -> float:
+    """The angle (radians) from the unit ``direction`` to an opening with ``corners``
+    (4, 3) (m) seen from ``centre``: 0 inside it, else to its nearest side or corner."""
+    u = corners - centre
+    u = u / np.linalg.norm(u, axis=1)[:, None]
+    mid = u.mean(axis=0)
+    best, inside = math.inf, True
+    for m in range(4):
+        a, b = u[m], u[(m + 1) % 4]
+        n = np.cross(a, b)
+        n /= norm(n)
+        if dot(direction, n) * dot(mid, n) < 0:
+            inside = False
+        foot = direction - dot(direction, n) * n  # nearest point of the side's circle
+        foot /= max(norm(foot), 1e-12)
+        if dot(np.cross(a, foot), n) > 0 and dot(np.cross(foot, b), n) > 0:
+            best = min(best, math.acos(min(1.0, dot(direction, foot))))
+        best = min(best, math.acos(float(np.clip(dot(direction, a), -1.0, 1.0))))
+    return 0.0 if inside else best
+
+
+def corner_turn(scene: Any, step: float = 1.0) -> float:
+    """The start's turn (degrees, 0..90) whose upper corners lie farthest from every
+    opening of ``scene`` (the least gap of the four, along the sphere); 0 without
+    openings, the smallest such turn on a tie."""
+    openings = scene.openings
+    if not openings:
+        return 0.0
+    centre = scene.centre
+    turns = np.arange(0.0, 90.0, step)
+    gaps = [min(opening_gap(d, o, centre) for d in upper_corners(t) for o in openings)
+            for t in turns]
+    return float(turns[int(np.argmax(gaps))])
