@@ -46,8 +46,10 @@ GOLDEN = {
     # (off; the same), and when it became the default (the sphere is not at full size
     # at 700 steps: the positions are the bits of before), and strips_by_lines (the
     # same); and when rest_edge_ratio and rest_edge came in (two properties in the state;
-    # without them the state after 700 steps gives 1f8c7020183e6127, the digest before)
-    "quadmesher": (700, "e9cf05cf5b641059"),
+    # without them the state after 700 steps gives 1f8c7020183e6127, the digest before);
+    # and when step_riser_angle came in and step_reach became 3 (without the one and with
+    # 1.5 the state after 700 steps gives e9cf05cf5b641059, the digest before)
+    "quadmesher": (700, "1ea365151e0baae6"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

@@ -704,28 +704,38 @@ def test_alignment_forces_turn_edges_towards_the_field():
 
 def test_a_flattened_chain_step_is_turned_straight():
     """A chain x-b-c-y that steps up one row (turning at b and back at c) and that its
-    plane has pulled flat becomes x-y; the same step left at its grid place is kept."""
+    plane has pulled flat becomes x-y: squeezed into 1.2 edge lengths, or spanning two
+    with its step edge folded back along the line, as the planes leave them (the
+    built-in at 0.15 m had four, each a frame with a corner 80 degrees off square). The
+    same step at its grid place (2.2 edge lengths, its step edge across the line) is
+    kept. Files saved before the step edge's angle was looked at (``step_riser_angle``
+    absent: 0, and ``step_reach`` 1.5 then) keep the folded step, as they did."""
     from zora.apps.quadmesher.mesher import QuadMesher
 
     def at(points, u, v):  # the node at (u, v) on the cube's z = +1 side
         return next(k for k, p in points.items() if np.allclose(p, [u, v, 1.0]))
 
-    for flat in (True, False):
+    cases = {"squeezed": ((-0.3, -0.05, 0.05, 0.3), 45.0, 3.0, True),
+             "folded": ((-0.5, 0.1, -0.1, 0.5), 45.0, 3.0, True),
+             "folded, saved before": ((-0.5, 0.1, -0.1, 0.5), 0.0, 1.5, False),
+             "at its grid place": (None, 45.0, 3.0, False)}
+    for name, (line, riser_angle, reach, straightened) in cases.items():
         mesh, points = cube_sphere(4)
         x, b, c, y = (at(points, *q) for q in ((-0.5, 0), (0, 0), (0, 0.5), (0.5, 0.5)))
         pos = np.array([points[k] for k in range(len(points))])
-        if flat:  # on the line v = 0.25, the step squeezed
-            for k, u in ((x, -0.3), (b, -0.05), (c, 0.05), (y, 0.3)):
+        if line is not None:  # on the line v = 0.25
+            for k, u in zip((x, b, c, y), line, strict=True):
                 pos[k] = [u, 0.25, 1.0]
         bodies = SimpleNamespace(col=lambda name, pos=pos: pos)
         fake = SimpleNamespace(mesh=mesh, model=SimpleNamespace(world=SimpleNamespace(
             bodies=bodies)), nodes=SimpleNamespace(rows_of=np.asarray),
-            _values={"edge_length": 0.5, "step_reach": 1.5},
+            _values={"edge_length": 0.5, "step_reach": reach,
+                     "step_riser_angle": riser_angle},
             _anchor_nodes=np.array([x, b, c, y]), _anchor_planes=np.ones(4, dtype=int),
             planes=lambda: [None, (None, None, None, np.zeros((2, 3)))])
-        assert QuadMesher._straighten_steps(fake, set()) is flat
+        assert QuadMesher._straighten_steps(fake, set()) is straightened, name
         check_closed_quad_manifold(mesh)
-        if flat:
+        if straightened:
             assert mesh.has_edge(x, y) and not mesh.has_edge(b, c)
             assert [mesh.valence(v) for v in (x, b, c, y)] == [5, 3, 3, 5]
         else:
@@ -885,17 +895,20 @@ def test_a_file_from_before_the_corners_by_colour_keeps_the_nearest_corners(tmp_
     assert mesher_el.attrib.pop("strips_to_mean_edge") == "true"
     assert mesher_el.attrib.pop("strips_by_lines") == "true"
     assert float(mesher_el.attrib.pop("rest_edge_ratio")) == 1.05
+    assert float(mesher_el.attrib.pop("step_riser_angle")) == 45.0
     tree.write(str(tmp_path / "old.xml"))
     old = zora.load(tmp_path / "old.xml").find("mesher")
     assert old.parity_stops is False and old.split_stop == 0.0 and old.floor_rows == 0.0
     assert old.anchor_after == 0.0 and old.split_undo_time == 0.0
     assert old.split_against_mesh is False and old.strips_to_mean_edge is False
     assert old.strips_by_lines is False and old.rest_edge_ratio == 0.0
+    assert old.step_riser_angle == 0.0
     new = zora.load(tmp_path / "new.xml").find("mesher")
     assert new.parity_stops is True and new.split_stop == 1.0 and new.floor_rows == 1.0
     assert new.anchor_after == 2.5 and new.split_undo_time == 0.5
     assert new.split_against_mesh is True and new.strips_to_mean_edge is True
     assert new.strips_by_lines is True and new.rest_edge_ratio == 1.05
+    assert new.step_riser_angle == 45.0
 
 
 def test_obj_export_is_the_closed_quad_mesh(tmp_path, capsys):
@@ -1744,10 +1757,11 @@ def test_a_strip_crosses_a_line_once_for_each_chain_edge_it_will_give():
 def test_the_strip_cut_to_the_mean_edge_is_one_that_brings_a_lines_chain_nearer():
     """The built-in at 0.35 m: its strips end 3 % coarse, and cut on to the mesh's mean
     edge (the widest strip each check) four strips that cross no line were cut; the
-    field between the lines grew finer and the chains kept their counts, CV 0.125
-    and 6.7 degrees against 0.104 and 5.1 uncut. Only a strip that brings the lines'
-    counts nearer their lengths (``strips_by_lines``): none is cut here, and the mesh
-    is the uncut one."""
+    field between the lines grew finer and the chains kept their counts, CV 0.116
+    and 7.2 degrees against 0.102 and 5.4 uncut (0.125 and 6.7 against 0.104 and 5.1
+    before flattened chain steps were turned straight). Only a strip that brings the
+    lines' counts nearer their lengths (``strips_by_lines``): none is cut here, and the
+    mesh is the uncut one."""
     found = []
     for by_lines in (False, True):
         model = quadmesher(edge_length=0.35)
@@ -1761,7 +1775,8 @@ def test_the_strip_cut_to_the_mean_edge_is_one_that_brings_a_lines_chain_nearer(
     assert uncut.run(until_stable=True, max_steps=8000).stable
     (faces0, cv0), (faces, cv) = found
     assert faces0 > faces == uncut.metrics()["faces"]
-    assert cv0 > 0.12 and cv == pytest.approx(uncut.metrics()["edge_length_cv"], abs=1e-9)
+    assert cv0 > cv + 0.01 and cv == pytest.approx(uncut.metrics()["edge_length_cv"],
+                                                   abs=1e-9)
     assert cv < 0.11
 
 

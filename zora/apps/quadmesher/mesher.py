@@ -175,9 +175,15 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
     straighten_steps = zora.Property("bool", True,
                                      doc="turn the step edges of anchored chains so the "
                                          "chains run straight")
-    step_reach = zora.Property("float", 1.5, min=0.0, max=5.0,
+    step_reach = zora.Property("float", 3.0, min=0.0, max=5.0,
                                doc="a chain step is straightened if the nodes before and "
                                    "after it are at most this many edge lengths apart")
+    step_riser_angle = zora.Property(
+        "float", 45.0, unit="deg", min=0.0, max=90.0, absent=0.0,
+        doc="a chain step is straightened only once its step edge runs within this angle "
+            "of the line (the plane has pulled it flat, or folded it back); 0: by "
+            "step_reach alone, as files saved before it were (then 1.5: a flattened "
+            "step spans about two edge lengths and was kept)")
     move_dipoles = zora.Property("bool", True,
                                  doc="turn pairs of edges that move and cancel irregular "
                                      "nodes")

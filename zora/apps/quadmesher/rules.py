@@ -215,13 +215,16 @@ class GrammarRules:
 
     def _straighten_steps(self, held: set[int]) -> bool:
         """Where an anchored chain x-b-c-y steps from one row of quads to the next (it
-        turns at b one way and at c the other), turn the step edge b-c into x-y: the chain
-        runs straight from x to y, and instead of two quads folded flat along the line the
-        step leaves two pairs of valence 3 and 5 beside it."""
+        turns at b one way and at c the other) and the plane has pulled the step flat
+        (b-c within ``step_riser_angle`` of x-y, either way), turn the step edge b-c into
+        x-y: the chain runs straight from x to y, and instead of two quads with a corner
+        of nearly 180 degrees (one of them a frame) the step leaves two pairs of valence
+        3 and 5 beside it."""
         mesh = self.mesh
         world = self.model.world
         pos = world.bodies.col("pos")
         h_len = self._values["edge_length"]
+        flat = math.cos(math.radians(self._values["step_riser_angle"]))
         changed = False
         anchored = self._anchor_nodes
         owner: dict[int, int] = {}
@@ -240,11 +243,14 @@ class GrammarRules:
                     continue
                 if not (mesh.is_corner(x, b, c) and mesh.is_corner(b, c, y)):
                     continue
-                # a step the line has flattened: x and y about an edge apart (a chain
-                # that only zigzags topologically would lose an edge's length)
-                rx, ry = self.nodes.rows_of(np.array([x, y]))
+                # a step the line has flattened: x and y a few edges apart at most (a
+                # chain that only zigzags topologically would lose an edge's length)
+                rx, rb, rc, ry = self.nodes.rows_of(np.array([x, b, c, y]))
                 if norm(pos[rx] - pos[ry]) > self._values["step_reach"] * h_len:
                     continue
+                riser, span = pos[rc] - pos[rb], pos[ry] - pos[rx]
+                if flat < 1.0 and abs(dot(riser, span)) < flat * norm(riser) * norm(span):
+                    continue  # the step edge still crosses the line: at its grid place
                 h = mesh.hexagon(b, c)
                 if h is None:
                     continue
