@@ -1841,3 +1841,35 @@ def test_placed_corners_grow_away_from_the_openings_and_the_frames_stay_square()
     metrics = model.metrics()
     assert metrics["frame_angle_deviation_max_deg"] < 45.0
     assert all(t.met(metrics) for t in model.targets())
+
+
+def test_a_frame_far_off_square_is_noted_after_the_run_and_at_export(settled, tmp_path,
+                                                                      capsys):
+    """The settled built-in has no frame corner over 60 degrees off square (worst 37), so
+    no note. With one node of frame 1 moved nine tenths of the way onto the line between
+    its two neighbours in the frame, that corner is over 150 degrees (not folded): the
+    model's notes name F001, and ``zora export`` prints the note on its way to the cut
+    list, whose rows for F001 are there."""
+    from zora.apps.quadmesher.frames import kept_faces, off_square_frames
+
+    path, _ = settled_pavilion(settled)
+    model = zora.load(path)
+    mesher = model.find("mesher")
+    assert mesher.settled() and off_square_frames(mesher) == []
+    assert not any("off square" in note for note in model.notes())
+    _, faces = kept_faces(mesher)
+    a, b, c = faces[0][:3]
+    pos = mesher.nodes.positions.copy()
+    pos[b] = 0.5 * (pos[a] + pos[c]) + 0.1 * (pos[b] - 0.5 * (pos[a] + pos[c]))
+    mesher.nodes.positions = pos
+    frames = off_square_frames(mesher)
+    assert frames[0][0] == "F001" and frames[0][1] > 60.0
+    named = f"F001 ({frames[0][1]:.0f})"
+    assert any(named in note for note in model.notes())
+    bent = tmp_path / "bent.xml"
+    zora.save(model, bent)
+    capsys.readouterr()
+    assert main(["export", str(bent), "--to", "cutlist", "-o", str(tmp_path / "c.csv")]) == 0
+    err = capsys.readouterr().err
+    assert "zora export: note: " in err and named in err
+    assert "F001-1," in (tmp_path / "c.csv").read_text()

@@ -94,6 +94,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.checkpoint_every is not None and not args.out:
         raise UsageError("--checkpoint-every needs --out")
     name, model = _build(args)
+    noted = set(model.notes())
     if args.checkpoint_every:
         every = args.checkpoint_every
         model.on_step(lambda m: save(m, args.out) if m.step_count % every == 0 else None)
@@ -152,6 +153,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"(raise --max-steps or --tolerance)", file=sys.stderr)
         _print_summary(f"{name}: {'settled' if result.stable else 'ran'} "
                        f"{result.steps} steps", summary)
+    for note in model.notes():  # advice that the run's result gives (settled frames)
+        if note not in noted:
+            print(f"zora run: note: {note}", file=sys.stderr)
     return 0 if (result.stable or not args.until_stable) else EXIT_FAILED
 
 
@@ -279,6 +283,8 @@ def cmd_export(args: argparse.Namespace) -> int:
             raise UsageError(exc.args[0]) from None
         if summary:
             print(summary)
+        for note in model.notes():
+            print(f"zora export: note: {note}", file=sys.stderr)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
 

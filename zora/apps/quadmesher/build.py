@@ -46,11 +46,27 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
         super().__init__(name or "scene", spec=spec, **props)
 
     def notes(self) -> list[str]:
-        """Advice on the scene for the mesher's edge length (see ``scene.Scene.notes``)."""
+        """Advice on the scene for the mesher's edge length (see ``scene.Scene.notes``);
+        once the mesh has settled, the frames with a corner far off square
+        (``frames.off_square_frames``)."""
         mesher = self.model.find("mesher") if self.model is not None else None
         if mesher is None:
             return scene_from_dict(json.loads(self.spec)).notes()
-        return mesher.scene().notes(mesher.edge_length)
+        out = mesher.scene().notes(mesher.edge_length)
+        if mesher.settled():
+            from zora.apps.quadmesher.frames import OFF_SQUARE_NOTE, off_square_frames
+
+            frames = off_square_frames(mesher)
+            if frames:
+                named = ", ".join(f"{fid} ({dev:.0f})" for fid, dev in frames[:5])
+                more = f" and {len(frames) - 5} more" if len(frames) > 5 else ""
+                out.append(f"{len(frames)} frame{'s' if len(frames) > 1 else ''} with a "
+                           f"corner over {OFF_SQUARE_NOTE:.0f} degrees off square: "
+                           f"{named}{more}; their boards meet nearly in line. "
+                           f"quadmesher(place_corners=True) (--set place_corners=true) "
+                           f"or another start_turn may square them (README: the frames' "
+                           f"worst corner)")
+        return out
 
 
 def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
