@@ -1850,7 +1850,8 @@ def test_a_frame_far_off_square_is_noted_after_the_run_and_at_export(settled, tm
     its two neighbours in the frame, that corner is over 150 degrees (not folded): the
     model's notes name F001, and ``zora export`` prints the note on its way to the cut
     list, whose rows for F001 are there."""
-    from zora.apps.quadmesher.frames import kept_faces, off_square_frames
+    from zora.apps.quadmesher.frames import kept_faces
+    from zora.apps.quadmesher.metrics import off_square_frames
 
     path, _ = settled_pavilion(settled)
     model = zora.load(path)

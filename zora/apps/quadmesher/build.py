@@ -48,13 +48,13 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
     def notes(self) -> list[str]:
         """Advice on the scene for the mesher's edge length (see ``scene.Scene.notes``);
         once the mesh has settled, the frames with a corner far off square
-        (``frames.off_square_frames``)."""
+        (``metrics.off_square_frames``)."""
         mesher = self.model.find("mesher") if self.model is not None else None
         if mesher is None:
             return scene_from_dict(json.loads(self.spec)).notes()
         out = mesher.scene().notes(mesher.edge_length)
         if mesher.settled():
-            from zora.apps.quadmesher.frames import OFF_SQUARE_NOTE, off_square_frames
+            from zora.apps.quadmesher.metrics import OFF_SQUARE_NOTE, off_square_frames
 
             frames = off_square_frames(mesher)
             if frames:

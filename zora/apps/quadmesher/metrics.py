@@ -57,6 +57,24 @@ def measure(mesher: Any) -> dict[str, Any]:
     return out
 
 
+#: a frame corner this far off square (degrees) or more is noted: its two boards meet
+#: nearly in line (under 30 or over 150 degrees), a fabrication problem the mean hides
+OFF_SQUARE_NOTE = 60.0
+
+
+def off_square_frames(mesher: Any, limit: float = OFF_SQUARE_NOTE) -> list[tuple[str, float]]:
+    """The frames (ids as the boards' ``F<frame>``) with a corner more than ``limit``
+    degrees off square, each with its worst corner's deviation (degrees), worst first."""
+    pos, faces = kept_faces(mesher)
+    if not len(faces):
+        return []
+    worst = corner_deviation(pos[faces]).max(axis=1)
+    width = len(str(max(len(faces), 1)))
+    over = np.flatnonzero(worst > limit)
+    over = over[np.argsort(-worst[over], kind="stable")]
+    return [(f"F{f + 1:0{width}d}", float(worst[f])) for f in over.tolist()]
+
+
 def corner_deviation(p: np.ndarray) -> np.ndarray:
     """For quads (F, 4, 3) in metres: each corner angle's deviation from 90 degrees (F, 4)."""
     prev, nxt = np.roll(p, 1, axis=1) - p, np.roll(p, -1, axis=1) - p
