@@ -1874,3 +1874,25 @@ def test_a_frame_far_off_square_is_noted_after_the_run_and_at_export(settled, tm
     err = capsys.readouterr().err
     assert "zora export: note: " in err and named in err
     assert "F001-1," in (tmp_path / "c.csv").read_text()
+
+
+@pytest.mark.slow
+def test_zora_run_notes_the_frames_far_off_square_once_settled(tmp_path, capsys):
+    """The four-window scene unturned (chosen so: a valence-3 node settles on a window's
+    corner) settles with frames more than 60 degrees off square: ``zora run`` notes them
+    after the run, not before (nothing has settled then), by ids the cut list has."""
+    import re
+
+    path = str(Path(__file__).parent / "scenes" / "four_windows.json")
+    state = tmp_path / "four.xml"
+    capsys.readouterr()
+    assert main(["run", "quadmesher", "--scene", path, "--until-stable", "--quiet",
+                 "--out", str(state)]) == 0
+    err = capsys.readouterr().err
+    notes = [line for line in err.splitlines() if "off square" in line]
+    assert len(notes) == 1 and notes[0].startswith("zora run: note: ")
+    ids = re.findall(r"(F\d+) \((\d+)\)", notes[0])
+    assert ids and all(int(dev) > 60 for _, dev in ids)
+    assert main(["export", str(state), "--to", "cutlist", "-o", str(tmp_path / "c.csv")]) == 0
+    rows = (tmp_path / "c.csv").read_text()
+    assert all(f"{fid}-1," in rows for fid, _ in ids)
