@@ -187,21 +187,26 @@ def folded_corners(quads: np.ndarray, centre: np.ndarray) -> np.ndarray:
     return np.stack(turns, axis=1) <= 0
 
 
+def frame_id(f: int, count: int) -> str:
+    """The id of frame ``f`` (0-based) of ``count``: ``F<f + 1>``, zero-padded to the
+    digits of ``count`` (``F007`` of 322), as every file and the cut list name it."""
+    return f"F{f + 1:0{len(str(max(count, 1)))}d}"
+
+
 def all_boards(positions: np.ndarray, faces: np.ndarray, centre: np.ndarray, depth: float,
                thickness: float) -> list[Board]:
     """Every board of every frame (faces (F, 4) index ``positions`` (N, 3), metres); the
     frames are numbered in face order and the ids read ``F<frame>-<side>``. A folded
     quad is refused (ValueError naming its frame): its boards would cross."""
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 4)
-    width = len(str(max(len(faces), 1)))
     folded = folded_corners(positions[faces], centre)
     out = []
     for f, face in enumerate(faces):
-        frame_id = f"F{f + 1:0{width}d}"
+        fid = frame_id(f, len(faces))
         if folded[f].any():
             k = int(np.argmax(folded[f]))
-            raise ValueError(f"frame {frame_id}: its quad is folded (corner {k + 1} turns "
+            raise ValueError(f"frame {fid}: its quad is folded (corner {k + 1} turns "
                              f"inwards), so its boards would cross; let the mesh settle or "
                              f"regrow it (zora info shows folded_quads)")
-        out.extend(frame_boards(positions[face], centre, depth, thickness, f, frame_id))
+        out.extend(frame_boards(positions[face], centre, depth, thickness, f, fid))
     return out

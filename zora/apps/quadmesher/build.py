@@ -95,9 +95,10 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
             a sweep over a few (``zora sweep quadmesher --vary start_turn=0,15,30,45``)
             finds one that meets the targets more often than one run does.
         place_corners: turn the start first so that the mesh's eight valence-3 nodes
-            (the cube's corners, with growth "strips") lie as far from the openings as
-            they can (``startturn.corner_turn``); ``start_turn`` adds to that turn. A
-            valence-3 node at an opening leaves a frame with a corner far off square.
+            (the start's nodes of three faces, at a cube's corners with either growth)
+            lie as far from the openings as they can (``startturn.corner_turn``);
+            ``start_turn`` adds to that turn. A valence-3 node at an opening leaves a
+            frame with a corner far off square.
     """
     from zora.apps.quadmesher.scene import check_edge_length, pavilion, read
 

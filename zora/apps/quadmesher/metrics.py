@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from zora.apps.quadmesher.boards import folded_corners
+from zora.apps.quadmesher.boards import folded_corners, frame_id
 from zora.apps.quadmesher.frames import kept_faces
 from zora.apps.quadmesher.topology import face_edges
 from zora.physics.numerics import dot, norm
@@ -63,16 +63,16 @@ OFF_SQUARE_NOTE = 60.0
 
 
 def off_square_frames(mesher: Any, limit: float = OFF_SQUARE_NOTE) -> list[tuple[str, float]]:
-    """The frames (ids as the boards' ``F<frame>``) with a corner more than ``limit``
-    degrees off square, each with its worst corner's deviation (degrees), worst first."""
+    """The frames (ids as ``boards.frame_id`` names their boards) with a corner more
+    than ``limit`` degrees off square, each with its worst corner's deviation
+    (degrees), worst first."""
     pos, faces = kept_faces(mesher)
     if not len(faces):
         return []
     worst = corner_deviation(pos[faces]).max(axis=1)
-    width = len(str(max(len(faces), 1)))
     over = np.flatnonzero(worst > limit)
     over = over[np.argsort(-worst[over], kind="stable")]
-    return [(f"F{f + 1:0{width}d}", float(worst[f])) for f in over.tolist()]
+    return [(frame_id(f, len(faces)), float(worst[f])) for f in over.tolist()]
 
 
 def corner_deviation(p: np.ndarray) -> np.ndarray:

@@ -1,8 +1,8 @@
 """Where the mesh's eight valence-3 nodes go: the start's turn that keeps them off the
 openings.
 
-A closed quad mesh of a sphere has nodes whose valences sum to 8 short of four each
-(Euler characteristic 2). Grown from the cut cube by strips, the mesh keeps the cube's
+In a closed quad mesh of a sphere (Euler characteristic 2) the nodes' valences fall
+short of four by 8 in all. Grown from the cut cube by strips, the mesh keeps the cube's
 eight corners as its valence-3 nodes, and they stay near the corners' directions: within
 about 5 degrees of azimuth, at about 40 degrees of elevation above and below the centre
 (35 at the start; measured on a generated scene at steps 500-3,000). The four below lie
