@@ -93,8 +93,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         args.steps = 1000
     if args.checkpoint_every is not None and not args.out:
         raise UsageError("--checkpoint-every needs --out")
-    name, model = _build(args)
-    noted = set(model.notes())
+    name, model, noted = _build(args)
     if args.checkpoint_every:
         every = args.checkpoint_every
         model.on_step(lambda m: save(m, args.out) if m.step_count % every == 0 else None)
@@ -213,7 +212,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     from zora.view import serve
 
-    name, model = _build(args)
+    name, model, _ = _build(args)
     return serve(model, host=args.host, port=args.port, paused=args.paused,
                  steps_per_frame=args.steps_per_frame, title=name, lighting=args.lighting)
 
@@ -296,7 +295,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     if args.model:
         from zora.core.describe import describe_component, format_component
 
-        name, model = _build(args)
+        name, model, _ = _build(args)
         metrics = model.metrics()
         targets = model.targets()
         tree = describe_component(model)
@@ -378,8 +377,9 @@ def _model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scene", metavar="SCENE", help="quadmesher: a scene file (.json)")
 
 
-def _build(args: argparse.Namespace) -> tuple[str, Any]:
-    """The model named by ``args.model`` with the ``_model_options`` applied."""
+def _build(args: argparse.Namespace) -> tuple[str, Any, list[str]]:
+    """The model named by ``args.model`` with the ``_model_options`` applied, and the
+    notes on it that were printed."""
     from zora.apps.catalog import build_model, parse_overrides
 
     overrides = parse_overrides(args.set)
@@ -387,9 +387,10 @@ def _build(args: argparse.Namespace) -> tuple[str, Any]:
         if getattr(args, option):
             overrides[option] = getattr(args, option)
     name, model = build_model(args.model, overrides, seed=args.seed)
-    for note in model.notes():
+    notes = model.notes()
+    for note in notes:
         print(f"zora {args.command}: note: {note}", file=sys.stderr)
-    return name, model
+    return name, model, notes
 
 
 def build_parser() -> argparse.ArgumentParser:

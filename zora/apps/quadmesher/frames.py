@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from zora.apps.quadmesher.boards import END, START, Board, all_boards
+from zora.apps.quadmesher.scene import inside_opening
 from zora.io.atomic import write_text_atomic
 from zora.io.exporters import register_exporter
 from zora.io.exporters.rhinofile import RHINO_OPTION
@@ -39,14 +40,7 @@ def frame_mask(mesher: Any, pos: np.ndarray, faces: np.ndarray) -> np.ndarray:
     centroid = pos[faces].mean(axis=1)
     keep = centroid[:, 2] > scene.floor_z
     for corners in scene.openings:
-        inside = np.ones(len(faces), dtype=bool)
-        mid = corners.mean(axis=0) - scene.centre
-        for m in range(4):
-            a, b = corners[m] - scene.centre, corners[(m + 1) % 4] - scene.centre
-            n = np.cross(a, b)
-            n *= np.sign(n @ mid)
-            inside &= (centroid - scene.centre) @ n > 0
-        keep &= ~inside
+        keep &= ~inside_opening(centroid - scene.centre, corners, scene.centre)
     return keep
 
 

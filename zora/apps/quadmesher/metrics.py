@@ -46,9 +46,10 @@ def measure(mesher: Any) -> dict[str, Any]:
         "sphere_distance_max": float(radial.max()),
     }
     # the quads that become frames (above the floor, outside the openings): what is built
-    _, kept = kept_faces(mesher)
-    built = corner_deviation(pos[kept]) if len(kept) else np.zeros((1, 4))
-    out["frames"] = len(kept)
+    built = frame_corner_deviation(mesher)
+    out["frames"] = len(built)
+    if not len(built):
+        built = np.zeros((1, 4))
     out["frame_angle_deviation_mean_deg"] = float(built.mean())
     out["frame_angle_deviation_max_deg"] = float(built.max())
     out["frame_corners_over_45_deg"] = int((built > 45.0).sum())
@@ -66,13 +67,17 @@ def off_square_frames(mesher: Any, limit: float = OFF_SQUARE_NOTE) -> list[tuple
     """The frames (ids as ``boards.frame_id`` names their boards) with a corner more
     than ``limit`` degrees off square, each with its worst corner's deviation
     (degrees), worst first."""
-    pos, faces = kept_faces(mesher)
-    if not len(faces):
-        return []
-    worst = corner_deviation(pos[faces]).max(axis=1)
+    worst = frame_corner_deviation(mesher).max(axis=1, initial=0.0)
     over = np.flatnonzero(worst > limit)
     over = over[np.argsort(-worst[over], kind="stable")]
-    return [(frame_id(f, len(faces)), float(worst[f])) for f in over.tolist()]
+    return [(frame_id(f, len(worst)), float(worst[f])) for f in over.tolist()]
+
+
+def frame_corner_deviation(mesher: Any) -> np.ndarray:
+    """Each corner's deviation from 90 degrees (F, 4) of the quads that become frames
+    (``frames.kept_faces``), in frame order; (0, 4) if there are none."""
+    pos, faces = kept_faces(mesher)
+    return corner_deviation(pos[faces]) if len(faces) else np.zeros((0, 4))
 
 
 def corner_deviation(p: np.ndarray) -> np.ndarray:

@@ -104,6 +104,20 @@ class Scene:
         return out
 
 
+def inside_opening(rays: np.ndarray, corners: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """Which of ``rays`` (N, 3), directions from ``centre``, point into the opening with
+    ``corners`` (4, 3) (m): to the inner side of all four side planes (each through the
+    centre and two adjacent corners)."""
+    inside = np.ones(len(rays), dtype=bool)
+    mid = corners.mean(axis=0) - centre
+    for m in range(4):
+        a, b = corners[m] - centre, corners[(m + 1) % 4] - centre
+        n = np.cross(a, b)
+        n *= np.sign(n @ mid)
+        inside &= rays @ n > 0
+    return inside
+
+
 #: how far (degrees, seen from the centre) an opening's corners may lie from its middle
 MAX_OPENING_DEG = 60.0
 

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from zora.apps.quadmesher.scene import inside_opening
 from zora.physics.numerics import dot, norm
 
 #: the upper valence-3 nodes' elevation over the centre once grown (degrees): 38-41 on a
@@ -42,22 +43,21 @@ def upper_corners(turn: float) -> np.ndarray:
 def opening_gap(direction: np.ndarray, corners: np.ndarray, centre: np.ndarray) -> float:
     """The angle (radians) from the unit ``direction`` to an opening with ``corners``
     (4, 3) (m) seen from ``centre``: 0 inside it, else to its nearest side or corner."""
+    if inside_opening(direction[None], corners, centre)[0]:
+        return 0.0
     u = corners - centre
     u = u / np.linalg.norm(u, axis=1)[:, None]
-    mid = u.mean(axis=0)
-    best, inside = math.inf, True
+    best = math.inf
     for m in range(4):
         a, b = u[m], u[(m + 1) % 4]
         n = np.cross(a, b)
         n /= norm(n)
-        if dot(direction, n) * dot(mid, n) < 0:
-            inside = False
         foot = direction - dot(direction, n) * n  # nearest point of the side's circle
         foot /= max(norm(foot), 1e-12)
         if dot(np.cross(a, foot), n) > 0 and dot(np.cross(foot, b), n) > 0:
             best = min(best, math.acos(min(1.0, dot(direction, foot))))
         best = min(best, math.acos(float(np.clip(dot(direction, a), -1.0, 1.0))))
-    return 0.0 if inside else best
+    return best
 
 
 def corner_turn(scene: Any, step: float = 1.0) -> float:
