@@ -9,8 +9,8 @@ against the target, edge-length CV, mean corner-angle deviation from 90 degrees,
 share of the floor line and of the worst opening side that mesh edges follow, the
 frames' worst corner (degrees off square: a board meeting the next nearly straight is a
 fabrication problem the mean hides), seconds to settle; then the spread over the scenes.
-With ``--place-corners`` each start is turned so its valence-3 nodes lie away from the
-openings (``quadmesher(place_corners=True)``). The targets (issue 15) are printed with it:
+``--place-corners`` says where the starts' valence-3 nodes go (``quadmesher(place_corners=
+...)``: auto, the default, always or off). The targets (issue 15) are printed with it:
 CV <= 0.12, angle deviation <= 5.9 deg, mean edge within 5 %, 100 % followed.
 
 Twister: the built-in plan, the shipped courtyard habitat and ``--habitats`` habitats
@@ -24,7 +24,8 @@ field-aligned remesher, which follows no feature line), and the QuadMesher's CV 
 are printed as ratios to its, the median over the scenes.
 
     python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials N]
-                                 [--growth strips|nodes] [--peers] [--place-corners]
+                                 [--growth strips|nodes] [--peers]
+                                 [--place-corners auto|always|off]
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ import numpy as np
 from zora.apps.catalog import build_model
 from zora.apps.quadmesher import quadmesher
 from zora.apps.quadmesher.scene import from_dict, windows_spec
+from zora.apps.quadmesher.startturn import PLACE_CORNERS
 from zora.apps.twister.habitat import HabitatError
 from zora.apps.twister.habitat import from_dict as habitat_from_dict
 from zora.core.errors import ModelDegenerate
@@ -141,7 +143,7 @@ def twister_row(job: tuple[str, str, int | None]) -> dict:
 
 
 def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False,
-             place_corners: bool = False) -> dict | None:
+             place_corners: str = "auto") -> dict | None:
     """Run one scene ('' for the built-in pavilion) to its stable state and print its
     figures; with ``peers`` also Instant Meshes' on the same sphere (``peers.py``)."""
     model = quadmesher(scene=scene, growth=growth, place_corners=place_corners)
@@ -187,9 +189,10 @@ def main() -> None:
     parser.add_argument("--peers", action="store_true",
                         help="also Instant Meshes on every scene's sphere (peers.py; "
                              "pip install .[bench])")
-    parser.add_argument("--place-corners", action="store_true",
-                        help="turn each start so its valence-3 nodes lie away from the "
-                             "openings (quadmesher(place_corners=True))")
+    parser.add_argument("--place-corners", default="auto", choices=PLACE_CORNERS,
+                        help="turn the starts so their valence-3 nodes lie away from "
+                             "the openings: when one would land on an opening (auto), "
+                             "always, or never (off) (quadmesher(place_corners=...))")
     parser.add_argument("--trials", type=int, default=None,
                         help="the Twister's trials after the thinning (swarm.thin_trials; "
                              "default: the model's own, 0: none)")

@@ -48,8 +48,10 @@ GOLDEN = {
     # same); and when rest_edge_ratio and rest_edge came in (two properties in the state;
     # without them the state after 700 steps gives 1f8c7020183e6127, the digest before);
     # and when step_riser_angle came in and step_reach became 3 (without the one and with
-    # 1.5 the state after 700 steps gives e9cf05cf5b641059, the digest before)
-    "quadmesher": (700, "1ea365151e0baae6"),
+    # 1.5 the state after 700 steps gives e9cf05cf5b641059, the digest before); and
+    # when placed_turn came in (a property in the state, 0 for the built-in: without it
+    # the state after 700 steps gives 1ea365151e0baae6, the digest before)
+    "quadmesher": (700, "8031223facdad76a"),
     # past the first calm, so the thinning out is in it; re-recorded when the rules
     # became hard limits (LineRepeller clearances) and the mending came in, and when the
     # line pushes lost their step at obtuse corners, and thin_loss became 9 m^2; and when

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -1806,22 +1807,88 @@ def test_the_start_turn_keeps_the_cube_corners_off_an_opening():
     np.testing.assert_allclose(np.linalg.norm(upper_corners(10.0), axis=1), 1.0)
 
 
+def test_the_start_turns_only_when_a_corner_would_land_on_an_opening(capsys):
+    """``landing``: an upper corner (azimuth 45, elevation 40 at turn 0) inside an
+    opening, half and one edge length (0.2 rad on a 2 m sphere with 0.4 m edges) below
+    the middle of a wide window's lower side, and right at a window's corner. "auto" turns the
+    start only for the first two (to ``corner_turn``, whatever ``start_turn`` was),
+    "always" by ``corner_turn`` on top of ``start_turn``, "off" never; anything else is
+    refused in one line, also from ``--set``."""
+    from zora.apps.quadmesher.startturn import (
+        CLEAR_EDGES,
+        added_turn,
+        corner_turn,
+        landing,
+        lands_badly,
+    )
+
+    def direction(az: float, el: float) -> np.ndarray:
+        a, e = np.radians(az), np.radians(el)
+        return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+
+    centre = np.array([0.0, 0.0, 1.0])
+
+    def scene(az: float, el: float, width: float, height: float) -> SimpleNamespace:
+        """One window from (az, el) (its lower left corner) ``width`` by ``height``
+        degrees."""
+        corners = [centre + 2.0 * direction(az + da, el + de)
+                   for da, de in ((0, 0), (width, 0), (width, height), (0, height))]
+        return SimpleNamespace(centre=centre, radius=2.0, edge_length=0.4,
+                               openings=[np.array(corners)])
+
+    def above(gap: float) -> SimpleNamespace:
+        """A window 40 degrees wide over azimuth 45 whose lower side (a great circle,
+        highest in its middle) passes ``gap`` radians above elevation 40."""
+        el = np.arctan(np.tan(np.radians(40.0) + gap) * np.cos(np.radians(20.0)))
+        return scene(25, np.degrees(el), 40, 15)
+
+    inside = scene(35, 30, 20, 20)
+    at_corner = scene(45.5, 40.5, 20, 15)
+    gap, kind = landing(inside, 0.0)
+    assert (gap, kind) == (0.0, "inside") and lands_badly(inside, 0.0)
+    gap, kind = landing(above(0.2), 0.0)
+    assert kind == "side" and gap == pytest.approx(CLEAR_EDGES, abs=1e-9)
+    gap, kind = landing(above(0.1), 0.0)
+    assert kind == "side" and gap == pytest.approx(0.5, abs=1e-9)
+    assert lands_badly(above(0.1), 0.0) and not lands_badly(above(0.21), 0.0)
+    gap, kind = landing(at_corner, 0.0)
+    assert kind == "corner" and gap < 0.2 and not lands_badly(at_corner, 0.0)
+    assert landing(SimpleNamespace(centre=centre, radius=2.0, edge_length=0.4,
+                                   openings=[]), 0.0) == (math.inf, "clear")
+    best = corner_turn(inside)
+    assert 0 < best < 90 and not lands_badly(inside, best)
+    assert added_turn(inside, 0.0, "auto") == best
+    assert added_turn(inside, 10.0, "auto") == best - 10.0
+    assert added_turn(inside, 10.0, "always") == best
+    assert added_turn(inside, 0.0, "off") == 0.0
+    assert added_turn(at_corner, 0.0, "auto") == 0.0
+    with pytest.raises(ValueError, match="place_corners must be one of auto, always, off"):
+        added_turn(inside, 0.0, "true")
+    capsys.readouterr()
+    assert main(["run", "quadmesher", "--set", "place_corners=true", "--steps", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["zora: error: quadmesher: place_corners must be one of auto, always, "
+                   "off, not 'true'"]
+
+
 @pytest.mark.slow
 def test_placed_corners_grow_away_from_the_openings_and_the_frames_stay_square():
     """A generated scene of four windows: unturned, one of the cube's upper corners lies
     inside a window and the grown mesh's valence-3 node sits on its side. With
-    ``place_corners`` the start turns 59 degrees; the eight valence-3 nodes grow to
-    within 8 degrees of the corners' directions, every upper one at least 1.5 edge
-    lengths from every opening, and no frame has a corner more than 45 degrees off
-    square."""
+    ``place_corners`` (its default, "auto") the start turns 59 degrees, noted in the
+    model's notes; the eight valence-3 nodes grow to within 8 degrees of the corners'
+    directions, every upper one at least 1.5 edge lengths from every opening, and no
+    frame has a corner more than 45 degrees off square."""
     from zora.apps.quadmesher.startturn import CORNER_ELEVATION, corner_turn, opening_gap
 
     path = str(Path(__file__).parent / "scenes" / "four_windows.json")
     sc = read(path)
     assert corner_turn(sc) == 59.0
-    model = quadmesher(scene=path, place_corners=True)
-    assert model.run(until_stable=True, max_steps=20_000).stable
+    model = quadmesher(scene=path)
     mesher = model.find("mesher")
+    assert mesher.placed_turn == 59.0
+    assert any("place_corners turned the start +59 degrees" in n for n in model.notes())
+    assert model.run(until_stable=True, max_steps=20_000).stable
     pos, _ = mesher.mesh_geometry()
     ids = np.array(mesher.mesh.nodes())
     rays = pos[mesher.mesh.valences(ids) == 3] - sc.centre
@@ -1878,16 +1945,17 @@ def test_a_frame_far_off_square_is_noted_after_the_run_and_at_export(settled, tm
 
 @pytest.mark.slow
 def test_zora_run_notes_the_frames_far_off_square_once_settled(tmp_path, capsys):
-    """The four-window scene unturned (chosen so: a valence-3 node settles on a window's
-    corner) settles with frames more than 60 degrees off square: ``zora run`` notes them
-    after the run, not before (nothing has settled then), by ids the cut list has."""
+    """The four-window scene unturned (``place_corners=off``; chosen so: a valence-3
+    node settles on a window's corner) settles with frames more than 60 degrees off
+    square: ``zora run`` notes them after the run, not before (nothing has settled
+    then), by ids the cut list has."""
     import re
 
     path = str(Path(__file__).parent / "scenes" / "four_windows.json")
     state = tmp_path / "four.xml"
     capsys.readouterr()
-    assert main(["run", "quadmesher", "--scene", path, "--until-stable", "--quiet",
-                 "--out", str(state)]) == 0
+    assert main(["run", "quadmesher", "--scene", path, "--set", "place_corners=off",
+                 "--until-stable", "--quiet", "--out", str(state)]) == 0
     err = capsys.readouterr().err
     notes = [line for line in err.splitlines() if "off square" in line]
     assert len(notes) == 1 and notes[0].startswith("zora run: note: ")

@@ -12,6 +12,7 @@ import zora
 from zora.apps.quadmesher.mesher import QuadMesher
 from zora.apps.quadmesher.quadshape import QuadShape
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
+from zora.apps.quadmesher.startturn import added_turn
 from zora.apps.quadmesher.topology import cube, rhombic_dodecahedron
 
 START_EDGES = 2.5  # the start's radius, at most, in target edge lengths
@@ -53,6 +54,11 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
         if mesher is None:
             return scene_from_dict(json.loads(self.spec)).notes()
         out = mesher.scene().notes(mesher.edge_length)
+        if mesher.placed_turn:
+            out.append(f"place_corners turned the start {mesher.placed_turn:+.0f} degrees "
+                       f"about the vertical, so that the mesh's eight valence-3 nodes "
+                       f"(the start's corners) grow off the openings "
+                       f"(--set place_corners=off keeps start_turn)")
         if mesher.settled():
             from zora.apps.quadmesher.metrics import OFF_SQUARE_NOTE, off_square_frames
 
@@ -63,9 +69,9 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
                 out.append(f"{len(frames)} frame{'s' if len(frames) > 1 else ''} with a "
                            f"corner over {OFF_SQUARE_NOTE:.0f} degrees off square: "
                            f"{named}{more}; their boards meet nearly in line. "
-                           f"quadmesher(place_corners=True) (--set place_corners=true) "
-                           f"or another start_turn may square them (README: the frames' "
-                           f"worst corner)")
+                           f"quadmesher(place_corners='always') (--set "
+                           f"place_corners=always) or another start_turn may square them "
+                           f"(README: the frames' worst corner)")
         return out
 
 
@@ -73,7 +79,7 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
                dt: float = 0.01,
                start_radius: float = 1.0, start_edges: float = START_EDGES,
                growth: str = "strips", start_turn: float = 0.0,
-               place_corners: bool = False) -> zora.Model:
+               place_corners: str = "auto") -> zora.Model:
     """The QuadMesher pavilion: a quad mesh grows on a sphere and aligns with floor and
     windows.
 
@@ -94,11 +100,14 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
             rules are chaotic, and another turn gives another mesh of the same scene:
             a sweep over a few (``zora sweep quadmesher --vary start_turn=0,15,30,45``)
             finds one that meets the targets more often than one run does.
-        place_corners: turn the start first so that the mesh's eight valence-3 nodes
-            (the start's nodes of three faces, at a cube's corners with either growth)
-            lie as far from the openings as they can (``startturn.corner_turn``);
-            ``start_turn`` adds to that turn. A valence-3 node at an opening leaves a
-            frame with a corner far off square.
+        place_corners: where the mesh's eight valence-3 nodes go (the start's nodes of
+            three faces, at a cube's corners with either growth; one at an opening
+            leaves a frame with a corner far off square). "auto" (the default): if at
+            ``start_turn`` one of the four upper ones lies inside an opening or within
+            an edge length of its side, the start turns instead to where they lie
+            farthest from the openings (``startturn.corner_turn``); "always": turned
+            so, ``start_turn`` adding to that turn; "off": ``start_turn`` as given. The
+            turn added is kept as the mesher's ``placed_turn``.
     """
     from zora.apps.quadmesher.scene import check_edge_length, pavilion, read
 
@@ -119,16 +128,15 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
     if not -180.0 <= start_turn <= 180.0:  # NaN too
         raise ValueError(f"start_turn must lie in -180..180 degrees, not {start_turn}")
     points, faces = cube(start) if growth == "strips" else rhombic_dodecahedron(start)
-    if place_corners:
-        from zora.apps.quadmesher.startturn import corner_turn
-
-        start_turn += corner_turn(sc)
+    placed = added_turn(sc, start_turn, place_corners)
+    start_turn += placed
     if start_turn:
         turn = math.radians(start_turn)
         c, s = math.cos(turn), math.sin(turn)
         points = points @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
     mesher = model.add(QuadMesher(radius=start, target_radius=sc.radius, growth=growth,
                                   edge_length=sc.edge_length, faces=np.array(faces)))
+    mesher.set_property("placed_turn", placed)
     centre = mesher.add(zora.Particle(position=sc.centre, fixed=True, name="centre"))
     nodes = mesher.add(zora.ParticleGroup("nodes", positions=points + sc.centre))
     mesher.add(zora.Spring(nodes, centre, stiffness=2000.0, damping=5.0, rest_length=start,

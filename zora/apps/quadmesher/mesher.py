@@ -136,6 +136,10 @@ class QuadMesher(GrammarRules, Alignment, zora.Group, type_name="quadmesher.Mesh
                                doc="time of the last topology edit")
     planes_after = zora.Property("float", 2.0, unit="s", min=0.0, max=1000.0,
                                  doc="the planes switch on this long after full size")
+    placed_turn = zora.Property("float", 0.0, unit="deg", readonly=True,
+                                doc="the turn about the vertical quadmesher(place_corners"
+                                    "=...) added to the start's to keep the mesh's "
+                                    "valence-3 nodes off the openings (0: none)")
     full_size_at = zora.Property("float", -1.0, unit="s", readonly=True,
                                  doc="when the sphere reached its target radius (-1: not yet)")
     plane_stiffness = zora.Property("float", 40.0, unit="N/m", min=0.0,

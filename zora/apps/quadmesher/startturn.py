@@ -13,7 +13,8 @@ one frame with a corner of nearly 180.
 
 ``corner_turn`` is the turn about the vertical (degrees, 0..90: the cube repeats every
 quarter turn) that keeps the four upper corners farthest, along the sphere, from every
-opening.
+opening. ``lands_badly`` says whether a turn leaves one inside an opening or near its
+side; ``added_turn`` is what ``quadmesher(place_corners=...)`` adds to the start's turn.
 """
 
 from __future__ import annotations
@@ -58,6 +59,62 @@ def opening_gap(direction: np.ndarray, corners: np.ndarray, centre: np.ndarray) 
             best = min(best, math.acos(min(1.0, dot(direction, foot))))
         best = min(best, math.acos(float(np.clip(dot(direction, a), -1.0, 1.0))))
     return best
+
+
+#: an upper corner this many edge lengths or more from every opening's side lands well:
+#: over 240 runs of 33 scenes and neighbouring settings, 5 % of those left a frame with a
+#: corner over 60 degrees off square, 70 % of those with a corner inside an opening or
+#: within an edge length of its side
+CLEAR_EDGES = 1.0
+#: an upper corner whose nearest opening corner is at most this much (edge lengths)
+#: farther than the opening itself lands at that corner: the corner node takes the
+#: valence 3 and its two outer frames share the 270 degrees, 45 off square each (4 of 30
+#: such runs had a frame corner over 60)
+AT_CORNER_EDGES = 0.2
+#: what ``quadmesher(place_corners=...)`` may be
+PLACE_CORNERS = ("auto", "always", "off")
+
+
+def landing(scene: Any, turn: float) -> tuple[float, str]:
+    """Where the upper corner nearest an opening lands with the start turned ``turn``
+    (degrees): its gap to that opening along the sphere (edge lengths: ``scene``'s
+    ``edge_length``) and ``"inside"``, ``"side"`` (nearest a side), ``"corner"`` (at an
+    opening's corner) or ``"clear"`` (no openings; the gap then inf)."""
+    centre, h = scene.centre, scene.edge_length / scene.radius
+    best = (math.inf, "clear")
+    for d in upper_corners(turn):
+        for o in scene.openings:
+            gap = opening_gap(d, o, centre) / h
+            if gap >= best[0]:
+                continue
+            u = o - centre
+            u = u / np.linalg.norm(u, axis=1)[:, None]
+            to_corner = math.acos(float(np.clip(u @ d, -1.0, 1.0).max())) / h
+            kind = "inside" if gap == 0.0 else \
+                "corner" if to_corner <= gap + AT_CORNER_EDGES else "side"
+            best = (gap, kind)
+    return best
+
+
+def lands_badly(scene: Any, turn: float) -> bool:
+    """Whether, with the start turned ``turn`` (degrees), an upper corner lies inside an
+    opening or less than ``CLEAR_EDGES`` from its side (at its corner is fine)."""
+    gap, kind = landing(scene, turn)
+    return kind in ("inside", "side") and gap < CLEAR_EDGES
+
+
+def added_turn(scene: Any, start_turn: float, mode: str) -> float:
+    """The turn (degrees) ``place_corners`` = ``mode`` adds to ``start_turn``: "always"
+    ``corner_turn``; "auto" ``corner_turn - start_turn`` (the start then at
+    ``corner_turn``) if at ``start_turn`` the corners land badly, else 0; "off" 0."""
+    if mode not in PLACE_CORNERS:
+        raise ValueError(f"place_corners must be one of {', '.join(PLACE_CORNERS)}, "
+                         f"not {mode!r}")
+    if mode == "always":
+        return corner_turn(scene)
+    if mode == "auto" and lands_badly(scene, start_turn):
+        return corner_turn(scene) - start_turn
+    return 0.0
 
 
 def corner_turn(scene: Any, step: float = 1.0) -> float:
