@@ -99,7 +99,8 @@ def quadmesher(scene: str = "", edge_length: float | None = None, seed: int = 0,
         start_turn: the start turned about the vertical (degrees, -180..180). The
             rules are chaotic, and another turn gives another mesh of the same scene:
             a sweep over a few (``zora sweep quadmesher --vary start_turn=0,15,30,45``)
-            finds one that meets the targets more often than one run does.
+            finds one that meets the targets more often than one run does (with
+            ``place_corners`` "auto", turns whose corners land badly start alike).
         place_corners: where the mesh's eight valence-3 nodes go (the start's nodes of
             three faces, at a cube's corners with either growth; one at an opening
             leaves a frame with a corner far off square). "auto" (the default): if at
