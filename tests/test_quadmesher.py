@@ -1808,9 +1808,10 @@ def test_the_start_turn_keeps_the_cube_corners_off_an_opening():
 
 
 def test_the_start_turns_only_when_a_corner_would_land_on_an_opening(capsys):
-    """``landing``: an upper corner (azimuth 45, elevation 40 at turn 0) inside an
+    """``landings``: an upper corner (azimuth 45, elevation 40 at turn 0) inside an
     opening, half and one edge length (0.2 rad on a 2 m sphere with 0.4 m edges) below
-    the middle of a wide window's lower side, and right at a window's corner. "auto" turns the
+    the middle of a wide window's lower side, and right at a window's corner; one
+    corner at a window's corner and the next inside another window. "auto" turns the
     start only for the first two (to ``corner_turn``, whatever ``start_turn`` was),
     "always" by ``corner_turn`` on top of ``start_turn``, "off" never; anything else is
     refused in one line, also from ``--set``."""
@@ -1818,9 +1819,12 @@ def test_the_start_turns_only_when_a_corner_would_land_on_an_opening(capsys):
         CLEAR_EDGES,
         added_turn,
         corner_turn,
-        landing,
+        landings,
         lands_badly,
     )
+
+    def landing(sc: SimpleNamespace, turn: float) -> tuple[float, str]:
+        return min(landings(sc, turn))  # the corner nearest the one window
 
     def direction(az: float, el: float) -> np.ndarray:
         a, e = np.radians(az), np.radians(el)
@@ -1853,6 +1857,10 @@ def test_the_start_turns_only_when_a_corner_would_land_on_an_opening(capsys):
     assert lands_badly(above(0.1), 0.0) and not lands_badly(above(0.21), 0.0)
     gap, kind = landing(at_corner, 0.0)
     assert kind == "corner" and gap < 0.2 and not lands_badly(at_corner, 0.0)
+    both = SimpleNamespace(**{**vars(at_corner), "openings": at_corner.openings +
+                              scene(125, 30, 20, 20).openings})  # the next corner inside
+    assert [kind for _, kind in landings(both, 0.0)][:2] == ["corner", "inside"]
+    assert lands_badly(both, 0.0)  # any corner, not only the nearest
     assert landing(SimpleNamespace(centre=centre, radius=2.0, edge_length=0.4,
                                    openings=[]), 0.0) == (math.inf, "clear")
     best = corner_turn(inside)

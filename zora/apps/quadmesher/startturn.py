@@ -75,14 +75,15 @@ AT_CORNER_EDGES = 0.2
 PLACE_CORNERS = ("auto", "always", "off")
 
 
-def landing(scene: Any, turn: float) -> tuple[float, str]:
-    """Where the upper corner nearest an opening lands with the start turned ``turn``
-    (degrees): its gap to that opening along the sphere (edge lengths: ``scene``'s
-    ``edge_length``) and ``"inside"``, ``"side"`` (nearest a side), ``"corner"`` (at an
-    opening's corner) or ``"clear"`` (no openings; the gap then inf)."""
+def landings(scene: Any, turn: float) -> list[tuple[float, str]]:
+    """Where each of the four upper corners lands with the start turned ``turn``
+    (degrees), by the opening nearest it: the gap along the sphere (edge lengths:
+    ``scene``'s ``edge_length``) and ``"inside"``, ``"side"`` (nearest a side),
+    ``"corner"`` (at an opening's corner) or ``"clear"`` (no openings; the gap inf)."""
     centre, h = scene.centre, scene.edge_length / scene.radius
-    best = (math.inf, "clear")
+    out = []
     for d in upper_corners(turn):
+        best = (math.inf, "clear")
         for o in scene.openings:
             gap = opening_gap(d, o, centre) / h
             if gap >= best[0]:
@@ -93,14 +94,15 @@ def landing(scene: Any, turn: float) -> tuple[float, str]:
             kind = "inside" if gap == 0.0 else \
                 "corner" if to_corner <= gap + AT_CORNER_EDGES else "side"
             best = (gap, kind)
-    return best
+        out.append(best)
+    return out
 
 
 def lands_badly(scene: Any, turn: float) -> bool:
     """Whether, with the start turned ``turn`` (degrees), an upper corner lies inside an
     opening or less than ``CLEAR_EDGES`` from its side (at its corner is fine)."""
-    gap, kind = landing(scene, turn)
-    return kind in ("inside", "side") and gap < CLEAR_EDGES
+    return any(kind in ("inside", "side") and gap < CLEAR_EDGES
+               for gap, kind in landings(scene, turn))
 
 
 def added_turn(scene: Any, start_turn: float, mode: str) -> float:
