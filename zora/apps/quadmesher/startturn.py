@@ -41,24 +41,31 @@ def upper_corners(turn: float) -> np.ndarray:
                      np.full(4, math.sin(el))], axis=1)
 
 
-def opening_gap(direction: np.ndarray, corners: np.ndarray, centre: np.ndarray) -> float:
-    """The angle (radians) from the unit ``direction`` to an opening with ``corners``
-    (4, 3) (m) seen from ``centre``: 0 inside it, else to its nearest side or corner."""
-    if inside_opening(direction[None], corners, centre)[0]:
-        return 0.0
+def opening_gaps(directions: np.ndarray, corners: np.ndarray,
+                 centre: np.ndarray) -> np.ndarray:
+    """The angles (radians, (N,)) from the unit ``directions`` (N, 3) to an opening with
+    ``corners`` (4, 3) (m) seen from ``centre``: 0 inside it, else to its nearest side
+    or corner."""
     u = corners - centre
     u = u / np.linalg.norm(u, axis=1)[:, None]
-    best = math.inf
+    best = np.full(len(directions), math.inf)
     for m in range(4):
         a, b = u[m], u[(m + 1) % 4]
         n = np.cross(a, b)
         n /= norm(n)
-        foot = direction - dot(direction, n) * n  # nearest point of the side's circle
-        foot /= max(norm(foot), 1e-12)
-        if dot(np.cross(a, foot), n) > 0 and dot(np.cross(foot, b), n) > 0:
-            best = min(best, math.acos(min(1.0, dot(direction, foot))))
-        best = min(best, math.acos(float(np.clip(dot(direction, a), -1.0, 1.0))))
-    return best
+        # the nearest point of the side's great circle
+        foot = directions - dot(directions, n)[:, None] * n
+        foot /= np.maximum(norm(foot), 1e-12)[:, None]
+        along = (dot(np.cross(a, foot), n) > 0) & (dot(np.cross(foot, b), n) > 0)
+        side = np.arccos(np.minimum(1.0, dot(directions, foot)))
+        best = np.where(along, np.minimum(best, side), best)
+        best = np.minimum(best, np.arccos(np.clip(dot(directions, a), -1.0, 1.0)))
+    return np.where(inside_opening(directions, corners, centre), 0.0, best)
+
+
+def opening_gap(direction: np.ndarray, corners: np.ndarray, centre: np.ndarray) -> float:
+    """The angle (radians) from the unit ``direction`` to an opening (``opening_gaps``)."""
+    return float(opening_gaps(direction[None], corners, centre)[0])
 
 
 #: an upper corner this many edge lengths or more from every opening's side lands well:
@@ -128,6 +135,6 @@ def corner_turn(scene: Any, step: float = 1.0) -> float:
         return 0.0
     centre = scene.centre
     turns = np.arange(0.0, 90.0, step)
-    gaps = [min(opening_gap(d, o, centre) for d in upper_corners(t) for o in openings)
-            for t in turns]
-    return float(turns[int(np.argmax(gaps))])
+    rays = np.vstack([upper_corners(t) for t in turns])
+    gaps = np.min([opening_gaps(rays, o, centre) for o in openings], axis=0)
+    return float(turns[int(np.argmax(gaps.reshape(len(turns), 4).min(axis=1)))])
