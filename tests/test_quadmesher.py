@@ -1787,7 +1787,7 @@ def test_the_start_turn_keeps_the_cube_corners_off_an_opening():
     of 45 (the corners then at 0 and 90 on either side of it); a scene without openings
     keeps 0. A direction inside an opening is 0 from it, one across the sphere pi - its
     angle from the nearest corner."""
-    from zora.apps.quadmesher.startturn import corner_turn, opening_gap, upper_corners
+    from zora.apps.quadmesher.startturn import corner_turn, opening_gaps, upper_corners
 
     def direction(az: float, el: float) -> np.ndarray:
         a, e = np.radians(az), np.radians(el)
@@ -1799,8 +1799,8 @@ def test_the_start_turn_keeps_the_cube_corners_off_an_opening():
     scene = SimpleNamespace(centre=centre, openings=[corners])
     assert corner_turn(scene) == 45.0
     assert corner_turn(SimpleNamespace(centre=centre, openings=[])) == 0.0
-    assert opening_gap(direction(45, 40), corners, centre) == 0.0
-    far = opening_gap(-direction(45, 40), corners, centre)
+    assert opening_gaps(direction(45, 40)[None], corners, centre)[0] == 0.0
+    far = opening_gaps(-direction(45, 40)[None], corners, centre)[0]
     nearest = min(np.arccos(np.clip(-direction(45, 40) @ ((c - centre) / 2.0), -1, 1))
                   for c in corners)
     assert far == pytest.approx(nearest)
@@ -1887,7 +1887,7 @@ def test_placed_corners_grow_away_from_the_openings_and_the_frames_stay_square()
     model's notes; the eight valence-3 nodes grow to within 8 degrees of the corners'
     directions, every upper one at least 1.5 edge lengths from every opening, and no
     frame has a corner more than 45 degrees off square."""
-    from zora.apps.quadmesher.startturn import CORNER_ELEVATION, corner_turn, opening_gap
+    from zora.apps.quadmesher.startturn import CORNER_ELEVATION, corner_turn, opening_gaps
 
     path = str(Path(__file__).parent / "scenes" / "four_windows.json")
     sc = read(path)
@@ -1911,7 +1911,7 @@ def test_placed_corners_grow_away_from_the_openings_and_the_frames_stay_square()
     off = np.degrees(np.arccos(np.clip(rays @ cube.T, -1, 1))).min(axis=1)
     assert off.max() < 8.0, off
     upper = rays[rays[:, 2] > 0]
-    gap = min(opening_gap(r, o, sc.centre) for r in upper for o in sc.openings)
+    gap = min(opening_gaps(upper, o, sc.centre).min() for o in sc.openings)
     assert gap * sc.radius / sc.edge_length > 1.5
     metrics = model.metrics()
     assert metrics["frame_angle_deviation_max_deg"] < 45.0

@@ -63,11 +63,6 @@ def opening_gaps(directions: np.ndarray, corners: np.ndarray,
     return np.where(inside_opening(directions, corners, centre), 0.0, best)
 
 
-def opening_gap(direction: np.ndarray, corners: np.ndarray, centre: np.ndarray) -> float:
-    """The angle (radians) from the unit ``direction`` to an opening (``opening_gaps``)."""
-    return float(opening_gaps(direction[None], corners, centre)[0])
-
-
 #: an upper corner this many edge lengths or more from every opening's side lands well:
 #: over 240 runs of 33 scenes and neighbouring settings, 5 % of those left a frame with a
 #: corner over 60 degrees off square, 70 % of those with a corner inside an opening or
@@ -88,20 +83,18 @@ def landings(scene: Any, turn: float) -> list[tuple[float, str]]:
     ``scene``'s ``edge_length``) and ``"inside"``, ``"side"`` (nearest a side),
     ``"corner"`` (at an opening's corner) or ``"clear"`` (no openings; the gap inf)."""
     centre, h = scene.centre, scene.edge_length / scene.radius
-    out = []
-    for d in upper_corners(turn):
-        best = (math.inf, "clear")
-        for o in scene.openings:
-            gap = opening_gap(d, o, centre) / h
-            if gap >= best[0]:
-                continue
-            u = o - centre
-            u = u / np.linalg.norm(u, axis=1)[:, None]
-            to_corner = math.acos(float(np.clip(u @ d, -1.0, 1.0).max())) / h
-            kind = "inside" if gap == 0.0 else \
-                "corner" if to_corner <= gap + AT_CORNER_EDGES else "side"
-            best = (gap, kind)
-        out.append(best)
+    rays = upper_corners(turn)
+    out = [(math.inf, "clear")] * len(rays)
+    for o in scene.openings:
+        gaps = opening_gaps(rays, o, centre) / h
+        u = o - centre
+        u = u / np.linalg.norm(u, axis=1)[:, None]
+        to_corner = np.arccos(np.clip(rays @ u.T, -1.0, 1.0).max(axis=1)) / h
+        for k, gap in enumerate(gaps.tolist()):
+            if gap < out[k][0]:
+                kind = "inside" if gap == 0.0 else \
+                    "corner" if to_corner[k] <= gap + AT_CORNER_EDGES else "side"
+                out[k] = (gap, kind)
     return out
 
 
