@@ -1,9 +1,16 @@
 """The peer that ``benchmarks/quality.py --peers`` runs beside the QuadMesher, on the same
-scenes in the same run: Instant Meshes (Jakob et al. 2015, the ``pynanoinstantmeshes``
-build of it, in ``pip install .[bench]``), the field-aligned remesher, on a fine
-triangulated sphere of the scene's radius. It knows nothing of the floor or the openings
-(it takes no feature lines on a closed surface), so it shows how even a quad mesh of the
-sphere alone can be; the QuadMesher also has to follow those lines.
+scenes in the same run, each on a fine triangulated sphere of the scene's radius:
+Instant Meshes (Jakob et al. 2015, the ``pynanoinstantmeshes`` build of it) and
+QuadriFlow (Huang et al. 2018, ``pyquadriflow``, the build Blender's quad remesher uses),
+both in ``pip install .[bench]``. Neither knows of the floor or the openings (they take
+no feature lines on a closed surface), so they show how even a quad mesh of the sphere
+alone can be; the QuadMesher also has to follow those lines.
+
+QuadriFlow keeps a mesh's boundaries, so it was also given the sphere cut along the
+lines (the floor and every opening's sides, the part below the floor and inside the
+openings taken out): on the six-window scene generated-1-1 it came out at CV 0.30-0.33
+and 10-12 degrees, and closed two of its seven boundary loops (Euler characteristic -3
+for the cut surface's -5), so it is not run here.
 
 gmsh's quasi-structured quads (4.15, with the lines embedded in an OpenCASCADE sphere)
 were tried for a peer that follows the lines: CV 0.26-0.32 at the target edge length on
@@ -84,3 +91,31 @@ def instant_meshes(scene: Any, edge_length: float) -> dict[str, Any]:
         count *= (1.0 + row["edge"]) ** 2
     row["s"] = (time.perf_counter() - start) / 2
     return row
+
+
+def quadriflow(scene: Any, edge_length: float) -> dict[str, Any]:
+    """QuadriFlow's quad remesh of the scene's sphere at ``edge_length`` (m), seed 0 (the
+    same mesh every run): its figures (``quad_figures``) and seconds. It is asked for a
+    face count; one second run corrects the count by the first's mean edge."""
+    import trimesh
+    from pyQuadriFlow.pyQuadriFlow import pyquadriflow
+
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=scene.radius)
+    verts = (sphere.vertices + scene.centre).tolist()
+    tris = sphere.faces.tolist()
+    count = 4.0 * math.pi * scene.radius ** 2 / edge_length ** 2
+    start = time.perf_counter()
+    for _ in range(2):
+        with _quiet():  # arguments: faces, seed, vertices, triangles, then its flags:
+            out = pyquadriflow(round(count), 0, verts, tris, False, True, False, False,
+                               False)  # sharp, boundary, adaptive, aggressive SAT, MCF
+        pos = np.asarray(out["vertices"], dtype=float)
+        faces = np.asarray(out["faces"], dtype=np.int64)
+        row = quad_figures(scene, edge_length, pos, faces)
+        count *= (1.0 + row["edge"]) ** 2
+    row["s"] = (time.perf_counter() - start) / 2
+    return row
+
+
+#: the peers ``benchmarks/quality.py --peers`` runs, by name
+PEERS = {"Instant Meshes": instant_meshes, "QuadriFlow": quadriflow}

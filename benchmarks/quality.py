@@ -19,9 +19,10 @@ generated from the same seed (an L- or plain rectangle of 40-90 x 30-50 m, 0-2 o
 the slab carried, rule violations, columns per covering bound (the fewest circles of the
 largest bearing radius that can cover the area; target <= 1.2), then the spread.
 
-With ``--peers`` each scene's sphere is also remeshed by Instant Meshes (``peers.py``, the
-field-aligned remesher, which follows no feature line), and the QuadMesher's CV and angle
-are printed as ratios to its, the median over the scenes.
+With ``--peers`` each scene's sphere is also remeshed by Instant Meshes and by QuadriFlow
+(``peers.py``, field-aligned remeshers, which follow no feature line), and the
+QuadMesher's CV and angle are printed as ratios to each one's, the median over the
+scenes.
 
     python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials N]
                                  [--growth strips|nodes] [--peers]
@@ -145,7 +146,7 @@ def twister_row(job: tuple[str, str, int | None]) -> dict:
 def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False,
              place_corners: str = "auto") -> dict | None:
     """Run one scene ('' for the built-in pavilion) to its stable state and print its
-    figures; with ``peers`` also Instant Meshes' on the same sphere (``peers.py``)."""
+    figures; with ``peers`` also each peer's on the same sphere (``peers.PEERS``)."""
     model = quadmesher(scene=scene, growth=growth, place_corners=place_corners)
     start = time.perf_counter()
     try:
@@ -167,15 +168,16 @@ def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False,
           f"frames' worst corner {row['frame']:4.1f} deg  "
           f"{row['s']:5.1f} s{'' if result.stable else '  NOT SETTLED'}")
     if peers:
-        from peers import instant_meshes
+        from peers import PEERS
 
-        mesher = model.find("mesher")
-        peer = instant_meshes(mesher.scene(), target)
-        row["peer"] = peer
-        print(f"{'Instant Meshes':>22}: {'closed quads' if peer['closed'] else 'BROKEN MESH':12} "
-              f"{peer['faces']:5d} faces  edge {peer['edge']:+6.1%}  CV {peer['cv']:.3f}  "
-              f"angle {peer['dev']:5.2f} deg  floor {peer['floor']:4.0%}  "
-              f"openings {peer['opening']:4.0%}  {peer['s']:5.1f} s")
+        row["peers"] = {}
+        for peer_name, remesh in PEERS.items():
+            peer = row["peers"][peer_name] = remesh(model.find("mesher").scene(), target)
+            print(f"{peer_name:>22}: {'closed quads' if peer['closed'] else 'BROKEN MESH':12} "
+                  f"{peer['faces']:5d} faces  edge {peer['edge']:+6.1%}  "
+                  f"CV {peer['cv']:.3f}  angle {peer['dev']:5.2f} deg  "
+                  f"floor {peer['floor']:4.0%}  openings {peer['opening']:4.0%}  "
+                  f"{peer['s']:5.1f} s")
     return row
 
 
@@ -187,7 +189,8 @@ def main() -> None:
     parser.add_argument("--growth", default="strips", choices=("strips", "nodes"),
                         help="the QuadMesher's growth (mesher.growth; nodes: the paper's)")
     parser.add_argument("--peers", action="store_true",
-                        help="also Instant Meshes on every scene's sphere (peers.py; "
+                        help="also Instant Meshes and QuadriFlow on every scene's "
+                             "sphere (peers.py; "
                              "pip install .[bench])")
     parser.add_argument("--place-corners", default="auto", choices=PLACE_CORNERS,
                         help="turn the starts so their valence-3 nodes lie away from "
@@ -197,8 +200,9 @@ def main() -> None:
                         help="the Twister's trials after the thinning (swarm.thin_trials; "
                              "default: the model's own, 0: none)")
     args = parser.parse_args()
-    if args.peers and importlib.util.find_spec("pynanoinstantmeshes") is None:
-        parser.error("--peers needs Instant Meshes: pip install .[bench]")
+    if args.peers and not all(importlib.util.find_spec(m) for m in ("pynanoinstantmeshes",
+                                                                     "pyQuadriFlow")):
+        parser.error("--peers needs Instant Meshes and QuadriFlow: pip install .[bench]")
     print(f"QuadMesher, growth by {args.growth} (targets: CV <= 0.12, angle <= 5.9 deg, "
           "edge within 5 %, 100 % followed)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -219,16 +223,22 @@ def main() -> None:
         meets = sum(r["met"] for r in rows)  # the targets the mesher states
         print(f"{'targets met':>22}: {meets} of {len(scenes)} scenes")
         if args.peers:
-            ours = min(min(r["floor"], r["opening"]) for r in rows)
-            theirs = max(max(r["peer"]["floor"], r["peer"]["opening"]) for r in rows)
-            for key, label in (("cv", "edge CV"), ("dev", "angle deviation")):
-                ratio = [r[key] / r["peer"][key] for r in rows]
-                print(f"{'QuadMesher / peer':>22}: {label} x{statistics.median(ratio):.2f} "
-                      f"median ({min(ratio):.2f}..{max(ratio):.2f})")
-            print(f"{'lines followed':>22}: at least {ours:.0%}, the peer at most "
-                  f"{theirs:.0%}; the peer at CV <= 0.12 and angle <= 5.9 deg in "
-                  f"{sum(r['peer']['cv'] <= 0.12 and r['peer']['dev'] <= 5.9 for r in rows)}"
-                  f" of {len(rows)}")
+            print(f"{'lines followed':>22}: at least "
+                  f"{min(min(r['floor'], r['opening']) for r in rows):.0%}; "
+                  f"CV <= 0.12 and angle <= 5.9 deg in "
+                  f"{sum(r['cv'] <= 0.12 and r['dev'] <= 5.9 for r in rows)} of {len(rows)}")
+            for peer_name in rows[0]["peers"]:
+                peer = [r["peers"][peer_name] for r in rows]
+                ratios = {key: [r[key] / q[key] for r, q in zip(rows, peer, strict=True)]
+                          for key in ("cv", "dev")}
+                print(f"{peer_name:>22}: lines followed at most "
+                      f"{max(max(q['floor'], q['opening']) for q in peer):.0%}; CV <= 0.12 "
+                      f"and angle <= 5.9 deg in "
+                      f"{sum(q['cv'] <= 0.12 and q['dev'] <= 5.9 for q in peer)} of "
+                      f"{len(peer)}; QuadMesher / {peer_name}: " + ", ".join(
+                          f"{label} x{statistics.median(v):.2f} median "
+                          f"({min(v):.2f}..{max(v):.2f})" for label, v in
+                          (("edge CV", ratios["cv"]), ("angle", ratios["dev"]))))
     print("Twister (targets: >= 99 % carried, no violations, <= 1.2 x the covering bound)")
     with tempfile.TemporaryDirectory() as tmp:
         jobs = [("built-in plan", "", args.trials),
