@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from pathlib import Path
 
 import matplotlib.image
 import pytest
@@ -97,6 +98,21 @@ def test_sweep_of_the_twister(tmp_path, capsys):
                  str(out), "--quiet"]) == 0
     rows, _ = check_folder(out, 2)
     assert "out:carried_share" in rows[0] and "in:swarm.grow_below" in rows[0]
+    # each run says how many of the model's targets it met, as the saved state does again
+    from zora.io import load
+
+    head = rows[0]
+    every = []
+    for row in rows[1:]:
+        run_id = Path(row[-2]).parts[1]  # img: runs/<id>/preview.png
+        model = load(out / "runs" / run_id / "state.xml")
+        metrics = model.metrics()
+        met = sum(t.met(metrics) is True for t in model.targets())
+        assert int(row[head.index("out:targets_met")]) == met
+        assert int(row[head.index("out:targets")]) == len(model.targets()) > 0
+        if met == len(model.targets()):
+            every.append(run_id)
+    assert f"{len(every)} of 2 runs meet every target" in capsys.readouterr().out
 
 
 def test_dask_gives_the_same_results_as_the_local_pool(tmp_path):

@@ -196,6 +196,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
           f"{Path(out) / 'index.html'}")
     for rec in failed:
         print(f"  {rec['id']}: {rec['status']}: {rec['error']}", file=sys.stderr)
+    aiming = [r for r in records.values() if r["status"] == "done" and "targets" in r["metrics"]]
+    if aiming:  # the runs to look at first: those at every figure the model aims for
+        every = sorted(r["id"] for r in aiming
+                       if r["metrics"]["targets_met"] == r["metrics"]["targets"])
+        shown = ", ".join(every[:10]) + (f" and {len(every) - 10} more" if len(every) > 10
+                                          else "")
+        print(f"{len(every)} of {len(aiming)} runs meet every target"
+              f"{': ' + shown if every else ''}")
     return EXIT_FAILED if records and len(failed) == len(records) else 0
 
 

@@ -64,11 +64,16 @@ def run_variant(spec: RunSpec) -> dict[str, Any]:
         export(model, "obj", folder / "model.obj")
         export(model, "threejs", folder / "model.json")
         metrics: dict[str, int | float] = {"stable": int(result.stable), "steps": result.steps}
-        for key, value in model.metrics().items():
+        figures = model.metrics()
+        for key, value in figures.items():
             if isinstance(value, bool):
                 metrics[key] = int(value)
             elif isinstance(value, int | float):
                 metrics[key] = value
+        targets = model.targets()
+        if targets:  # how many of the figures the model aims for this run reached
+            metrics["targets_met"] = sum(t.met(figures) is True for t in targets)
+            metrics["targets"] = len(targets)
         record.update(metrics=metrics, status="timeout" if timed_out else "done")
         if timed_out:
             record["error"] = f"time limit of {spec.time_limit} s reached"
