@@ -458,7 +458,7 @@ def test_openings_closer_than_an_edge_get_a_note(edge, noted):
     note says so."""
     centre = np.array([0.0, 0.0, 1.0])
     spec = windows_spec(3.0, centre, edge, [(0.0, 20.0, 30.0, 25.0), (45.0, 20.0, 30.0, 25.0)])
-    notes = [n for n in from_dict(spec).notes() if "apart" in n]
+    notes = [n for n in from_dict(spec).notes() if "apart; under 1" in n]
     assert len(notes) == noted
     if noted:
         assert notes[0].startswith("openings[0] and openings[1]: 0.6 edge lengths apart")
@@ -474,6 +474,47 @@ def test_an_opening_closer_to_the_floor_than_an_edge_gets_a_note(edge, noted):
     assert notes == (["openings[0]: 0.5 edge lengths above the floor line; under 1, no row "
                       "of quads fits between them and a side or the floor may not be "
                       "followed (raise the opening or use shorter edges)"] if noted else [])
+
+
+@pytest.mark.parametrize(("gap", "noted"), [(1.4, True), (1.25, True), (1.1, False),
+                                            (2.0, False), (1.7, False)])
+def test_a_gap_that_no_whole_number_of_quads_fits_gets_a_note(gap, noted):
+    """Two windows 20 degrees apart in azimuth on a 3 m sphere, from 2 degrees below the
+    centre's height to 22 above: their facing sides are nearest at the top corners,
+    2 R cos 22 sin 10 = 0.9660 m apart. At an edge length making that ``gap`` edge
+    lengths, a gap 20 % or more off both of the two nearest whole numbers of edges is
+    noted, with what one and two edges across it would be."""
+    metres = 2 * 3.0 * math.cos(math.radians(22)) * math.sin(math.radians(10))
+    spec = windows_spec(3.0, np.array([0.0, 0.0, 1.0]), metres / gap,
+                        [(0.0, 10.0, 20.0, 24.0), (40.0, 10.0, 20.0, 24.0)])
+    notes = [n for n in from_dict(spec).notes() if "whole number of quads" in n]
+    if not noted:
+        assert notes == []
+        return
+    n = math.floor(gap)
+    assert notes == [f"openings[0] and openings[1]: {gap:.2f} edge lengths apart; no whole "
+                     f"number of quads fits between them (1 edge across is "
+                     f"{(gap - 1) * 100:.0f} % too long, 2 are {(1 - gap / 2) * 100:.0f} % "
+                     f"too short), so the mesh's edges come out less even (a gap of a "
+                     f"whole number of edge lengths fits)"] and n == 1
+
+
+@pytest.mark.parametrize(("sill", "noted"), [(1.5, True), (1.15, False), (2.05, False)])
+def test_a_sill_that_no_whole_number_of_rows_fits_gets_a_note(sill, noted):
+    """A window 30 degrees wide on a 3 m sphere whose lower corners are 5 degrees below the
+    centre's height: its lowest point is its lower side's middle, on the great circle
+    through them, atan(tan 5 / cos 15) = 5.175 degrees below; the floor line is 19.47
+    degrees below (the centre 1 m up), so the sill is 0.7485 m along the sphere; at an
+    edge length making that ``sill`` edge lengths."""
+    lowest = math.atan(math.tan(math.radians(-5.0)) / math.cos(math.radians(15.0)))
+    metres = 3.0 * (lowest - math.asin(-1.0 / 3.0))
+    spec = windows_spec(3.0, np.array([0.0, 0.0, 1.0]), metres / sill,
+                        [(0.0, 10.0, 30.0, 30.0)])
+    notes = [n for n in from_dict(spec).notes() if "rows of quads" in n]
+    assert notes == (["openings[0]: 1.50 edge lengths above the floor line; no whole "
+                      "number of rows of quads fits below it (1 edge across is 50 % too "
+                      "long, 2 are 25 % too short), so the mesh's edges come out less even "
+                      "(a sill a whole number of edge lengths up fits)"] if noted else [])
 
 
 def test_small_openings_get_a_note_and_the_run_goes_on(capsys):

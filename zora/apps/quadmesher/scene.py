@@ -48,31 +48,30 @@ class Scene:
                            "openings": [o.tolist() for o in self.openings]})
 
     def notes(self, edge_length: float | None = None) -> list[str]:
-        """Advice on the scene, one line per opening whose shortest side (along the sphere)
-        is under two edge lengths (``edge_length`` in metres, the scene's own if None): it
-        gets one or two mesh edges, and its frames come out irregular; and one per pair
-        of openings less than an edge length apart, and one per opening less than an edge
-        length above the floor line (along the sphere): no row of quads fits between
-        them, so their chains can share a node that then lies on neither plane (a
-        generated scene with two windows 0.75 edges apart left one side unfollowed, one
-        with a window 0.6 edges above the floor that window's lowest side)."""
+        """Advice on the scene at ``edge_length`` (m, the scene's own if None): where it is
+        not of the kind the mesher's targets are for (``kind_notes``), then where a gap
+        fits no whole number of quads (``misfit_notes``)."""
+        return self.kind_notes(edge_length) + self.misfit_notes(edge_length)
+
+    def kind_notes(self, edge_length: float | None = None) -> list[str]:
+        """Where the scene is not of the documented kind, at ``edge_length`` (m, the
+        scene's own if None): one line per opening whose shortest side (along the
+        sphere) is under two edge lengths: it gets one or two mesh edges, and its frames
+        come out irregular; and one per pair of openings less than an edge length apart,
+        and one per opening less than an edge length above the floor line (along the
+        sphere): no row of quads fits between them, so their chains can share a node
+        that then lies on neither plane (a generated scene with two windows 0.75 edges
+        apart left one side unfollowed, one with a window 0.6 edges above the floor that
+        window's lowest side)."""
         h = self.edge_length if edge_length is None else edge_length
         out = []
-        outlines = [_outline(corners) for corners in self.openings]
-        for i, j in itertools.combinations(range(len(outlines)), 2):
-            gap = float(np.min(np.linalg.norm(outlines[i][:, None] - outlines[j][None],
-                                              axis=2))) / h
+        for i, j, gap in self._gaps(h):
             if gap < 1.0:
                 out.append(f"openings[{i}] and openings[{j}]: {math.floor(gap * 10) / 10:.1f} "
                            f"edge lengths apart; under 1, no row of quads fits between "
                            f"them and a side may not be followed (move them apart or use "
                            f"shorter edges)")
-        floor = math.asin(np.clip((self.floor_z - self.centre[2]) / self.radius, -1, 1))
-        for k, outline in enumerate(outlines):
-            # along the sphere, from the opening's lowest point down to the floor line
-            ray = outline - self.centre
-            up = np.arcsin(np.clip(ray[:, 2] / np.linalg.norm(ray, axis=1), -1, 1))
-            gap = self.radius * float(up.min() - floor) / h
+        for k, gap in enumerate(self._sills(h)):
             if gap < 1.0:
                 out.append(f"openings[{k}]: {math.floor(gap * 10) / 10:.1f} edge lengths "
                            f"above the floor line; under 1, no row of quads fits between "
@@ -90,6 +89,46 @@ class Scene:
                            f"edges frame it better)")
         return out
 
+    def misfit_notes(self, edge_length: float | None = None) -> list[str]:
+        """One line per gap between two openings, or between an opening and the floor
+        line, that no whole number of quads fits to within ``MISFIT`` (``misfit``), at
+        ``edge_length`` (m, the scene's own if None): the quads across it come out that
+        much too wide or too narrow, and the mesh's edges less even."""
+        h = self.edge_length if edge_length is None else edge_length
+        out = []
+        for i, j, gap in self._gaps(h):
+            if gap >= 1.0 and misfit(gap) >= MISFIT:
+                out.append(f"openings[{i}] and openings[{j}]: {gap:.2f} edge lengths apart; "
+                           f"no whole number of quads fits between them "
+                           f"({_misfit_text(gap)}), so the mesh's edges come out less even "
+                           f"(a gap of a whole number of edge lengths fits)")
+        for k, gap in enumerate(self._sills(h)):
+            if gap >= 1.0 and misfit(gap) >= MISFIT:
+                out.append(f"openings[{k}]: {gap:.2f} edge lengths above the floor line; "
+                           f"no whole number of rows of quads fits below it "
+                           f"({_misfit_text(gap)}), so the mesh's edges come out less even "
+                           f"(a sill a whole number of edge lengths up fits)")
+        return out
+
+    def _gaps(self, h: float) -> list[tuple[int, int, float]]:
+        """(i, j, edge lengths) between every two openings' outlines at their nearest."""
+        outlines = [_outline(corners) for corners in self.openings]
+        return [(i, j, float(np.min(np.linalg.norm(outlines[i][:, None] - outlines[j][None],
+                                                   axis=2))) / h)
+                for i, j in itertools.combinations(range(len(outlines)), 2)]
+
+    def _sills(self, h: float) -> list[float]:
+        """Edge lengths along the sphere from each opening's lowest point down to the
+        floor line."""
+        floor = math.asin(np.clip((self.floor_z - self.centre[2]) / self.radius, -1, 1))
+        out = []
+        for corners in self.openings:
+            ray = _outline(corners) - self.centre
+            up = np.arcsin(np.clip(ray[:, 2] / np.linalg.norm(ray, axis=1), -1, 1))
+            out.append(self.radius * float(up.min() - floor) / h)
+        return out
+
+
     def planes(self) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray | None]]:
         """(name, point, unit normal, arc ends or None) of every magnetic plane. A side plane
         of an opening holds the centre and two adjacent corners; its arc ends are those
@@ -102,6 +141,28 @@ class Scene:
                 out.append((f"opening{k}.{m}", self.centre.copy(), n / norm(n),
                             np.stack([a, b])))
         return out
+
+
+#: a gap that no whole number of quads fits this closely (a fraction of their width) is
+#: noted: over 184 runs of the documented kind (docs/quadmesher-notes.md), the scenes
+#: without such a gap met every target in 98 % of the runs, those with one in 50 %
+MISFIT = 0.2
+
+
+def misfit(gap: float) -> float:
+    """How far (a fraction) the nearer of the two whole numbers of quads across a gap
+    ``gap`` edge lengths wide (at least 1) is from quads of one edge length: 0.4 for 1.4
+    (one quad 40 % too wide, two 30 % too narrow)."""
+    n = math.floor(gap)
+    return min(gap / n - 1.0, 1.0 - gap / (n + 1))
+
+
+def _misfit_text(gap: float) -> str:
+    """'1 edge across is 40 % too long, 2 are 30 % too short' for a gap of 1.4."""
+    n = math.floor(gap)
+    return (f"{n} edge{'' if n == 1 else 's'} across {'is' if n == 1 else 'are'} "
+            f"{(gap / n - 1) * 100:.0f} % too long, {n + 1} are "
+            f"{(1 - gap / (n + 1)) * 100:.0f} % too short")
 
 
 def inside_opening(rays: np.ndarray, corners: np.ndarray, centre: np.ndarray) -> np.ndarray:
