@@ -40,6 +40,7 @@ import functools
 import importlib.util
 import json
 import multiprocessing
+import os
 import statistics
 import tempfile
 import time
@@ -255,8 +256,18 @@ def main() -> None:
                  args.trials)]
         jobs += [(p.stem, str(p), args.trials)
                  for p in generated_habitats(args.habitats, args.seed, Path(tmp))]
-        with multiprocessing.get_context("spawn").Pool(2) as pool:
-            plans = pool.map(twister_row, jobs)
+        # one numba thread per worker: two workers of two threads each on two cores took
+        # twice as long per plan (the built-in 24 s against 12 s alone)
+        threads = os.environ.get("NUMBA_NUM_THREADS")
+        os.environ["NUMBA_NUM_THREADS"] = "1"  # read by the workers as they start
+        try:
+            with multiprocessing.get_context("spawn").Pool(2) as pool:
+                plans = pool.map(twister_row, jobs)
+        finally:
+            if threads is None:
+                del os.environ["NUMBA_NUM_THREADS"]
+            else:
+                os.environ["NUMBA_NUM_THREADS"] = threads
     for r in plans:
         print(f"{r['name']:>22}: {r['columns']:4d} columns  carried {r['carried']:6.1%}  "
               f"violations {r['violations']}  {r['economy']:.2f} x the covering bound  "
