@@ -210,6 +210,13 @@ def main() -> None:
     if args.peers and not all(importlib.util.find_spec(m) for m in ("pynanoinstantmeshes",
                                                                      "pyQuadriFlow")):
         parser.error("--peers needs Instant Meshes and QuadriFlow: pip install .[bench]")
+    # the kernels into numba's cache first, so no run's seconds include compiling them
+    # (in a fresh checkout the first plan of each worker took 23 s instead of 12)
+    spec = importlib.util.spec_from_file_location("compile_kernels",
+                                                  ROOT / "scripts" / "compile_kernels.py")
+    kernels = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(kernels)
+    kernels.main()
     print(f"QuadMesher, growth by {args.growth} (targets: CV <= 0.12, angle <= 5.9 deg, "
           "edge within 5 %, 100 % followed)")
     with tempfile.TemporaryDirectory() as tmp:
