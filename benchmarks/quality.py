@@ -15,7 +15,8 @@ CV <= 0.12, angle deviation <= 5.9 deg, mean edge within 5 %, 100 % followed.
 
 "Gaps off" counts the gaps between two openings or above the floor that no whole number
 of quads fits to within 20 % (``Scene.misfit_notes``): over 184 runs of the documented
-kind, those without such a gap met every target in 98 %, those with one in 50 %.
+kind, those without such a gap met every target in 98 %, those with one in 50 % (80
+held-out runs: 91 % and 71 %).
 
 Twister: the built-in plan, the shipped courtyard habitat and ``--habitats`` habitats
 generated from the same seed (an L- or plain rectangle of 40-90 x 30-50 m, 0-2 openings,

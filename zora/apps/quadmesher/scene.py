@@ -145,7 +145,8 @@ class Scene:
 
 #: a gap that no whole number of quads fits this closely (a fraction of their width) is
 #: noted: over 184 runs of the documented kind (docs/quadmesher-notes.md), the scenes
-#: without such a gap met every target in 98 % of the runs, those with one in 50 %
+#: without such a gap met every target in 98 % of the runs, those with one in 50 % (80
+#: held-out runs: 91 % and 71 %)
 MISFIT = 0.2
 
 
