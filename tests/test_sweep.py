@@ -31,6 +31,27 @@ def test_plans():
             plan([parse_vary(bad)])
 
 
+def test_a_sweep_of_too_many_runs_is_refused_before_anything_is_built(tmp_path, capsys):
+    """A count mistyped (1000000 for 10) or a grid of two long axes: refused at once, in
+    one line naming the count, with nothing written; --max-runs raises the limit."""
+    axes = [parse_vary("a=0:1:101"), parse_vary("b=0:1:100")]
+    with pytest.raises(SweepError, match=r"^10,100 runs planned \(101 x 100\), more than "
+                                         r"--max-runs 10,000"):
+        plan(axes)
+    assert len(plan(axes, max_runs=20_000)) == 10_100
+    with pytest.raises(SweepError, match=r"^20,000 runs planned \(--samples 20,000\)"):
+        plan(axes, samples=20_000)
+    with pytest.raises(SweepError, match="1,000,000,000,000 values; at most 1,000,000"):
+        parse_vary("a=0:1:1000000000000")
+    out = tmp_path / "s"
+    assert main(["sweep", "quadmesher", "--vary", "start_turn=0:10:1000000",
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["zora: error: 1,000,000 runs planned, more than --max-runs 10,000: vary "
+                   "fewer values, sample (--samples K), or raise --max-runs"]
+    assert not out.exists()
+
+
 def read_csv(path):
     with open(path) as f:
         return list(csv.reader(f))

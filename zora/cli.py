@@ -177,13 +177,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             fixed[option] = getattr(args, option)
     if args.resume and not args.vary:  # continue the sweep as sweep.json planned it
         sweep = Sweep.from_folder(Path(out))
+        sweep.max_runs = args.max_runs
         if sweep.model != args.model:
             raise UsageError(f"--resume {out}: that sweep is of {sweep.model}, not "
                              f"{args.model}")
     else:
         sweep = Sweep(args.model, [parse_vary(v) for v in args.vary], Path(out),
                       args.samples, args.seed, fixed, args.steps, args.max_steps,
-                      args.time_limit)
+                      args.time_limit, args.max_runs)
     sweep.check()  # every name and value, before anything is written or run
     planned = len(sweep.variants())
     if args.samples and planned < args.samples:
@@ -403,6 +404,7 @@ def _build(args: argparse.Namespace) -> tuple[str, Any, list[str]]:
 
 def build_parser() -> argparse.ArgumentParser:
     from zora._version import __version__
+    from zora.sweep.plan import MAX_RUNS
 
     parser = argparse.ArgumentParser(
         prog="zora", description="Self-organising, agent-based simulations for design.",
@@ -458,6 +460,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="give up settling after")
     p.add_argument("--time-limit", type=_positive, default=600.0, metavar="S",
                    help="seconds per run before it is recorded as timed out")
+    p.add_argument("--max-runs", type=_at_least(1), default=MAX_RUNS, metavar="N",
+                   help=f"refuse a sweep of more runs (default {MAX_RUNS:,})")
     p.add_argument("--workers", type=_at_least(1), help="local worker processes (default: cores)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a dask.distributed cluster")
     p.add_argument("--out", metavar="DIR", help="the folder to write")

@@ -4,12 +4,14 @@
 Without ``--samples`` the sweep is the full grid (every combination); with
 ``--samples K`` it is K Latin-hypercube samples of the ranges (list values are sampled
 by index), reproducible from ``--seed``. A variant that comes out twice (a list axis with
-fewer values than samples) is run once.
+fewer values than samples) is run once. A sweep of more than ``max_runs`` runs (a count
+mistyped, 1000000 for 10) is refused before anything is built.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,6 +22,11 @@ from zora.core.errors import ZoraError
 
 class SweepError(ZoraError, ValueError):
     """A sweep that cannot be planned (bad --vary, no variants...)."""
+
+
+#: the most runs a sweep plans unless told otherwise (``--max-runs``): at 3-20 s a
+#: QuadMesher or Twister run, 10,000 are a day or two on two cores
+MAX_RUNS = 10_000
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,8 @@ def parse_vary(spec: str) -> Axis:
                              f"integer") from None
         if n < 1:
             raise SweepError(f"--vary {spec!r}: count must be at least 1")
+        if n > 100 * MAX_RUNS:
+            raise SweepError(f"--vary {spec!r}: {n:,} values; at most {100 * MAX_RUNS:,}")
         values = tuple(float(v) for v in np.linspace(a, b, n)) if n > 1 else (a,)
         return Axis(name, values, min(a, b), max(a, b))
     values = tuple(_number(v.strip()) for v in rest.split(",") if v.strip())
@@ -76,13 +85,22 @@ def parse_vary(spec: str) -> Axis:
                 max(values) if numeric else None)
 
 
-def plan(axes: list[Axis], samples: int | None = None, seed: int = 0) -> list[Variant]:
-    """The variants: the full grid of the axes, or ``samples`` Latin-hypercube points."""
+def plan(axes: list[Axis], samples: int | None = None, seed: int = 0,
+         max_runs: int = MAX_RUNS) -> list[Variant]:
+    """The variants: the full grid of the axes, or ``samples`` Latin-hypercube points;
+    more than ``max_runs`` of them is a ``SweepError``."""
     names = [a.name for a in axes]
     if len(set(names)) != len(names):
         raise SweepError("each parameter may be varied once")
     if not axes:
         raise SweepError("nothing to vary: give at least one --vary")
+    count = math.prod(len(a.values) for a in axes) if samples is None else samples
+    if count > max_runs:
+        what = f" (--samples {samples:,})" if samples is not None else \
+            f" ({' x '.join(f'{len(a.values):,}' for a in axes)})" if len(axes) > 1 else ""
+        raise SweepError(f"{count:,} runs planned{what}, more than --max-runs "
+                         f"{max_runs:,}: vary fewer values, sample (--samples K), or raise "
+                         f"--max-runs")
     if samples is None:
         combos = list(itertools.product(*(a.values for a in axes)))
     else:

@@ -13,7 +13,7 @@ from typing import Any
 from zora.io.atomic import write_text_atomic
 from zora.sweep.executors import Executor, executor_for
 from zora.sweep.outputs import write_gallery, write_results
-from zora.sweep.plan import Axis, SweepError, Variant, plan
+from zora.sweep.plan import MAX_RUNS, Axis, SweepError, Variant, plan
 from zora.sweep.runner import RunSpec, overrides_for, read_result, run_variant
 
 
@@ -30,11 +30,12 @@ class Sweep:
     steps: int | None = None
     max_steps: int = 100_000
     time_limit: float = 600.0
+    max_runs: int = MAX_RUNS  # more planned runs are refused (not part of the plan)
 
     def variants(self) -> list[Variant]:
         """The planned variants (planned once: the sweep's fields do not change)."""
         if self.__dict__.get("_variants") is None:
-            self._variants = plan(self.axes, self.samples, self.seed)
+            self._variants = plan(self.axes, self.samples, self.seed, self.max_runs)
         return self._variants
 
     def _describe(self) -> dict[str, Any]:
