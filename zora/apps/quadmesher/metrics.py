@@ -16,7 +16,8 @@ from zora.physics.numerics import dot, norm
 def measure(mesher: Any) -> dict[str, Any]:
     """Faces, irregular nodes, Euler characteristic, edge lengths, corner angles (of the
     whole mesh and of the quads that become frames), planarity, distance from the sphere
-    and alignment with the magnetic planes."""
+    and alignment with the magnetic planes; and how many of the scene's gaps no whole number
+    of quads fits (``misfit_gaps``)."""
     mesh = mesher.mesh
     pos, faces = mesher.mesh_geometry()
     scene = mesher.scene()
@@ -55,6 +56,9 @@ def measure(mesher: Any) -> dict[str, Any]:
     out["frame_corners_over_45_deg"] = int((built > 45.0).sum())
     out["folded_quads"] = int(folded_corners(p, scene.centre).any(axis=1).sum())
     out.update(alignment(mesher, pos, index_edges))
+    # gaps that no whole number of quads fits (Scene.misfit_notes): where the edges come
+    # out less even, whatever the mesher does; a sweep's table shows which settings have
+    out["misfit_gaps"] = len(scene.misfit_notes(mesher.edge_length))
     return out
 
 
