@@ -312,8 +312,43 @@ def test_applications_draw_with_their_own_renderers():
     _, mesher = build_model("quadmesher")
     kinds = [type(x).__name__ for x in renderers_of(mesher)]
     assert kinds == ["SceneRenderer", "MeshQualityRenderer"]
-    lines = renderers_of(mesher)[0].read()
+    lines, gaps = renderers_of(mesher)[0].read()
     assert lines.shape == (48 + 5 * 4 * 11, 2, 3)  # the floor circle and 20 opening sides
+    assert gaps.shape == (0, 2, 3)  # the built-in's gaps all fit whole quads
+
+
+def test_the_gaps_no_whole_number_of_quads_fits_are_drawn_on_the_sphere(tmp_path):
+    """Two windows 20 degrees apart in azimuth on a 3 m sphere, 8-32 degrees up, 1.4
+    edge lengths apart at their top corners (2 R cos 32 sin 10 m), their sills 2.3 edge
+    lengths up: the scene renderer draws that one gap, an arc between its two ends a
+    hundredth of the radius outside the sphere; at an edge length where the gap is 2
+    edge lengths, nothing."""
+    import json
+    import math
+
+    from zora.apps.quadmesher.scene import from_dict, windows_spec
+
+    metres = 2 * 3.0 * math.cos(math.radians(32)) * math.sin(math.radians(10))
+    spec = windows_spec(3.0, np.array([0.0, 0.0, 1.0]), metres / 1.4,
+                        [(0.0, 20.0, 20.0, 24.0), (40.0, 20.0, 20.0, 24.0)])
+    path = tmp_path / "two.json"
+    path.write_text(json.dumps(spec))
+    _, model = build_model("quadmesher", {"scene": str(path)})
+    scene_renderer = renderers_of(model)[0]
+    _, gaps = scene_renderer.read()
+    misfits = from_dict(spec).misfits()
+    assert len(misfits) == 1 and misfits[0].j == 1 and gaps.shape == (11, 2, 3)
+    centre = np.array(spec["centre"])
+    radii = np.linalg.norm(gaps.reshape(-1, 3) - centre, axis=1)
+    np.testing.assert_allclose(radii, 3.03, rtol=1e-9)
+    ends = misfits[0].ends
+    np.testing.assert_allclose(gaps[0, 0], centre + 1.01 * (ends[0] - centre), atol=1e-9)
+    np.testing.assert_allclose(gaps[-1, 1], centre + 1.01 * (ends[1] - centre), atol=1e-9)
+    # the ends are the two windows' facing top corners, 0.884 m apart
+    assert np.linalg.norm(ends[1] - ends[0]) == pytest.approx(metres, rel=1e-9)
+    assert any("gaps that no whole number" in text for _, text in scene_renderer.legend())
+    model.find("mesher").edge_length = metres / 2.0
+    assert scene_renderer.read()[1].shape == (0, 2, 3)
 
 
 def test_quad_quality_bands_measure_corner_angles():

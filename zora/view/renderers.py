@@ -265,6 +265,8 @@ class Lines(Renderer):
     color: ClassVar[tuple[int, int, int]] = LINE
     static: ClassVar[bool] = False  # lines that never move are read and sent once
     meaning: ClassVar[str] = "relations (springs, magnets)"
+    part: ClassVar[str] = "/lines"  # the scene node's name under the component's
+    thickness: ClassVar[float] = 1.5  # pixels
 
     def legend(self) -> list[tuple[tuple[int, int, int], str]]:
         return [(self.color, self.meaning)]
@@ -287,8 +289,8 @@ class Lines(Renderer):
             seg = np.zeros((1, 2, 3), dtype=np.float32)  # viser needs at least one
         if self.handle is None:
             self.handle = self.scene.add_line_segments(
-                scene_name(self.component, "/lines"), seg, self.color,
-                thickness=1.5, thickness_units="screen", visible=self.visible)
+                scene_name(self.component, self.part), seg, self.color,
+                thickness=self.thickness, thickness_units="screen", visible=self.visible)
         else:
             self.handle.points = seg
 

@@ -21,7 +21,7 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -32,6 +32,17 @@ from zora.physics.numerics import dot, norm
 
 class SceneError(ZoraError, ValueError):
     """A scene file that cannot be used (file, place, reason)."""
+
+
+class Gap(NamedTuple):
+    """A gap the mesh crosses with whole edges: between openings ``i`` and ``j``, or
+    from opening ``i`` down to the floor line (``j`` None); ``edges`` its width in edge
+    lengths, ``ends`` (2, 3) its two ends on the sphere (m)."""
+
+    i: int
+    j: int | None
+    edges: float
+    ends: np.ndarray
 
 
 @dataclass
@@ -65,18 +76,17 @@ class Scene:
         window's lowest side)."""
         h = self.edge_length if edge_length is None else edge_length
         out = []
-        for i, j, gap in self._gaps(h):
-            if gap < 1.0:
-                out.append(f"openings[{i}] and openings[{j}]: {math.floor(gap * 10) / 10:.1f} "
-                           f"edge lengths apart; under 1, no row of quads fits between "
-                           f"them and a side may not be followed (move them apart or use "
-                           f"shorter edges)")
-        for k, gap in enumerate(self._sills(h)):
-            if gap < 1.0:
-                out.append(f"openings[{k}]: {math.floor(gap * 10) / 10:.1f} edge lengths "
-                           f"above the floor line; under 1, no row of quads fits between "
-                           f"them and a side or the floor may not be followed (raise the "
-                           f"opening or use shorter edges)")
+        gaps = [g for g in self.gaps(h) if g.edges < 1.0]
+        for i, j, gap, _ in (g for g in gaps if g.j is not None):
+            out.append(f"openings[{i}] and openings[{j}]: {math.floor(gap * 10) / 10:.1f} "
+                       f"edge lengths apart; under 1, no row of quads fits between "
+                       f"them and a side may not be followed (move them apart or use "
+                       f"shorter edges)")
+        for k, _, gap, _ in (g for g in gaps if g.j is None):
+            out.append(f"openings[{k}]: {math.floor(gap * 10) / 10:.1f} edge lengths "
+                       f"above the floor line; under 1, no row of quads fits between "
+                       f"them and a side or the floor may not be followed (raise the "
+                       f"opening or use shorter edges)")
         for k, corners in enumerate(self.openings):
             a = corners - self.centre
             b = np.roll(corners, -1, axis=0) - self.centre
@@ -94,39 +104,56 @@ class Scene:
         line, that no whole number of quads fits to within ``MISFIT`` (``misfit``), at
         ``edge_length`` (m, the scene's own if None): the quads across it come out that
         much too wide or too narrow, and the mesh's edges less even."""
-        h = self.edge_length if edge_length is None else edge_length
         out = []
-        for i, j, gap in self._gaps(h):
-            if gap >= 1.0 and misfit(gap) >= MISFIT:
+        for i, j, gap, _ in self.misfits(edge_length):
+            if j is not None:
                 out.append(f"openings[{i}] and openings[{j}]: {gap:.2f} edge lengths apart; "
                            f"no whole number of quads fits between them "
                            f"({_misfit_text(gap)}), so the mesh's edges come out less even "
                            f"(a gap of a whole number of edge lengths fits)")
-        for k, gap in enumerate(self._sills(h)):
-            if gap >= 1.0 and misfit(gap) >= MISFIT:
-                out.append(f"openings[{k}]: {gap:.2f} edge lengths above the floor line; "
+            else:
+                out.append(f"openings[{i}]: {gap:.2f} edge lengths above the floor line; "
                            f"no whole number of rows of quads fits below it "
                            f"({_misfit_text(gap)}), so the mesh's edges come out less even "
                            f"(a sill a whole number of edge lengths up fits)")
         return out
 
-    def _gaps(self, h: float) -> list[tuple[int, int, float]]:
-        """(i, j, edge lengths) between every two openings' outlines at their nearest."""
-        outlines = [_outline(corners) for corners in self.openings]
-        return [(i, j, float(np.min(np.linalg.norm(outlines[i][:, None] - outlines[j][None],
-                                                   axis=2))) / h)
-                for i, j in itertools.combinations(range(len(outlines)), 2)]
+    def misfits(self, edge_length: float | None = None) -> list[Gap]:
+        """The gaps (``gaps``) at ``edge_length`` (m, the scene's own if None) of at
+        least one edge length that no whole number of quads fits to within ``MISFIT``."""
+        return [g for g in self.gaps(edge_length) if g.edges >= 1.0 and
+                misfit(g.edges) >= MISFIT]
 
-    def _sills(self, h: float) -> list[float]:
-        """Edge lengths along the sphere from each opening's lowest point down to the
-        floor line."""
-        floor = math.asin(np.clip((self.floor_z - self.centre[2]) / self.radius, -1, 1))
+    def gaps(self, edge_length: float | None = None) -> list[Gap]:
+        """Every gap the mesh crosses between two lines, in edge lengths at
+        ``edge_length`` (m, the scene's own if None): between every two openings'
+        outlines at their nearest, then from each opening's lowest point down to the
+        floor line along the sphere."""
+        h = self.edge_length if edge_length is None else edge_length
+        outlines = [_outline(corners) for corners in self.openings]
         out = []
-        for corners in self.openings:
-            ray = _outline(corners) - self.centre
+        for i, j in itertools.combinations(range(len(outlines)), 2):
+            dist = np.linalg.norm(outlines[i][:, None] - outlines[j][None], axis=2)
+            a, b = np.unravel_index(int(np.argmin(dist)), dist.shape)
+            ends = np.stack([outlines[i][a], outlines[j][b]])
+            out.append(Gap(i, j, float(dist[a, b]) / h, self._on_sphere(ends)))
+        floor = math.asin(np.clip((self.floor_z - self.centre[2]) / self.radius, -1, 1))
+        for k, outline in enumerate(outlines):
+            ray = outline - self.centre
             up = np.arcsin(np.clip(ray[:, 2] / np.linalg.norm(ray, axis=1), -1, 1))
-            out.append(self.radius * float(up.min() - floor) / h)
+            low = int(np.argmin(up))
+            across = ray[low, :2] / max(float(np.linalg.norm(ray[low, :2])), 1e-12)
+            below = self.centre + self.radius * np.array([math.cos(floor) * across[0],
+                                                          math.cos(floor) * across[1],
+                                                          math.sin(floor)])
+            out.append(Gap(k, None, self.radius * float(up[low] - floor) / h,
+                           self._on_sphere(np.stack([outline[low], below]))))
         return out
+
+    def _on_sphere(self, points: np.ndarray) -> np.ndarray:
+        """``points`` (N, 3) moved along their rays from the centre onto the sphere."""
+        ray = points - self.centre
+        return self.centre + ray * (self.radius / np.linalg.norm(ray, axis=1))[:, None]
 
 
     def planes(self) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray | None]]:

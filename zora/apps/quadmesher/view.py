@@ -109,11 +109,32 @@ class MeshQualityRenderer(Renderer):
 
 class SceneRenderer(Lines):
     """The lines the mesh aligns with: the floor circle and every opening's sides, drawn
-    on the sphere (they do not move, so they are sent once)."""
+    on the sphere (they do not move, so they are sent once); and the gaps between them
+    that no whole number of quads fits (``GapsRenderer``)."""
 
     color = (30, 90, 200)
     static = True
     meaning = "the floor and openings the mesh follows"
+
+    def __init__(self, component: Component, scene: Any, size: float) -> None:
+        super().__init__(component, scene, size)
+        self.gaps = GapsRenderer(component, scene, size)
+
+    def legend(self) -> list[tuple[tuple[int, int, int], str]]:
+        return [*super().legend(), *self.gaps.legend()]
+
+    def read(self) -> Any:
+        return super().read(), self.gaps.read()
+
+    def draw(self, state: Any) -> None:
+        lines, gaps = state
+        if lines is not None:
+            super().draw(lines)
+        self.gaps.visible = self.visible
+        self.gaps.draw(gaps)
+
+    def nodes(self) -> list[Any]:
+        return [*super().nodes(), *self.gaps.nodes()]
 
     def segments(self) -> np.ndarray:
         from zora.apps.quadmesher.metrics import plane_curve
@@ -127,3 +148,42 @@ class SceneRenderer(Lines):
                 pts = np.vstack([pts, pts[:1]])
             parts.append(np.stack([pts[:-1], pts[1:]], axis=1))
         return np.concatenate(parts)
+
+
+class GapsRenderer(Lines):
+    """The scene's gaps that no whole number of quads fits at the mesher's edge length
+    (``Scene.misfits``): each an arc along the sphere between its two ends, drawn a
+    hundredth of the radius outside it so the mesh does not hide it. Read again when
+    the scene or the edge length changes."""
+
+    color = (235, 120, 20)
+    meaning = "gaps that no whole number of quads fits (quads across 20 % or more off)"
+    part = "/gaps"
+    thickness = 5.0
+
+    def __init__(self, component: Component, scene: Any, size: float) -> None:
+        super().__init__(component, scene, size)
+        self._for: tuple[str, float] | None = None
+        self._segments = np.zeros((0, 2, 3))
+
+    def segments(self) -> np.ndarray:
+        from zora.apps.quadmesher.scene import from_dict
+
+        model = self.component.model
+        mesher = model.find("mesher") if model is not None else None
+        spec = self.component.spec
+        scene = from_dict(json.loads(spec))
+        h = mesher.edge_length if mesher is not None else scene.edge_length
+        if self._for != (spec, h):
+            self._for = (spec, h)
+            t = np.linspace(0.0, 1.0, 12)[:, None]
+            parts = []
+            for gap in scene.misfits(h):
+                a, b = gap.ends - scene.centre
+                # along the great circle through both ends (a straight chord cuts inside)
+                arc = (1.0 - t) * a + t * b
+                arc *= 1.01 * scene.radius / np.linalg.norm(arc, axis=1)[:, None]
+                arc += scene.centre
+                parts.append(np.stack([arc[:-1], arc[1:]], axis=1))
+            self._segments = np.concatenate(parts) if parts else np.zeros((0, 2, 3))
+        return self._segments
