@@ -499,6 +499,18 @@ def test_a_gap_that_no_whole_number_of_quads_fits_gets_a_note(gap, noted):
                      f"whole number of edge lengths fits)"] and n == 1
 
 
+def test_misfit_is_how_far_the_nearer_whole_count_is():
+    """1.4 edge lengths: one edge 40 % long, two 30 % short, so 0.3; a whole count fits
+    exactly; under one edge length is not a gap quads can fit (a ValueError)."""
+    from zora.apps.quadmesher.scene import misfit
+
+    assert misfit(1.4) == pytest.approx(0.3)
+    assert misfit(2.0) == 0.0 and misfit(1.0) == 0.0
+    assert misfit(2.4) == pytest.approx(0.2)  # 20 % long as two, 20 % short as three
+    with pytest.raises(ValueError, match="under one"):
+        misfit(0.6)
+
+
 @pytest.mark.parametrize(("sill", "noted"), [(1.5, True), (1.15, False), (2.05, False)])
 def test_a_sill_that_no_whole_number_of_rows_fits_gets_a_note(sill, noted):
     """A window 30 degrees wide on a 3 m sphere whose lower corners are 5 degrees below the

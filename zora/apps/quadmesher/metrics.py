@@ -56,9 +56,9 @@ def measure(mesher: Any) -> dict[str, Any]:
     out["frame_corners_over_45_deg"] = int((built > 45.0).sum())
     out["folded_quads"] = int(folded_corners(p, scene.centre).any(axis=1).sum())
     out.update(alignment(mesher, pos, index_edges))
-    # gaps that no whole number of quads fits (Scene.misfit_notes): where the edges come
-    # out less even, whatever the mesher does; a sweep's table shows which settings have
-    out["misfit_gaps"] = len(scene.misfit_notes(mesher.edge_length))
+    # gaps that no whole number of quads fits (Scene.misfits): where the edges come out
+    # less even, whatever the mesher does; a sweep's table shows which settings have them
+    out["misfit_gaps"] = len(scene.misfits(mesher.edge_length))
     return out
 
 

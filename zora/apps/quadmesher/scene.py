@@ -155,7 +155,6 @@ class Scene:
         ray = points - self.centre
         return self.centre + ray * (self.radius / np.linalg.norm(ray, axis=1))[:, None]
 
-
     def planes(self) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray | None]]:
         """(name, point, unit normal, arc ends or None) of every magnetic plane. A side plane
         of an opening holds the centre and two adjacent corners; its arc ends are those
@@ -179,8 +178,11 @@ MISFIT = 0.2
 
 def misfit(gap: float) -> float:
     """How far (a fraction) the nearer of the two whole numbers of quads across a gap
-    ``gap`` edge lengths wide (at least 1) is from quads of one edge length: 0.4 for 1.4
-    (one quad 40 % too wide, two 30 % too narrow)."""
+    ``gap`` edge lengths wide (at least 1) is from quads of one edge length: 0.3 for 1.4
+    (one quad 40 % too wide, two 30 % too narrow). A gap under one edge length fits none
+    (``Scene.kind_notes`` says so): a ValueError."""
+    if not gap >= 1.0:
+        raise ValueError(f"misfit: a gap of {gap} edge lengths is under one")
     n = math.floor(gap)
     return min(gap / n - 1.0, 1.0 - gap / (n + 1))
 

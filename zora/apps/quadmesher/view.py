@@ -163,7 +163,7 @@ class GapsRenderer(Lines):
 
     def __init__(self, component: Component, scene: Any, size: float) -> None:
         super().__init__(component, scene, size)
-        self._for: tuple[str, float] | None = None
+        self._for: tuple[str, float | None] | None = None
         self._segments = np.zeros((0, 2, 3))
 
     def segments(self) -> np.ndarray:
@@ -172,10 +172,10 @@ class GapsRenderer(Lines):
         model = self.component.model
         mesher = model.find("mesher") if model is not None else None
         spec = self.component.spec
-        scene = from_dict(json.loads(spec))
-        h = mesher.edge_length if mesher is not None else scene.edge_length
-        if self._for != (spec, h):
+        h = mesher.edge_length if mesher is not None else None
+        if self._for != (spec, h):  # the scene read only when it or the edge changed
             self._for = (spec, h)
+            scene = from_dict(json.loads(spec))
             t = np.linspace(0.0, 1.0, 12)[:, None]
             parts = []
             for gap in scene.misfits(h):
