@@ -14,7 +14,7 @@ fabrication problem the mean hides), seconds to settle; then the spread over the
 CV <= 0.12, angle deviation <= 5.9 deg, mean edge within 5 %, 100 % followed.
 
 "Gaps off" counts the gaps between two openings or above the floor that no whole number
-of quads fits to within 20 % (``Scene.misfit_notes``): over 184 runs of the documented
+of quads fits to within 20 % (``Scene.misfits``): over 184 runs of the documented
 kind, those without such a gap met every target in 98 %, those with one in 50 % (80
 held-out runs: 91 % and 71 %).
 
@@ -167,8 +167,8 @@ def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False,
            "opening": m["opening_alignment_min"], "s": time.perf_counter() - start,
            "frame": m["frame_angle_deviation_max_deg"],
            "met": all(t.met(m) for t in model.targets()),
-           # gaps no whole number of quads fits (Scene.misfit_notes): what most misses share
-           "misfits": len(model.find("mesher").scene().misfit_notes(target))}
+           # gaps no whole number of quads fits (Scene.misfits): what most misses share
+           "misfits": len(model.find("mesher").scene().misfits(target))}
     ok = m["closed_manifold"] and m["all_quads"] and m["euler_characteristic"] == 2
     print(f"{name:>22}: {'closed quads' if ok else 'BROKEN MESH':12} {m['faces']:5d} faces  "
           f"edge {row['edge']:+6.1%}  CV {row['cv']:.3f}  angle {row['dev']:5.2f} deg  "
