@@ -491,12 +491,12 @@ def test_a_gap_that_no_whole_number_of_quads_fits_gets_a_note(gap, noted):
     if not noted:
         assert notes == []
         return
-    n = math.floor(gap)
+    h = metres / gap
     assert notes == [f"openings[0] and openings[1]: {gap:.2f} edge lengths apart; no whole "
                      f"number of quads fits between them (1 edge across is "
                      f"{(gap - 1) * 100:.0f} % too long, 2 are {(1 - gap / 2) * 100:.0f} % "
-                     f"too short), so the mesh's edges come out less even (a gap of a "
-                     f"whole number of edge lengths fits)"] and n == 1
+                     f"too short), so the mesh's edges come out less even (a gap of 1 or 2 "
+                     f"edge lengths, {h:.2f} or {2 * h:.2f} m, fits)"]
 
 
 def test_misfit_is_how_far_the_nearer_whole_count_is():
@@ -526,7 +526,8 @@ def test_a_sill_that_no_whole_number_of_rows_fits_gets_a_note(sill, noted):
     assert notes == (["openings[0]: 1.50 edge lengths above the floor line; no whole "
                       "number of rows of quads fits below it (1 edge across is 50 % too "
                       "long, 2 are 25 % too short), so the mesh's edges come out less even "
-                      "(a sill a whole number of edge lengths up fits)"] if noted else [])
+                      "(a sill 1 or 2 edge lengths, 0.50 or 1.00 m up, fits)"]
+                     if noted else [])  # 0.7485 m over 1.5 edge lengths: edges of 0.499 m
 
 
 def test_small_openings_get_a_note_and_the_run_goes_on(capsys):

@@ -104,18 +104,21 @@ class Scene:
         line, that no whole number of quads fits to within ``MISFIT`` (``misfit``), at
         ``edge_length`` (m, the scene's own if None): the quads across it come out that
         much too wide or too narrow, and the mesh's edges less even."""
+        h = self.edge_length if edge_length is None else edge_length
         out = []
-        for i, j, gap, _ in self.misfits(edge_length):
+        for i, j, gap, _ in self.misfits(h):
+            n = math.floor(gap)
+            fits = f"{n} or {n + 1} edge lengths, {n * h:.2f} or {(n + 1) * h:.2f} m"
             if j is not None:
                 out.append(f"openings[{i}] and openings[{j}]: {gap:.2f} edge lengths apart; "
                            f"no whole number of quads fits between them "
                            f"({_misfit_text(gap)}), so the mesh's edges come out less even "
-                           f"(a gap of a whole number of edge lengths fits)")
+                           f"(a gap of {fits}, fits)")
             else:
                 out.append(f"openings[{i}]: {gap:.2f} edge lengths above the floor line; "
                            f"no whole number of rows of quads fits below it "
                            f"({_misfit_text(gap)}), so the mesh's edges come out less even "
-                           f"(a sill a whole number of edge lengths up fits)")
+                           f"(a sill {fits} up, fits)")
         return out
 
     def misfits(self, edge_length: float | None = None) -> list[Gap]:
