@@ -347,6 +347,10 @@ def test_the_gaps_no_whole_number_of_quads_fits_are_drawn_on_the_sphere(tmp_path
     # the ends are the two windows' facing top corners, 0.884 m apart
     assert np.linalg.norm(ends[1] - ends[0]) == pytest.approx(metres, rel=1e-9)
     assert any("gaps that no whole number" in text for _, text in scene_renderer.legend())
+    # once drawn, nothing is sent again until the edge length changes
+    scene_renderer.gaps._drawn = gaps
+    scene_renderer.handle = object()  # as if the static lines were drawn
+    assert scene_renderer.read() is None
     model.find("mesher").edge_length = metres / 2.0
     assert scene_renderer.read()[1].shape == (0, 2, 3)
 

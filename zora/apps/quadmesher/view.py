@@ -124,14 +124,16 @@ class SceneRenderer(Lines):
         return [*super().legend(), *self.gaps.legend()]
 
     def read(self) -> Any:
-        return super().read(), self.gaps.read()
+        lines, gaps = super().read(), self.gaps.read()
+        return None if lines is None and gaps is None else (lines, gaps)  # None: as drawn
 
     def draw(self, state: Any) -> None:
         lines, gaps = state
         if lines is not None:
             super().draw(lines)
-        self.gaps.visible = self.visible
-        self.gaps.draw(gaps)
+        if gaps is not None:
+            self.gaps.visible = self.visible
+            self.gaps.draw(gaps)
 
     def nodes(self) -> list[Any]:
         return [*super().nodes(), *self.gaps.nodes()]
@@ -165,6 +167,15 @@ class GapsRenderer(Lines):
         super().__init__(component, scene, size)
         self._for: tuple[str, float | None] | None = None
         self._segments = np.zeros((0, 2, 3))
+        self._drawn: np.ndarray | None = None  # the segments sent last
+
+    def read(self) -> Any:
+        segments = self.segments()
+        return None if segments is self._drawn else segments  # None: nothing new to send
+
+    def draw(self, state: Any) -> None:
+        super().draw(state)
+        self._drawn = state
 
     def segments(self) -> np.ndarray:
         from zora.apps.quadmesher.scene import from_dict
