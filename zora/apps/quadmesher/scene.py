@@ -133,13 +133,23 @@ class Scene:
         outlines at their nearest, then from each opening's lowest point down to the
         floor line along the sphere."""
         h = self.edge_length if edge_length is None else edge_length
+        return [Gap(i, j, metres / h, ends) for i, j, metres, ends in self._gaps_m()]
+
+    def _gaps_m(self) -> list[tuple[int, int | None, float, np.ndarray]]:
+        """``gaps`` in metres, measured once per scene geometry (a model's metrics ask
+        for them at every record: 23 ms on a six-window scene)."""
+        key = (self.radius, self.floor_z, self.centre.tobytes(),
+               tuple(o.tobytes() for o in self.openings))
+        cached = self.__dict__.get("_gaps_cache")
+        if cached is not None and cached[0] == key:
+            return cached[1]
         outlines = [_outline(corners) for corners in self.openings]
-        out = []
+        out: list[tuple[int, int | None, float, np.ndarray]] = []
         for i, j in itertools.combinations(range(len(outlines)), 2):
             dist = np.linalg.norm(outlines[i][:, None] - outlines[j][None], axis=2)
             a, b = np.unravel_index(int(np.argmin(dist)), dist.shape)
             ends = np.stack([outlines[i][a], outlines[j][b]])
-            out.append(Gap(i, j, float(dist[a, b]) / h, self._on_sphere(ends)))
+            out.append((i, j, float(dist[a, b]), self._on_sphere(ends)))
         floor = math.asin(np.clip((self.floor_z - self.centre[2]) / self.radius, -1, 1))
         for k, outline in enumerate(outlines):
             ray = outline - self.centre
@@ -149,8 +159,9 @@ class Scene:
             below = self.centre + self.radius * np.array([math.cos(floor) * across[0],
                                                           math.cos(floor) * across[1],
                                                           math.sin(floor)])
-            out.append(Gap(k, None, self.radius * float(up[low] - floor) / h,
-                           self._on_sphere(np.stack([outline[low], below]))))
+            out.append((k, None, self.radius * float(up[low] - floor),
+                        self._on_sphere(np.stack([outline[low], below]))))
+        self.__dict__["_gaps_cache"] = (key, out)
         return out
 
     def _on_sphere(self, points: np.ndarray) -> np.ndarray:
