@@ -168,7 +168,7 @@ def mesh_row(name: str, scene: str, growth: str = "strips", peers: bool = False,
            "frame": m["frame_angle_deviation_max_deg"],
            "met": all(t.met(m) for t in model.targets()),
            # gaps no whole number of quads fits (Scene.misfits): what most misses share
-           "misfits": len(model.find("mesher").scene().misfits(target))}
+           "misfits": m["misfit_gaps"]}
     ok = m["closed_manifold"] and m["all_quads"] and m["euler_characteristic"] == 2
     print(f"{name:>22}: {'closed quads' if ok else 'BROKEN MESH':12} {m['faces']:5d} faces  "
           f"edge {row['edge']:+6.1%}  CV {row['cv']:.3f}  angle {row['dev']:5.2f} deg  "
