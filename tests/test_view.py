@@ -534,6 +534,60 @@ def test_reset_redraws_the_new_model():
         viewer.close()
 
 
+def test_close_waits_for_a_reset_being_drawn_and_sends_nothing_after():
+    """A Reset clicked as the viewer closes (its handler runs on viser's thread) is drawn
+    to its end before the server stops: a page rebuilt after it had stopped was queued on
+    a closed connection, never delivered (viser's warning in the browser tests). A reset
+    after the close draws nothing."""
+    import threading
+    import warnings
+
+    from zora.view.viewer import Viewer
+
+    session = Session(net(), paused=True)
+    viewer = Viewer(session, port=0, fps=100)
+    handle, entered, release, handled = viewer._handle_event, threading.Event(), \
+        threading.Event(), []
+
+    def slow(event: str) -> None:  # a reset whose drawing takes long
+        entered.set()
+        assert release.wait(120)
+        handle(event)
+        handled.append(not stopped.is_set())  # drawn before the server stopped
+
+    stopped = threading.Event()
+    stop = viewer.server.stop
+    viewer.server.stop = lambda: (stopped.set(), stop())
+    viewer._handle_event = slow
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        resetting = threading.Thread(target=session.reset)
+        resetting.start()
+        assert entered.wait(120)
+        closing = threading.Thread(target=viewer.close)
+        closing.start()
+        assert wait_until(viewer._stop.is_set)  # the close has begun, and waits
+        assert not stopped.is_set()
+        release.set()
+        resetting.join(120)
+        closing.join(120)
+        assert handled == [True] and stopped.is_set()  # drawn in full, then stopped
+        session.reset()  # no longer listened to: nothing is drawn
+        assert len(handled) == 1
+    assert not [w for w in caught if "closed connection" in str(w.message)]
+    session.close()
+
+
+def wait_until(condition: Any, timeout: float = 120.0) -> bool:
+    """Whether ``condition()`` became true within ``timeout`` seconds (polled)."""
+    end = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 def test_restart_keeps_the_edited_values_and_file_values_forgets_them():
     from zora.apps.quadmesher import quadmesher
 

@@ -107,6 +107,11 @@ class Session:
         "error" and "step"."""
         self._listeners.append(listener)
 
+    def unlisten(self, listener: Listener) -> None:
+        """Stop calling ``listener`` (one that ``listen`` added; else nothing)."""
+        if listener in self._listeners:
+            self._listeners.remove(listener)
+
     def _emit(self, event: str) -> None:
         for listener in tuple(self._listeners):
             listener(event)

@@ -118,11 +118,12 @@ class Viewer:
         self.variants = VariantsPanel(gui, session, self.notify)
         self.layers = gui.add_folder("Layers", expand_by_default=False)
         self._layer_boxes: list[Any] = []
+        self._stop = threading.Event()
+        self._event_lock = threading.RLock()  # an event handled may cause another
         session.listen(self._session_event)
         self.server.on_client_connect(self._connected)
         self._build_scene()
         self.tree.refresh(force=True)
-        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._frames, name="zora-view", daemon=True)
         self._thread.start()
 
@@ -138,9 +139,16 @@ class Viewer:
             client.add_notification("zora", message, auto_close_seconds=4.0)
 
     def close(self) -> None:
-        """Stop sending frames and shut the server down (the session keeps running)."""
+        """Stop sending frames and shut the server down (the session keeps running).
+        The frame thread finishes its frame, and a session event being handled (a
+        Reset clicked: the tree rebuilt) its rebuild, however long the session's lock
+        keeps them: what is sent after the server stopped is never delivered, and
+        viser warns of it."""
         self._stop.set()
-        self._thread.join(timeout=5)
+        self.session.unlisten(self._session_event)
+        with self._event_lock:  # a reset a button started rebuilds the page to its end
+            pass
+        self._thread.join()
         self.server.stop()
 
     # -- scene --------------------------------------------------------------------------------
@@ -352,6 +360,11 @@ class Viewer:
             self._stop.wait(wait)
 
     def _session_event(self, event: str) -> None:
+        with self._event_lock:  # close waits for an event being handled
+            if not self._stop.is_set():  # closing: nothing more is sent
+                self._handle_event(event)
+
+    def _handle_event(self, event: str) -> None:
         if event in ("reset", "replaced"):  # a new model; an undo or a variant is seen
             self.selected = None             # from where the user looks now
             self.properties.show(None)
