@@ -12,6 +12,7 @@ import json
 import math
 import os
 import stat
+from typing import Any
 
 import ezdxf
 import ezdxf.recover
@@ -311,6 +312,7 @@ def test_pavilion_mesh_files(pavilion_state, tmp_path, capsys):
     gltf = pygltflib.GLTF2().load(str(glb))
     names = {n.name for n in gltf.nodes}
     assert "pavilion mesh" in names and "F001-1" in names
+    assert_buffer_targets(gltf)
     scene = trimesh.load_scene(glb)
     (_, y0, _), (_, y1, _) = scene.bounds
     assert y1 - y0 == pytest.approx(pos[:, 2].max() - pos[:, 2].min(), rel=1e-3)
@@ -335,10 +337,33 @@ def test_pavilion_mesh_files(pavilion_state, tmp_path, capsys):
     capsys.readouterr()
 
 
+def assert_buffer_targets(gltf: Any) -> None:
+    """Every buffer view a mesh's vertex attributes read is marked ARRAY_BUFFER, every one
+    its indices read ELEMENT_ARRAY_BUFFER, as the glTF spec asks (the Khronos validator
+    hints BUFFER_VIEW_TARGET_MISSING otherwise), and no view serves both."""
+    import pygltflib
+
+    wanted: dict[int, set[int]] = {}
+    for mesh in gltf.meshes:
+        for p in mesh.primitives:
+            for name in ("POSITION", "NORMAL", "COLOR_0", "TEXCOORD_0"):
+                a = getattr(p.attributes, name)
+                if a is not None:
+                    wanted.setdefault(gltf.accessors[a].bufferView, set()).add(
+                        pygltflib.ARRAY_BUFFER)
+            if p.indices is not None:
+                wanted.setdefault(gltf.accessors[p.indices].bufferView, set()).add(
+                    pygltflib.ELEMENT_ARRAY_BUFFER)
+    assert wanted and all(len(t) == 1 for t in wanted.values())
+    assert {v: gltf.bufferViews[v].target for v in wanted} == \
+        {v: t.pop() for v, t in wanted.items()}
+
+
 def test_twister_files(twister_state, tmp_path, capsys):
     import ifcopenshell
     import ifcopenshell.geom
     import ifcopenshell.validate
+    import pygltflib
     from lxml import etree
 
     model = zora.load(twister_state)
@@ -391,8 +416,10 @@ def test_twister_files(twister_state, tmp_path, capsys):
     sv = np.array(slab.geometry.verts).reshape(-1, 3)
     assert sv[:, 2].min() == pytest.approx(4.0) and sv[:, 0].max() == pytest.approx(30.0)
     # glTF: a node per column
-    scene = trimesh.load_scene(export(twister_state, "glb", tmp_path / "c.glb"))
+    glb = export(twister_state, "glb", tmp_path / "c.glb")
+    scene = trimesh.load_scene(glb)
     assert sum(name.startswith("C") for name in scene.geometry) == n
+    assert_buffer_targets(pygltflib.GLTF2().load(str(glb)))
     # SVG plan: every column with its id, a scale bar, parses
     root = etree.parse(str(export(twister_state, "svg", tmp_path / "c.svg"))).getroot()
     text = " ".join(root.itertext())

@@ -7,7 +7,9 @@ y-up: the file holds the model turned from ZORA's z-up, so it stands upright in 
 
 from __future__ import annotations
 
+import json
 import os
+import struct
 
 import numpy as np
 
@@ -64,5 +66,36 @@ def write_glb_layers(layers: list[Layer], path: str | os.PathLike[str]) -> None:
                                transform=Z_UP_TO_Y_UP)
     if not scene.geometry:
         raise ValueError(f"{path}: the model has no meshes or lines to write as glTF")
-    data = scene.export(file_type="glb")
+    data = with_buffer_targets(scene.export(file_type="glb"))
     write_atomic(path, lambda stream: stream.write(data))
+
+
+#: bufferView.target: vertex attributes (ARRAY_BUFFER) and indices (ELEMENT_ARRAY_BUFFER)
+ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
+
+
+def with_buffer_targets(glb: bytes) -> bytes:
+    """The glTF binary ``glb`` with every buffer view that its meshes' vertex attributes
+    or indices read marked by its ``target``, as the glTF spec asks of such views (the
+    Khronos validator hints BUFFER_VIEW_TARGET_MISSING at each one trimesh leaves out,
+    and a loader then guesses the GPU buffer kind); nothing else changes."""
+    magic, version, _ = struct.unpack_from("<4sII", glb, 0)
+    size, kind = struct.unpack_from("<II", glb, 12)
+    if magic != b"glTF" or version != 2 or kind != 0x4E4F534A:  # "JSON"
+        raise ValueError("not a glTF 2.0 binary with its JSON chunk first")
+    doc = json.loads(glb[20:20 + size])
+    views, accessors = doc.get("bufferViews", []), doc.get("accessors", [])
+    for mesh in doc.get("meshes", []):
+        for primitive in mesh.get("primitives", []):
+            used = [(a, ARRAY_BUFFER) for a in primitive.get("attributes", {}).values()]
+            if "indices" in primitive:
+                used.append((primitive["indices"], ELEMENT_ARRAY_BUFFER))
+            for accessor, target in used:
+                view = accessors[accessor].get("bufferView")
+                if view is not None:
+                    views[view]["target"] = target
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned, JSON padded with spaces
+    rest = glb[20 + size:]
+    head = struct.pack("<4sII", b"glTF", 2, 12 + 8 + len(text) + len(rest))
+    return head + struct.pack("<II", len(text), 0x4E4F534A) + text + rest
