@@ -70,8 +70,11 @@ def opening_gaps(directions: np.ndarray, corners: np.ndarray,
 CLEAR_EDGES = 1.0
 #: an upper corner whose nearest opening corner is at most this much (edge lengths)
 #: farther than the opening itself lands at that corner: the corner node takes the
-#: valence 3 and its two outer frames share the 270 degrees, 45 off square each (4 of 30
-#: such runs had a frame corner over 60)
+#: valence 3 and its two outer frames share the 270 degrees, 45 off square each. Such a
+#: start is not turned: over the 240 runs, 17 of the 73 that land at a corner within an
+#: edge length had a frame corner over 60 (of the others 17 of 167), but turning them
+#: too gave 38 such runs of 360 (with 120 held-out) against 55, at the cost of 251 at
+#: every target against 255 and the built-in's CV (0.130 against 0.116)
 AT_CORNER_EDGES = 0.2
 #: what ``quadmesher(place_corners=...)`` may be
 PLACE_CORNERS = ("auto", "always", "off")
@@ -100,7 +103,8 @@ def landings(scene: Any, turn: float) -> list[tuple[float, str]]:
 
 def lands_badly(scene: Any, turn: float) -> bool:
     """Whether, with the start turned ``turn`` (degrees), an upper corner lies inside an
-    opening or less than ``CLEAR_EDGES`` from its side (at its corner is fine)."""
+    opening or less than ``CLEAR_EDGES`` from its side (at its corner is not turned:
+    see ``AT_CORNER_EDGES``)."""
     return any(kind in ("inside", "side") and gap < CLEAR_EDGES
                for gap, kind in landings(scene, turn))
 
