@@ -578,6 +578,47 @@ def test_close_waits_for_a_reset_being_drawn_and_sends_nothing_after():
     session.close()
 
 
+def test_an_error_heard_under_the_session_lock_while_a_reset_is_drawn_does_not_block():
+    """The session emits "error" holding its lock (a step that diverged), and a reset's
+    drawing takes that lock: the viewer holds no lock of its own while it handles an
+    event, so neither waits for the other (with one held, the two threads deadlocked)."""
+    import threading
+
+    from zora.view.viewer import Viewer
+
+    session = Session(net(), paused=True)
+    viewer = Viewer(session, port=0, fps=100)
+    handle, entered, release = viewer._handle_event, threading.Event(), threading.Event()
+
+    def slow(event: str) -> None:
+        if event == "reset":
+            entered.set()
+            assert release.wait(120)
+            with session.lock:  # as the rebuild's renderers read the model
+                pass
+        handle(event)
+
+    viewer._handle_event = slow
+    resetting = threading.Thread(target=session.reset, daemon=True)
+    resetting.start()
+    assert entered.wait(120)
+
+    def diverged() -> None:  # what the simulation thread does when a step diverges
+        with session.lock:
+            session.error = "step 7: diverged"
+            release.set()
+            session._emit("error")
+            assert wait_until(lambda: not resetting.is_alive(), 1.0) is False  # waits
+
+    erring = threading.Thread(target=diverged, daemon=True)
+    erring.start()
+    erring.join(120)
+    resetting.join(120)
+    assert not erring.is_alive() and not resetting.is_alive()
+    viewer.close()
+    session.close()
+
+
 def wait_until(condition: Any, timeout: float = 120.0) -> bool:
     """Whether ``condition()`` became true within ``timeout`` seconds (polled)."""
     end = time.monotonic() + timeout

@@ -119,7 +119,10 @@ class Viewer:
         self.layers = gui.add_folder("Layers", expand_by_default=False)
         self._layer_boxes: list[Any] = []
         self._stop = threading.Event()
-        self._event_lock = threading.RLock()  # an event handled may cause another
+        # the session events being handled, counted (no lock is held while one is:
+        # the session emits "error" under its own lock, which a rebuild takes too)
+        self._handling = threading.Condition()
+        self._events_in_hand = 0
         session.listen(self._session_event)
         self.server.on_client_connect(self._connected)
         self._build_scene()
@@ -146,8 +149,8 @@ class Viewer:
         viser warns of it."""
         self._stop.set()
         self.session.unlisten(self._session_event)
-        with self._event_lock:  # a reset a button started rebuilds the page to its end
-            pass
+        with self._handling:  # a reset a button started rebuilds the page to its end
+            self._handling.wait_for(lambda: self._events_in_hand == 0)
         self._thread.join()
         self.server.stop()
 
@@ -360,9 +363,16 @@ class Viewer:
             self._stop.wait(wait)
 
     def _session_event(self, event: str) -> None:
-        with self._event_lock:  # close waits for an event being handled
-            if not self._stop.is_set():  # closing: nothing more is sent
-                self._handle_event(event)
+        with self._handling:
+            if self._stop.is_set():  # closing: nothing more is sent
+                return
+            self._events_in_hand += 1
+        try:
+            self._handle_event(event)
+        finally:
+            with self._handling:  # close waits for the count to reach nothing
+                self._events_in_hand -= 1
+                self._handling.notify_all()
 
     def _handle_event(self, event: str) -> None:
         if event in ("reset", "replaced"):  # a new model; an undo or a variant is seen
