@@ -40,6 +40,9 @@ CAMERA_GRACE = 1.5
 STILL = 0.01
 #: seconds between two frames while nothing visible changes
 STILL_PERIOD = 0.1
+#: seconds ``close`` waits for a frame or an event being drawn before the server stops
+#: (a batch of a big model on a busy machine holds the session's lock a few seconds)
+CLOSE_WAIT = 120.0
 
 
 class Viewer:
@@ -144,14 +147,15 @@ class Viewer:
     def close(self) -> None:
         """Stop sending frames and shut the server down (the session keeps running).
         The frame thread finishes its frame, and a session event being handled (a
-        Reset clicked: the tree rebuilt) its rebuild, however long the session's lock
-        keeps them: what is sent after the server stopped is never delivered, and
-        viser warns of it."""
+        Reset clicked: the tree rebuilt) its rebuild, for up to ``CLOSE_WAIT`` seconds
+        each, however long the session's lock keeps them: what is sent after the
+        server stopped is never delivered, and viser warns of it."""
         self._stop.set()
         self.session.unlisten(self._session_event)
+        # generous limits, so a stuck model never keeps the server from stopping
         with self._handling:  # a reset a button started rebuilds the page to its end
-            self._handling.wait_for(lambda: self._events_in_hand == 0)
-        self._thread.join()
+            self._handling.wait_for(lambda: self._events_in_hand == 0, timeout=CLOSE_WAIT)
+        self._thread.join(timeout=CLOSE_WAIT)
         self.server.stop()
 
     # -- scene --------------------------------------------------------------------------------
