@@ -25,7 +25,7 @@ import math
 import os
 import time
 import types
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -68,24 +68,24 @@ def quad_figures(scene: Any, edge_length: float, pos: np.ndarray,
             "floor": lined["floor_alignment"], "opening": lined["opening_alignment_min"]}
 
 
-def instant_meshes(scene: Any, edge_length: float) -> dict[str, Any]:
-    """Instant Meshes' pure-quad remesh of the scene's sphere at ``edge_length`` (m): its
-    figures (``quad_figures``) and seconds. It is asked for a vertex count; one second
-    run corrects the count by the first's mean edge, so both meshers are judged at the
-    same edge length."""
-    import pynanoinstantmeshes
+def sphere(scene: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The fine triangulated sphere both peers remesh: vertices (N, 3) m, triangles (T, 3)."""
     import trimesh
 
-    sphere = trimesh.creation.icosphere(subdivisions=5, radius=scene.radius)
-    verts = (sphere.vertices + scene.centre).astype(np.float32)
-    tris = sphere.faces.astype(np.uint32)
-    # its pure quads are its quad-dominant mesh subdivided once: a quarter of the count
-    count = 4.0 * math.pi * scene.radius ** 2 / (2.0 * edge_length) ** 2
+    mesh = trimesh.creation.icosphere(subdivisions=5, radius=scene.radius)
+    return mesh.vertices + scene.centre, mesh.faces
+
+
+def at_edge_length(scene: Any, edge_length: float, count: float,
+                   remesh: Callable[[int], tuple[Any, Any]]) -> dict[str, Any]:
+    """A peer's figures (``quad_figures``) at ``edge_length`` (m) and its seconds per run:
+    ``remesh(count)`` gives (nodes, quads) for about ``count`` of what it is asked for;
+    a second run corrects the count by the first's mean edge, so every mesher is judged
+    at the same edge length."""
     start = time.perf_counter()
     for _ in range(2):
         with _quiet():
-            v, f = pynanoinstantmeshes.remesh(verts, tris, round(count), deterministic=True,
-                                              smooth_iter=SMOOTHING)
+            v, f = remesh(round(count))
         pos, faces = np.asarray(v, dtype=float), np.asarray(f, dtype=np.int64)
         row = quad_figures(scene, edge_length, pos, faces)
         count *= (1.0 + row["edge"]) ** 2
@@ -93,28 +93,36 @@ def instant_meshes(scene: Any, edge_length: float) -> dict[str, Any]:
     return row
 
 
+def instant_meshes(scene: Any, edge_length: float) -> dict[str, Any]:
+    """Instant Meshes' pure-quad remesh of the scene's sphere at ``edge_length`` (m): its
+    figures and seconds (``at_edge_length``; it is asked for a vertex count)."""
+    import pynanoinstantmeshes
+
+    v, t = sphere(scene)
+    verts, tris = v.astype(np.float32), t.astype(np.uint32)
+    # its pure quads are its quad-dominant mesh subdivided once: a quarter of the count
+    count = 4.0 * math.pi * scene.radius ** 2 / (2.0 * edge_length) ** 2
+    return at_edge_length(scene, edge_length, count, lambda n: pynanoinstantmeshes.remesh(
+        verts, tris, n, deterministic=True, smooth_iter=SMOOTHING))
+
+
 def quadriflow(scene: Any, edge_length: float) -> dict[str, Any]:
     """QuadriFlow's quad remesh of the scene's sphere at ``edge_length`` (m), seed 0 (the
-    same mesh every run): its figures (``quad_figures``) and seconds. It is asked for a
-    face count; one second run corrects the count by the first's mean edge."""
-    import trimesh
+    same mesh every run): its figures and seconds (``at_edge_length``; it is asked for a
+    face count)."""
     from pyQuadriFlow.pyQuadriFlow import pyquadriflow
 
-    sphere = trimesh.creation.icosphere(subdivisions=5, radius=scene.radius)
-    verts = (sphere.vertices + scene.centre).tolist()
-    tris = sphere.faces.tolist()
+    v, t = sphere(scene)
+    verts, tris = v.tolist(), t.tolist()
+
+    def remesh(n: int) -> tuple[Any, Any]:
+        # arguments: faces, seed, vertices, triangles, then its flags: sharp, boundary,
+        # adaptive, aggressive SAT, minimum-cost flow
+        out = pyquadriflow(n, 0, verts, tris, False, True, False, False, False)
+        return out["vertices"], out["faces"]
+
     count = 4.0 * math.pi * scene.radius ** 2 / edge_length ** 2
-    start = time.perf_counter()
-    for _ in range(2):
-        with _quiet():  # arguments: faces, seed, vertices, triangles, then its flags:
-            out = pyquadriflow(round(count), 0, verts, tris, False, True, False, False,
-                               False)  # sharp, boundary, adaptive, aggressive SAT, MCF
-        pos = np.asarray(out["vertices"], dtype=float)
-        faces = np.asarray(out["faces"], dtype=np.int64)
-        row = quad_figures(scene, edge_length, pos, faces)
-        count *= (1.0 + row["edge"]) ** 2
-    row["s"] = (time.perf_counter() - start) / 2
-    return row
+    return at_edge_length(scene, edge_length, count, remesh)
 
 
 #: the peers ``benchmarks/quality.py --peers`` runs, by name

@@ -594,8 +594,8 @@ def test_an_error_heard_under_the_session_lock_while_a_reset_is_drawn_does_not_b
         if event == "reset":
             entered.set()
             assert release.wait(120)
-            with session.lock:  # as the rebuild's renderers read the model
-                pass
+            session.lock.acquire()  # as the rebuild's renderers do to read the model
+            session.lock.release()
         handle(event)
 
     viewer._handle_event = slow

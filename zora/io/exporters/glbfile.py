@@ -72,6 +72,8 @@ def write_glb_layers(layers: list[Layer], path: str | os.PathLike[str]) -> None:
 
 #: bufferView.target: vertex attributes (ARRAY_BUFFER) and indices (ELEMENT_ARRAY_BUFFER)
 ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
+#: a GLB chunk's type: "JSON" read as a little-endian uint32
+JSON_CHUNK = 0x4E4F534A
 
 
 def with_buffer_targets(glb: bytes) -> bytes:
@@ -81,7 +83,7 @@ def with_buffer_targets(glb: bytes) -> bytes:
     and a loader then guesses the GPU buffer kind); nothing else changes."""
     magic, version, _ = struct.unpack_from("<4sII", glb, 0)
     size, kind = struct.unpack_from("<II", glb, 12)
-    if magic != b"glTF" or version != 2 or kind != 0x4E4F534A:  # "JSON"
+    if magic != b"glTF" or version != 2 or kind != JSON_CHUNK:
         raise ValueError("not a glTF 2.0 binary with its JSON chunk first")
     doc = json.loads(glb[20:20 + size])
     views, accessors = doc.get("bufferViews", []), doc.get("accessors", [])
@@ -98,4 +100,4 @@ def with_buffer_targets(glb: bytes) -> bytes:
     text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned, JSON padded with spaces
     rest = glb[20 + size:]
     head = struct.pack("<4sII", b"glTF", 2, 12 + 8 + len(text) + len(rest))
-    return head + struct.pack("<II", len(text), 0x4E4F534A) + text + rest
+    return head + struct.pack("<II", len(text), JSON_CHUNK) + text + rest
