@@ -55,6 +55,14 @@ def board_solids(obj_path):
     return {name: mesh for name, mesh in scene.geometry.items()}
 
 
+def assert_valid_3dm(f: rhino3dm.File3dm) -> None:
+    """Every object passes openNURBS's own check (what Rhino's Check and SelBadObjects
+    run), with its log on failure."""
+    for o in f.Objects:
+        valid, log = o.Geometry.IsValidWithLog
+        assert valid, f"{o.Attributes.Name or type(o.Geometry).__name__}: {log}"
+
+
 def halfspaces(mesh: trimesh.Trimesh) -> np.ndarray:
     """The solid as half-spaces n.x + d <= 0 (one per face plane)."""
     normals, origins = mesh.face_normals, mesh.triangles[:, 0]
@@ -184,11 +192,22 @@ def test_board_ids_name_the_objects_in_every_format(frames):
     ids = {r["id"] for r in frames["rows"]}
     f = rhino3dm.File3dm.Read(str(frames["frames-3dm"]))
     names = set()
+    assert_valid_3dm(f)
+    corners = {name: np.asarray(mesh.vertices) for name, mesh in
+               board_solids(frames["frames-obj"]).items()}
     for o in f.Objects:
         assert isinstance(o.Geometry, rhino3dm.Brep) and o.Geometry.IsSolid
+        assert len(o.Geometry.Faces) == 6 and len(o.Geometry.Edges) == 12
         user = dict(o.Attributes.GetUserStrings())
         assert user["id"] == o.Attributes.Name
         names.add(o.Attributes.Name)
+        # the polysurface's corners are the board's, as in the OBJ and the cut list
+        v = o.Geometry.Vertices
+        at = np.array([[v[k].Location.X, v[k].Location.Y, v[k].Location.Z]
+                       for k in range(len(v))])
+        own = corners[o.Attributes.Name]
+        assert len(at) == 8
+        assert np.abs(np.sort(at, axis=0) - np.sort(own, axis=0)).max() < 1e-9
     assert names == ids
     assert f.Layers[0].Name == "FRAMES" and f.Layers[0].Color[:3] != (0, 0, 0)
     doc, auditor = ezdxf.recover.readfile(frames["frames-dxf"])
@@ -293,10 +312,15 @@ def test_pavilion_mesh_files(pavilion_state, tmp_path, capsys):
     meshes = [o for o in f3.Objects if isinstance(o.Geometry, rhino3dm.Mesh)]
     assert len(meshes) == 1 and meshes[0].Geometry.Faces.QuadCount == len(faces)
     assert meshes[0].Geometry.IsClosed
+    assert_valid_3dm(f3)
+    nodes = meshes[0].Geometry.Vertices  # in double precision, not Rhino's float copy
+    at = np.array([[p.X, p.Y, p.Z] for p in map(nodes.Point3dAt, range(len(nodes)))])
+    assert np.array_equal(np.sort(at, axis=0), np.sort(pos, axis=0))
     # Rhino 7 on request
     assert main(["export", str(pavilion_state), "--to", "frames-3dm", "-o",
                  str(tmp_path / "r7.3dm"), "--opt", "rhino=7"]) == 0
     assert rhino3dm.File3dm.ReadArchiveVersion(str(tmp_path / "r7.3dm")) == 70
+    assert_valid_3dm(rhino3dm.File3dm.Read(str(tmp_path / "r7.3dm")))
     # COMPAS
     cm = compas.json_load(str(export(pavilion_state, "compas", tmp_path / "m.json")))
     from compas.datastructures import Mesh as CompasMesh
@@ -373,6 +397,7 @@ def test_twister_files(twister_state, tmp_path, capsys):
     assert n > 5
     # 3dm: each column a named solid with its id, diameter and tilt as user text
     f = rhino3dm.File3dm.Read(str(export(twister_state, "3dm", tmp_path / "c.3dm")))
+    assert_valid_3dm(f)
     solids = [o for o in f.Objects if isinstance(o.Geometry, rhino3dm.Extrusion)]
     assert len(solids) == n
     for o in solids:

@@ -88,25 +88,24 @@ def write_frames_dxf(model: Any, path: str | os.PathLike[str]) -> None:
 def write_frames_3dm(model: Any, path: str | os.PathLike[str], rhino: int = 8) -> None:
     """Every board as a closed polysurface (solid) named by its id, with its cut list
     row as user text."""
-    import rhino3dm
-
     from zora.io.exporters.rhinofile import (
         add_layer,
         attributes,
         new_file,
         rhino_mesh,
         save_file,
+        solid_brep,
     )
 
     f = new_file()
     index = add_layer(f, "FRAMES", FRAMES_COLOR)
     for layer in frame_layers(model):
         for mesh in layer.meshes:
-            brep = rhino3dm.Brep.CreateFromMesh(rhino_mesh(mesh), True)
+            brep = solid_brep(mesh)
             attrs = attributes(index, mesh.name, mesh.attributes)
             if brep is not None:
                 f.Objects.AddBrep(brep, attrs)
-            else:  # pragma: no cover - rhino3dm refused the solid; keep the mesh
+            else:  # pragma: no cover - rhino3dm refused the solid; keep the closed mesh
                 f.Objects.AddMesh(rhino_mesh(mesh), attrs)
     save_file(f, path, rhino)
 

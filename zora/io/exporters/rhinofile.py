@@ -7,7 +7,9 @@ writes a file Rhino 7 opens.
 
 from __future__ import annotations
 
+import base64
 import os
+import struct
 from collections.abc import Callable
 from typing import Any
 
@@ -19,6 +21,9 @@ from zora.io.geometry import Layer, Mesh, extract, layer_colors
 from zora.model import Model
 
 RHINO_VERSIONS = (7, 8)
+
+#: openNURBS's ON_UNSET_VALUE as it is stored (a little-endian double)
+_UNSET = struct.pack("<d", -1.23432101234321e+308)
 
 
 #: the ``rhino`` export option (7 or 8) every 3DM writer takes
@@ -61,7 +66,7 @@ def rhino_mesh(mesh: Mesh) -> rhino3dm.Mesh:
     """A Rhino mesh of quads and triangles (n-gons fanned)."""
     rm = rhino3dm.Mesh()
     for x, y, z in mesh.vertices.tolist():
-        rm.Vertices.Add(x, y, z)
+        rm.Vertices.AddPoint3d(x, y, z)  # double precision (Add keeps floats)
     for face in mesh.faces:
         if len(face) == 4:
             rm.Faces.AddFace(*face)
@@ -73,6 +78,27 @@ def rhino_mesh(mesh: Mesh) -> rhino3dm.Mesh:
     rm.Normals.ComputeNormals()
     rm.Compact()
     return rm
+
+
+def solid_brep(mesh: Mesh) -> rhino3dm.Brep | None:
+    """A closed mesh of planar faces as a valid Rhino polysurface (openNURBS ``IsValid``,
+    what Rhino's Check and SelBadObjects test), or None if rhino3dm cannot make one.
+
+    ``Brep.CreateFromMesh`` leaves every edge's tolerance unset (ON_UNSET_VALUE), so
+    Rhino counts the solid a bad object, and rhino3dm has no setter. The edges are the
+    mesh's straight lines lying on the faces built through the same corners, so their
+    tolerance is 0: it is set in the brep's own archive, where those unset values are
+    exactly one per edge, and the brep read back is checked valid."""
+    brep = rhino3dm.Brep.CreateFromMesh(rhino_mesh(mesh), True)
+    if brep is None or brep.IsValid:
+        return brep
+    encoded = brep.Encode()
+    data = base64.b64decode(encoded["data"])
+    if data.count(_UNSET) != len(brep.Edges):
+        return None
+    encoded["data"] = base64.b64encode(data.replace(_UNSET, struct.pack("<d", 0.0))).decode()
+    exact = rhino3dm.CommonObject.Decode(encoded)
+    return exact if isinstance(exact, rhino3dm.Brep) and exact.IsValid else None
 
 
 def save_file(f: rhino3dm.File3dm, path: str | os.PathLike[str], version: int = 8) -> None:
