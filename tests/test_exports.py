@@ -114,6 +114,14 @@ def test_csv_vrml_json(tmp_path, capsys):
     _, out = exported(tmp_path, "vrml")
     text = out.read_text()
     assert text.startswith("#VRML V2.0 utf8") and text.count("Box {") == 12
+    # each layer a named identity Transform: VTK's importer (ParaView's) misplaces a
+    # Shape directly inside a Group (checked with vtkVRMLImporter 9.7: the mesh's
+    # matrix uninitialised in a Group, the identity in a Transform)
+    assert "Group" not in text
+    assert [line.split()[1] for line in text.splitlines() if line.startswith("DEF ")] == [
+        "net", "edges", "hanging_net"]
+    assert all(line.startswith(("#", "DEF ", "  Transform", "  Shape", "] }"))
+               for line in text.splitlines())
     _, out = exported(tmp_path, "json")
     data = json.loads(out.read_text())
     assert {layer["name"] for layer in data["layers"]} == {"net", "edges", "hanging-net"}

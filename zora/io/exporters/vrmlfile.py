@@ -18,10 +18,14 @@ def _coords(points: np.ndarray) -> str:
 
 
 def write_vrml(model: Model, path: str | os.PathLike[str]) -> None:
-    """A VRML97 scene: one Group per layer."""
+    """A VRML97 scene: one named grouping node per layer.
+
+    The grouping node is an identity ``Transform``, not a ``Group``: VTK's importer (the
+    one ParaView reads VRML with) gives a Shape directly inside a Group an uninitialised
+    matrix, so the whole layer vanished or flew off there."""
     out = ["#VRML V2.0 utf8", f"# zora model {model.name}, units: metres"]
     for layer in extract(model):
-        out.append(f"DEF {_vrml_name(layer.name)} Group {{ children [")
+        out.append(f"DEF {_vrml_name(layer.name)} Transform {{ children [")
         for x, y, z in layer.point_array().tolist():
             out.append(f"  Transform {{ translation {x!r} {y!r} {z!r} children "
                        f"Shape {{ geometry Box {{ size {BOX} {BOX} {BOX} }} }} }}")
