@@ -25,6 +25,7 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 import zora
 from zora.cli import main
+from zora.io.exporters.ifcfile import CATEGORY_COLOURS
 
 # the module's exported frames are made once: its tests stay on one xdist worker
 pytestmark = pytest.mark.xdist_group("frames")
@@ -61,6 +62,25 @@ def assert_valid_3dm(f: rhino3dm.File3dm) -> None:
     for o in f.Objects:
         valid, log = o.Geometry.IsValidWithLog
         assert valid, f"{o.Attributes.Name or type(o.Geometry).__name__}: {log}"
+
+
+def assert_materials(fi: Any, expected: dict[str, str]) -> None:
+    """Every element of the IFC file has the material ``expected`` names for its class,
+    of that IFC category, and ifcopenshell's geometry reads its surface colour."""
+    import ifcopenshell.geom
+    from ifcopenshell.util.element import get_material
+
+    elements = fi.by_type("IfcElement")
+    assert elements
+    for element in elements:
+        material = get_material(element)
+        assert material is not None, element.Name
+        assert material.Name == material.Category == expected[element.is_a()]
+    for element in {e.is_a(): e for e in elements}.values():
+        shape = ifcopenshell.geom.create_shape(ifcopenshell.geom.settings(), element)
+        (shown,) = shape.geometry.materials
+        colour = (shown.diffuse.r(), shown.diffuse.g(), shown.diffuse.b())
+        assert colour == pytest.approx(CATEGORY_COLOURS[expected[element.is_a()]])
 
 
 def halfspaces(mesh: trimesh.Trimesh) -> np.ndarray:
@@ -346,6 +366,7 @@ def test_pavilion_mesh_files(pavilion_state, tmp_path, capsys):
     members = fi.by_type("IfcMember")
     assert len(members) == 4 * model.metrics()["frames"]
     assert {m.Name for m in members} >= {"F001-1", "F001-4"}
+    assert_materials(fi, {"IfcMember": "wood"})
     # the schema check, on the frames of the start (the same writer; validating 804
     # members takes half a minute): the cube's 24 quads less the 2 below the floor
     from zora.apps.quadmesher import quadmesher
@@ -440,6 +461,13 @@ def test_twister_files(twister_state, tmp_path, capsys):
     slab = ifcopenshell.geom.create_shape(settings, fi.by_type("IfcSlab")[0])
     sv = np.array(slab.geometry.verts).reshape(-1, 3)
     assert sv[:, 2].min() == pytest.approx(4.0) and sv[:, 0].max() == pytest.approx(30.0)
+    assert_materials(fi, {"IfcSlab": "concrete", "IfcColumn": "concrete"})
+    steel = ifcopenshell.open(str(export(twister_state, "ifc", tmp_path / "s.ifc",
+                                         "column_material=steel")))
+    assert_materials(steel, {"IfcSlab": "concrete", "IfcColumn": "steel"})
+    logger = ifcopenshell.validate.json_logger()
+    ifcopenshell.validate.validate(steel, logger)
+    assert logger.statements == []
     # glTF: a node per column
     glb = export(twister_state, "glb", tmp_path / "c.glb")
     scene = trimesh.load_scene(glb)

@@ -163,3 +163,9 @@ def test_shipped_stylesheets(tmp_path, capsys):
     assert main(["export", "--list"]) == 0
     listing = capsys.readouterr().out
     assert "cad-lines" in listing and "dxf" in listing
+    # each application's exporter of a format with its own options under it
+    lines = listing.splitlines()
+    ifc = next(k for k, line in enumerate(lines) if line.startswith("  ifc "))
+    assert "Twister" in lines[ifc] and "slab_thickness" in lines[ifc + 1]
+    assert "column_material" in lines[ifc + 2] and "QuadMesher" in lines[ifc + 3]
+    assert "--opt" not in lines[ifc + 4]

@@ -249,19 +249,20 @@ def _same_file(a: str, b: str) -> bool:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from zora.io.exporters import export, formats
+    from zora.io.exporters import export
     from zora.io.xslt import resolve_stylesheet, shipped_stylesheets
 
     if args.list:
-        from zora.io.exporters.registry import exporter_options
+        from zora.io.exporters.registry import listing
 
         print("formats (--to):")
-        for name, desc in formats().items():
-            print(f"  {name:<11} {desc}")
-            for option in exporter_options(name):
-                unit = f" {option.unit}" if option.unit else ""
-                print(f"  {'':<11}   --opt {option.name}=... {option.doc} "
-                      f"(default {option.default}{unit})")
+        for name, entries in listing().items():
+            for k, entry in enumerate(entries):
+                print(f"  {name if k == 0 else '':<11} {entry.description}")
+                for option in entry.options:
+                    unit = f" {option.unit}" if option.unit else ""
+                    print(f"  {'':<11}   --opt {option.name}=... {option.doc} "
+                          f"(default {option.default}{unit})")
         print("stylesheets (--xsl NAME or a path):")
         for name, path in shipped_stylesheets().items():
             print(f"  {name:<14} {path}")

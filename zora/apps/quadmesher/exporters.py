@@ -110,13 +110,13 @@ def write_compas(model: Any, path: str | os.PathLike[str]) -> None:
 
 
 def write_boards_ifc(model: Any, path: str | os.PathLike[str]) -> None:
-    """IFC 4: every board an ``IfcMember`` (a closed faceted solid, named and tagged by
-    its id) with its cut list row in the property set ``ZORA_Board``."""
+    """IFC 4: every board an ``IfcMember`` of wood (a closed faceted solid, named and
+    tagged by its id) with its cut list row in the property set ``ZORA_Board``."""
     from zora.io.exporters.ifcfile import IfcModel
 
     ifc = IfcModel(model.name, "pavilion")
     for b in model_boards(model):
-        member = ifc.solid("IfcMember", b.id, b.vertices, list(b.faces), tag=b.id,
+        member = ifc.solid("IfcMember", b.id, b.vertices, list(b.faces), "wood", tag=b.id,
                            predefined="PLATE")
         values = board_attributes(b)
         ifc.properties(member, "ZORA_Board", {

@@ -30,6 +30,8 @@ COLORS = {"SLAB": (90, 90, 90), "OPENING": (214, 39, 40), "JOINT": (255, 127, 14
           "BEARING": (148, 103, 189), "COLUMN_IDS": (0, 0, 0)}
 SLAB_THICKNESS = Option("slab_thickness", float, 0.3, "thickness of the slab", 0.01, 10.0,
                         unit="m")
+COLUMN_MATERIAL = Option("column_material", str, "concrete", "the columns' material (IFC)",
+                         choices=("concrete", "steel", "wood"))
 
 
 def is_twister(model: Any) -> bool:
@@ -234,10 +236,11 @@ def write_columns_glb(model: Any, path: str | os.PathLike[str],
 
 
 def write_columns_ifc(model: Any, path: str | os.PathLike[str],
-                      slab_thickness: float = 0.3) -> None:
-    """IFC 4: the slab as one ``IfcSlab`` (its outline extruded, openings as voids), an
-    ``IfcColumn`` per column (a circular profile along its tilted axis), the column's id,
-    diameter, tilt and bearing radius in the property set ``ZORA_Column``."""
+                      slab_thickness: float = 0.3, column_material: str = "concrete") -> None:
+    """IFC 4: the slab as one concrete ``IfcSlab`` (its outline extruded, openings as
+    voids), an ``IfcColumn`` of ``column_material`` per column (a circular profile along
+    its tilted axis), the column's id, diameter, tilt and bearing radius in the property
+    set ``ZORA_Column``."""
     from zora.io.exporters.ifcfile import IfcModel, placement
 
     t = column_table(model)
@@ -245,14 +248,14 @@ def write_columns_ifc(model: Any, path: str | os.PathLike[str],
     ifc = IfcModel(model.name, "Groningen Twister")
     outline, holes = _slab_rings(plan)
     slab = ifc.extruded("IfcSlab", "slab", ifc.polygon(outline, holes), slab_thickness,
-                        placement((0.0, 0.0, plan.height)), predefined="FLOOR")
+                        placement((0.0, 0.0, plan.height)), "concrete", predefined="FLOOR")
     ifc.properties(slab, "Pset_SlabCommon", {"LoadBearing": True})
     for k in range(len(t["id"])):
         top, foot, d = t["top"][k], t["foot"][k], float(t["diameter"][k])
         name = column_name(t["id"][k])
         column = ifc.extruded("IfcColumn", name, ifc.circle(d / 2, name),
                               float(np.linalg.norm(top - foot)), placement(foot, top - foot),
-                              tag=str(int(t["id"][k])), predefined="COLUMN")
+                              column_material, tag=str(int(t["id"][k])), predefined="COLUMN")
         ifc.properties(column, "Pset_ColumnCommon", {"LoadBearing": True,
                                                      "Reference": name})
         ifc.properties(column, "ZORA_Column", {
@@ -383,8 +386,8 @@ register_exporter("vrml", write_columns_vrml, "Twister: columns as cylinders",
                   applies=is_twister)
 register_exporter("glb", write_columns_glb, "Twister: the slab and columns, for the web",
                   applies=is_twister, options=(SLAB_THICKNESS,))
-register_exporter("ifc", write_columns_ifc, "Twister: IfcSlab and an IfcColumn per column",
-                  applies=is_twister, options=(SLAB_THICKNESS,))
+register_exporter("ifc", write_columns_ifc, "Twister: a concrete IfcSlab, an IfcColumn per column",
+                  applies=is_twister, options=(SLAB_THICKNESS, COLUMN_MATERIAL))
 register_exporter("svg", write_plan_svg, "Twister: the plan to print (SVG, 1:200)",
                   applies=is_twister, suffix=".svg",
                   options=(Option("scale", float, 200.0, "drawing scale 1:N", 1.0, 100000.0),))

@@ -1,5 +1,7 @@
 """IFC 4 for BIM (ifcopenshell): a project, site, building and storey in metres, and the
-building elements an application adds to it (columns, slabs, members).
+building elements an application adds to it (columns, slabs, members), each of a named
+material (``IfcMaterial`` of an IFC 4 category, with a surface colour so viewers show
+it; BIM checkers flag elements without one).
 
 ifcopenshell is the optional extra ``bim`` (``pip install 'zora-toolbox[bim]'``; the
 project's ``./zora.sh`` installs it). Element geometry is either a profile extruded along
@@ -27,6 +29,11 @@ def _ifcopenshell() -> Any:
         raise SetupError("IFC export needs ifcopenshell: pip install 'zora-toolbox[bim]' "
                            "(./zora.sh installs it)") from None
     return ifcopenshell
+
+
+#: the surface colour (RGB, 0..1) a material of each IFC 4 category is shown in
+CATEGORY_COLOURS = {"concrete": (0.74, 0.74, 0.72), "steel": (0.55, 0.57, 0.60),
+                    "wood": (0.78, 0.62, 0.42)}
 
 
 def placement(origin: Any, z_axis: Any = (0, 0, 1), x_axis: Any | None = None) -> np.ndarray:
@@ -73,9 +80,10 @@ class IfcModel:
         for product in (site, self.building, self.storey):
             run("geometry.edit_object_placement", self.file, product=product)
         self._contained: list[Any] = []
+        self._materials: dict[str, tuple[Any, list[Any]]] = {}  # name: (material, elements)
 
     def _element(self, ifc_class: str, name: str, tag: str | None,
-                 predefined: str | None) -> Any:
+                 predefined: str | None, material: str) -> Any:
         run = self._api.run
         element = run("root.create_entity", self.file, ifc_class=ifc_class, name=name,
                       predefined_type=predefined)
@@ -84,15 +92,32 @@ class IfcModel:
         if tag is not None:
             element.Tag = tag
         self._contained.append(element)  # put in the storey at once when written
+        self._material(material)[1].append(element)
         return element
 
+    def _material(self, category: str) -> tuple[Any, list[Any]]:
+        """The material named ``category`` (one of ``CATEGORY_COLOURS``), made once with
+        its surface style, and the elements of it so far."""
+        if category not in self._materials:
+            run = self._api.run
+            material = run("material.add_material", self.file, name=category,
+                           category=category)
+            style = run("style.add_style", self.file, name=category)
+            r, g, b = CATEGORY_COLOURS[category]
+            run("style.add_surface_style", self.file, style=style,
+                attributes={"SurfaceColour": {"Name": None, "Red": r, "Green": g, "Blue": b}})
+            run("style.assign_material_style", self.file, material=material, style=style,
+                context=self.body)
+            self._materials[category] = (material, [])
+        return self._materials[category]
+
     def extruded(self, ifc_class: str, name: str, profile: Any, depth: float,
-                 matrix: np.ndarray, tag: str | None = None,
+                 matrix: np.ndarray, material: str, tag: str | None = None,
                  predefined: str | None = None) -> Any:
-        """An element whose body is ``profile`` extruded ``depth`` metres along the local z
-        of ``matrix`` (its placement)."""
+        """An element of ``material`` whose body is ``profile`` extruded ``depth`` metres
+        along the local z of ``matrix`` (its placement)."""
         run = self._api.run
-        element = self._element(ifc_class, name, tag, predefined)
+        element = self._element(ifc_class, name, tag, predefined, material)
         rep = run("geometry.add_profile_representation", self.file, context=self.body,
                   profile=profile, depth=depth, cardinal_point=None)
         run("geometry.assign_representation", self.file, product=element, representation=rep)
@@ -100,12 +125,12 @@ class IfcModel:
         return element
 
     def solid(self, ifc_class: str, name: str, vertices: np.ndarray,
-              faces: list[tuple[int, ...]], tag: str | None = None,
+              faces: list[tuple[int, ...]], material: str, tag: str | None = None,
               predefined: str | None = None) -> Any:
-        """An element whose body is the closed faceted solid ``vertices`` (V, 3) in world
-        metres, ``faces`` counter-clockwise seen from outside."""
+        """An element of ``material`` whose body is the closed faceted solid ``vertices``
+        (V, 3) in world metres, ``faces`` counter-clockwise seen from outside."""
         run = self._api.run
-        element = self._element(ifc_class, name, tag, predefined)
+        element = self._element(ifc_class, name, tag, predefined, material)
         origin = np.asarray(vertices, float).mean(axis=0)
         local = (np.asarray(vertices, float) - origin).tolist()
         rep = run("geometry.add_mesh_representation", self.file, context=self.body,
@@ -147,6 +172,11 @@ class IfcModel:
             self._api.run("spatial.assign_container", self.file, products=self._contained,
                           relating_structure=self.storey)
             self._contained = []
+        for material, elements in self._materials.values():  # one relation per material
+            if elements:
+                self._api.run("material.assign_material", self.file, products=elements,
+                              type="IfcMaterial", material=material)
+                elements.clear()
         with atomic_path(path) as tmp:
             self.file.write(str(tmp))
 

@@ -76,13 +76,11 @@ def formats() -> dict[str, str]:
     return out
 
 
-def exporter_options(name: str) -> tuple[Option, ...]:
-    """The options any exporter of format ``name`` declares (for help texts)."""
-    seen: dict[str, Option] = {}
-    for entry in _all().get(name, []):
-        for option in entry.options:
-            seen.setdefault(option.name, option)
-    return tuple(seen.values())
+def listing() -> dict[str, list[Exporter]]:
+    """Format name -> its exporters, the generic one first, then each application's in
+    the order they registered (for ``zora export --list``: each with its own options)."""
+    return {name: sorted(entries, key=lambda e: e.applies is not None)
+            for name, entries in sorted(_all().items())}
 
 
 def formats_for(model: Model) -> dict[str, Exporter]:
