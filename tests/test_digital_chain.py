@@ -520,6 +520,46 @@ def test_dxf_habitats_in_any_unit(tmp_path, units, scale):
     assert plan.notes == []
 
 
+def test_a_dxf_habitat_of_arcs_circles_and_blocks_is_read_as_drawn(tmp_path):
+    """A plan as an architect draws it: the slab's short sides are arcs (polyline
+    bulges), one opening is a circle, another sits in a block referenced on layer
+    OPENING (its polyline on layer 0), a path is an arc, and a text on layer PATH is
+    skipped with a note. Areas against the circle's and the segments' formulas."""
+    from zora.apps.twister.habitat import DXF_CHORD, read
+
+    doc = ezdxf.new()
+    doc.units = ezdxf.units.M
+    msp = doc.modelspace()
+    # 40 x 20 m, the two short sides bulging out by half circles of radius 10 m
+    msp.add_lwpolyline([(0, 0, 0, 0, 0), (40, 0, 0, 0, 1), (40, 20, 0, 0, 0),
+                        (0, 20, 0, 0, 1)], format="xyseb", close=True,
+                       dxfattribs={"layer": "SLAB"})
+    msp.add_circle((10, 10), 2.0, dxfattribs={"layer": "OPENING"})
+    block = doc.blocks.new("LIGHTWELL")
+    block.add_lwpolyline([(0, 0), (4, 0), (4, 3), (0, 3)], close=True)  # layer 0
+    msp.add_blockref("LIGHTWELL", (25, 8), dxfattribs={"layer": "OPENING", "rotation": 90})
+    msp.add_arc((20, -30), 40.0, 60, 120, dxfattribs={"layer": "PATH"})
+    msp.add_text("cycle path", dxfattribs={"layer": "PATH"})
+    path = tmp_path / "plan.dxf"
+    doc.saveas(path)
+    plan = read(path)
+    slab = 40 * 20 + math.pi * 10**2
+    assert plan.area() == pytest.approx(slab - math.pi * 2**2 - 12, rel=2e-3)
+    assert len(plan.openings) == 2
+    well = next(o for o in plan.openings if len(o) == 4)
+    # turned 90 degrees about its insertion point: x in 22..25, y in 8..12
+    assert well.min(axis=0) == pytest.approx([22, 8]) and well.max(axis=0) == \
+        pytest.approx([25, 12])
+    circle = next(o for o in plan.openings if len(o) > 4)
+    r = np.linalg.norm(circle - [10, 10], axis=1)
+    assert np.abs(r - 2.0).max() <= DXF_CHORD and len(circle) > 20
+    (arc,) = plan.paths
+    d = np.linalg.norm(arc.centreline - [20, -30], axis=1)
+    assert np.abs(d - 40.0).max() <= DXF_CHORD and len(arc.centreline) > 10
+    assert plan.notes == [f"{path}: layer PATH: 1 TEXT skipped (a habitat is read from "
+                          f"polylines, lines, arcs, circles, ellipses and splines)"]
+
+
 def test_a_dxf_habitat_without_units_is_read_as_metres_with_a_note(tmp_path, capsys):
     doc = ezdxf.new()
     doc.header["$INSUNITS"] = 0

@@ -229,9 +229,55 @@ DXF_UNITS = {1: ("inches", 0.0254), 2: ("feet", 0.3048), 4: ("millimetres", 0.00
              5: ("centimetres", 0.01), 6: ("metres", 1.0), 14: ("decimetres", 0.1)}
 
 
+#: the longest a chord may stray from an arc, circle, ellipse or spline it stands for
+#: when a DXF habitat is read (m)
+DXF_CHORD = 0.01
+
+#: the DXF entities a habitat's outlines and lines are read from (block references are
+#: read through to what they hold)
+DXF_CURVES = ("LWPOLYLINE", "POLYLINE", "LINE", "ARC", "CIRCLE", "ELLIPSE", "SPLINE")
+
+
+def _dxf_entities(entities: Any) -> Any:
+    """Every entity of a layout, with each block reference (INSERT) replaced by what its
+    block holds, placed, at any depth; an entity of the block on layer 0 takes the
+    reference's layer (as CAD programs draw it)."""
+    for entity in entities:
+        if entity.dxftype() != "INSERT":
+            yield entity
+            continue
+        held = []
+        for sub in entity.virtual_entities():
+            if sub.dxf.layer == "0":
+                sub.dxf.layer = entity.dxf.layer
+            held.append(sub)
+        yield from _dxf_entities(held)
+
+
+def _dxf_points(entity: Any, chord: float) -> tuple[list[list[float]], float]:
+    """An entity's points in world drawing units (x, y), arcs and curves cut into chords
+    at most ``chord`` off (ezdxf's paths, object coordinate systems included; a closed
+    shape without its closing point), and its elevation (0 if its z varies)."""
+    from ezdxf import path as dxf_path
+
+    curve = dxf_path.make_path(entity)
+    points = list(curve.flattening(chord))
+    closed = entity.dxftype() in ("CIRCLE", "ELLIPSE") or \
+        (entity.dxftype() in ("LWPOLYLINE", "POLYLINE") and entity.is_closed) or \
+        (entity.dxftype() == "SPLINE" and entity.closed)
+    if closed and len(points) > 1 and points[0].isclose(points[-1]):
+        points.pop()
+    zs = [p.z for p in points]
+    elevation = zs[0] if zs and max(zs) - min(zs) < 1e-9 else 0.0
+    return [[float(p.x), float(p.y)] for p in points], elevation
+
+
 def read_dxf(path: str | os.PathLike[str], path_width: float = 3.0,
              height: float = 5.0) -> Habitat:
-    """A habitat from a DXF plan: polylines on layers SLAB, OPENING, JOINT and PATH.
+    """A habitat from a DXF plan: outlines and lines on layers SLAB, OPENING, JOINT and
+    PATH, drawn as polylines (arc segments included), lines, arcs, circles, ellipses or
+    splines, or in blocks referenced there; curves are cut into chords at most
+    ``DXF_CHORD`` off. Anything else on those layers is skipped with a note.
 
     Coordinates are scaled to metres by the drawing's ``$INSUNITS`` (inches, feet, mm, cm,
     dm, m); a drawing without units is read as metres, with a note that says so. The
@@ -259,27 +305,23 @@ def read_dxf(path: str | os.PathLike[str], path_width: float = 3.0,
                            f"(use {', '.join(n for n, _ in DXF_UNITS.values())})")
     layers: dict[str, list[tuple[list[list[float]], float, float]]] = {
         "SLAB": [], "OPENING": [], "JOINT": [], "PATH": []}
-    for entity in doc.modelspace():
+    skipped: dict[tuple[str, str], int] = {}
+    for entity in _dxf_entities(doc.modelspace()):
         layer = entity.dxf.layer.upper()
         if layer not in layers:
             continue
         kind = entity.dxftype()
-        width = elevation = 0.0
-        if kind == "LWPOLYLINE":
-            pts = [[float(x), float(y)] for x, y, *_ in entity.get_points()]
-            width = float(entity.dxf.get("const_width", 0.0))
-            elevation = float(entity.dxf.get("elevation", 0.0))
-        elif kind == "POLYLINE":
-            pts = [[float(v.dxf.location.x), float(v.dxf.location.y)]
-                   for v in entity.vertices]
-            zs = [float(v.dxf.location.z) for v in entity.vertices]
-            elevation = zs[0] if zs and max(zs) == min(zs) else 0.0
-        elif kind == "LINE":
-            pts = [[entity.dxf.start.x, entity.dxf.start.y], [entity.dxf.end.x, entity.dxf.end.y]]
-        else:
+        if kind not in DXF_CURVES or (kind == "POLYLINE" and (
+                entity.is_poly_face_mesh or entity.is_polygon_mesh)):
+            skipped[layer, kind] = skipped.get((layer, kind), 0) + 1
             continue
+        pts, elevation = _dxf_points(entity, DXF_CHORD / scale)
+        width = float(entity.dxf.get("const_width", 0.0)) if kind == "LWPOLYLINE" else 0.0
         layers[layer].append(([[x * scale, y * scale] for x, y in pts], width * scale,
                               elevation * scale))
+    for (layer, kind), count in sorted(skipped.items()):
+        notes.append(f"{p}: layer {layer}: {count} {kind} skipped (a habitat is read from "
+                     f"polylines, lines, arcs, circles, ellipses and splines)")
     if len(layers["SLAB"]) != 1:
         raise HabitatError(f"{p}: layer SLAB: expected one closed polyline, found "
                            f"{len(layers['SLAB'])}")
