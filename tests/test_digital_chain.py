@@ -310,6 +310,59 @@ def test_a_board_too_long_for_the_sheet_is_one_line_and_nothing_written(pavilion
     assert not out.exists()
 
 
+def test_boards_too_thick_for_their_frame_or_too_deep_are_refused():
+    """A square frame of 1 m sides on a sphere of 100 m: 45-degree mitres meet at half
+    the side, so boards up to about 0.5 m thick are convex solids of positive volume
+    and thicker ones are refused with the most that fits; boards deeper than the
+    radius are refused too."""
+    from zora.apps.quadmesher.boards import all_boards, board_notes
+
+    radius, centre = 100.0, np.zeros(3)
+    square = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
+    pos = np.column_stack([square, np.sqrt(radius**2 - (square**2).sum(axis=1))])
+    for thickness in (0.02, 0.3, 0.49):
+        for b in all_boards(pos, np.array([[0, 1, 2, 3]]), centre, 0.1, thickness):
+            mesh = trimesh.Trimesh(b.vertices, [t for f in b.faces
+                                                for t in ((f[0], f[1], f[2]),
+                                                          (f[0], f[2], f[3]))])
+            assert mesh.is_watertight and mesh.is_convex and mesh.volume > 0, thickness
+            assert b.length_inner() == pytest.approx(1 - 2 * thickness, abs=1e-3)
+    with pytest.raises(ValueError, match=r"boards 0.51 m thick do not fit it .*at most "
+                                         r"0.49\d m fits"):
+        all_boards(pos, np.array([[0, 1, 2, 3]]), centre, 0.1, 0.51)
+    with pytest.raises(ValueError, match="boards 101 m deep reach past the sphere's centre"):
+        all_boards(pos, np.array([[0, 1, 2, 3]]), centre, 101.0, 0.02)
+    assert board_notes(0.02, 0.1, 1.0, radius) == []
+    assert len(board_notes(0.5, 100.0, 1.0, radius)) == 2
+
+
+def test_boards_too_thick_for_the_pavilion_are_refused_and_nothing_is_written(
+        pavilion_state, tmp_path, capsys):
+    """Every format with boards exits 2 on boards thicker than the tightest frame
+    allows, naming that frame and the limit, and leaves a file already there as it was;
+    just under the limit every board is a convex solid of positive volume."""
+    model = zora.load(pavilion_state)
+    mesher = model.find("mesher")
+    mesher.board_thickness = 0.35
+    thick = tmp_path / "thick.xml"
+    zora.save(model, thick)
+    limit = None
+    for fmt in ("frames-obj", "frames-dxf", "frames-3dm", "cutlist", "sheets-dxf",
+                "sheets-svg", "ifc", "glb"):
+        out = tmp_path / f"out-{fmt}"
+        out.write_text("kept")
+        assert main(["export", str(thick), "--to", fmt, "-o", str(out)]) == 2, fmt
+        err = [line for line in capsys.readouterr().err.splitlines() if "note:" not in line]
+        assert len(err) == 1 and "boards 0.35 m thick do not fit" in err[0], err
+        limit = float(err[0].split("at most ")[1].split(" m")[0])
+        assert out.read_text() == "kept"
+    assert 0.01 < limit < 0.35
+    mesher.board_thickness = limit
+    zora.save(model, thick)
+    solids = board_solids(export(thick, "frames-obj", tmp_path / "limit.obj"))
+    assert all(m.volume > 0 and m.is_convex for m in solids.values())
+
+
 def test_pavilion_mesh_files(pavilion_state, tmp_path, capsys):
     import compas
     import ifcopenshell

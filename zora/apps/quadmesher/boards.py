@@ -197,10 +197,12 @@ def all_boards(positions: np.ndarray, faces: np.ndarray, centre: np.ndarray, dep
                thickness: float) -> list[Board]:
     """Every board of every frame (faces (F, 4) index ``positions`` (N, 3), metres); the
     frames are numbered in face order and the ids read ``F<frame>-<side>``. A folded
-    quad is refused (ValueError naming its frame): its boards would cross."""
+    quad is refused (ValueError naming its frame): its boards would cross; so are boards
+    too thick for a frame or too deep for the sphere."""
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 4)
     folded = folded_corners(positions[faces], centre)
     out = []
+    tightest = (math.inf, "")  # the smallest thickness (m) that no longer fits, and where
     for f, face in enumerate(faces):
         fid = frame_id(f, len(faces))
         if folded[f].any():
@@ -208,5 +210,58 @@ def all_boards(positions: np.ndarray, faces: np.ndarray, centre: np.ndarray, dep
             raise ValueError(f"frame {fid}: its quad is folded (corner {k + 1} turns "
                              f"inwards), so its boards would cross; let the mesh settle or "
                              f"regrow it (zora info shows folded_quads)")
-        out.extend(frame_boards(positions[face], centre, depth, thickness, f, fid))
+        boards = frame_boards(positions[face], centre, depth, thickness, f, fid)
+        fits = _thickness_limit(boards, depth, thickness, fid)
+        if fits < tightest[0]:
+            tightest = (fits, fid)
+        out.extend(boards)
+    if thickness >= tightest[0]:
+        fits, fid = tightest
+        raise ValueError(f"frame {fid}: boards {thickness:g} m thick do not fit it (their "
+                         f"mitres cross); at most {math.floor(fits * 1000) / 1000:.3f} m "
+                         f"fits every frame, set mesher.board_thickness smaller")
+    return out
+
+
+def _signed_lengths(board: Board) -> tuple[float, float, float, float]:
+    """The outer and inner lengths (m) of a board's top and bottom arrises, the inner
+    ones and the outer bottom signed along the outer top: negative where the end cuts
+    have crossed (or the board reaches past the sphere's centre)."""
+    v = board.vertices
+    top = v[1] - v[0]
+    length = float(np.linalg.norm(top))
+    u = top / length
+    return length, float((v[5] - v[4]) @ u), float((v[2] - v[3]) @ u), float((v[6] - v[7]) @ u)
+
+
+def _thickness_limit(boards: list[Board], depth: float, thickness: float, fid: str) -> float:
+    """The thickness (m) at which a frame's end cuts meet (its boards turn inside out
+    past it; inf if never). The inner lengths are linear in the thickness, so one
+    frame's boards give it. Boards too deep for the sphere are refused (ValueError)."""
+    limit = math.inf
+    for b in boards:
+        lt, it, lb, ib = _signed_lengths(b)
+        if lb <= 0.0:
+            raise ValueError(f"frame {fid}: boards {depth:g} m deep reach past the "
+                             f"sphere's centre; make mesher.board_depth smaller")
+        for outer, inner in ((lt, it), (lb, ib)):
+            slope = (inner - outer) / thickness
+            if slope < 0.0:
+                limit = min(limit, outer / -slope)
+    return limit
+
+
+def board_notes(thickness: float, depth: float, edge_length: float,
+                radius: float) -> list[str]:
+    """Before a run: boards that cannot fit frames of ``edge_length`` (m) on a sphere of
+    ``radius`` (m), ``thickness`` and ``depth`` in metres. A square frame's mitres meet
+    at half its side, a crooked one's sooner; ``all_boards`` finds the exact limit."""
+    out = []
+    if thickness >= edge_length / 2:
+        out.append(f"mesher.board_thickness {thickness:g} m is half the edge length "
+                   f"({edge_length:g} m) or more: no frame's boards fit (their mitres "
+                   f"cross), and the board exports will refuse them")
+    if depth >= radius:
+        out.append(f"mesher.board_depth {depth:g} m reaches the sphere's centre (radius "
+                   f"{radius:g} m): no board fits, and the board exports will refuse them")
     return out

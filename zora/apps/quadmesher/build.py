@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 import zora
+from zora.apps.quadmesher.boards import board_notes
 from zora.apps.quadmesher.mesher import QuadMesher
 from zora.apps.quadmesher.quadshape import QuadShape
 from zora.apps.quadmesher.scene import from_dict as scene_from_dict
@@ -47,13 +48,16 @@ class Scene(zora.Component, type_name="quadmesher.Scene"):
         super().__init__(name or "scene", spec=spec, **props)
 
     def notes(self) -> list[str]:
-        """Advice on the scene for the mesher's edge length (see ``scene.Scene.notes``);
-        once the mesh has settled, the frames with a corner far off square
-        (``metrics.off_square_frames``)."""
+        """Advice on the scene for the mesher's edge length (see ``scene.Scene.notes``),
+        on boards that cannot fit its frames (``boards.board_notes``); once the mesh has
+        settled, the frames with a corner far off square (``metrics.off_square_frames``)."""
         mesher = self.model.find("mesher") if self.model is not None else None
         if mesher is None:
             return scene_from_dict(json.loads(self.spec)).notes()
-        out = mesher.scene().notes(mesher.edge_length)
+        scene = mesher.scene()
+        out = scene.notes(mesher.edge_length)
+        out += board_notes(mesher.board_thickness, mesher.board_depth, mesher.edge_length,
+                           scene.radius)
         if mesher.placed_turn:
             out.append(f"place_corners turned the start {mesher.placed_turn:+.0f} degrees "
                        f"about the vertical, so that the mesh's eight valence-3 nodes "
