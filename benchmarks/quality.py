@@ -31,6 +31,7 @@ scenes.
 
     python benchmarks/quality.py [--scenes 6] [--habitats 4] [--seed 1] [--trials N]
                                  [--growth strips|nodes] [--peers]
+                                 [--only quadmesher|twister]
                                  [--place-corners auto|always|off]
 """
 
@@ -204,6 +205,8 @@ def main() -> None:
                         help="turn the starts so their valence-3 nodes lie away from "
                              "the openings: when one would land on an opening (auto), "
                              "always, or never (off) (quadmesher(place_corners=...))")
+    parser.add_argument("--only", choices=("quadmesher", "twister"),
+                        help="run one application's half of the table")
     parser.add_argument("--trials", type=int, default=None,
                         help="the Twister's trials after the thinning (swarm.thin_trials; "
                              "default: the model's own, 0: none)")
@@ -218,6 +221,14 @@ def main() -> None:
     kernels = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(kernels)
     kernels.main()
+    if args.only != "twister":
+        quadmesher_table(args)
+    if args.only != "quadmesher":
+        twister_table(args)
+
+
+def quadmesher_table(args: argparse.Namespace) -> None:
+    """Every scene to its stable state, one row each, then the spread."""
     print(f"QuadMesher, growth by {args.growth} (targets: CV <= 0.12, angle <= 5.9 deg, "
           "edge within 5 %, 100 % followed)")
     with tempfile.TemporaryDirectory() as tmp:
@@ -257,6 +268,10 @@ def main() -> None:
                           f"{label} x{statistics.median(v):.2f} median "
                           f"({min(v):.2f}..{max(v):.2f})" for label, v in
                           (("edge CV", ratios["cv"]), ("angle", ratios["dev"]))))
+
+
+def twister_table(args: argparse.Namespace) -> None:
+    """Every habitat to its stable state, two at a time, one row each, then the spread."""
     print("Twister (targets: >= 99 % carried, no violations, <= 1.2 x the covering bound)")
     with tempfile.TemporaryDirectory() as tmp:
         jobs = [("built-in plan", "", args.trials),

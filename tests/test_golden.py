@@ -62,8 +62,11 @@ GOLDEN = {
     # are in the state, the positions and velocities after 1500 steps are the old bits);
     # and when a hard limit came to take the speed against a body's whole move (a change
     # of behaviour), with carried_forest in the state and the trials on by default
-    # (they begin later: the positions after 1500 steps are the bits of trials off)
-    "twister": (1500, "1f6ffa1d4382f8db"),
+    # (they begin later: the positions after 1500 steps are the bits of trials off); and
+    # when slab no column can carry without pressing into the push off a path stopped
+    # being any column's load (20 of the built-in plan's 32,785 samples; with them
+    # counted again, 1f6ffa1d4382f8db, the digest before)
+    "twister": (1500, "602514483a8d8090"),
 }
 
 

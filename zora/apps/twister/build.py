@@ -9,6 +9,7 @@ import numpy as np
 
 import zora
 from zora.apps.twister import habitat as habitats
+from zora.apps.twister import reach
 from zora.apps.twister.metrics import COVERING_DENSITY
 from zora.apps.twister.pull import CellPull
 from zora.apps.twister.swarm import ColumnSwarm
@@ -81,8 +82,7 @@ def twister(habitat: str = "", path_width: float = 3.0, seed: int = 0, dt: float
     tops = swarm.add(zora.Group("tops"))
     feet = swarm.add(zora.Group("feet"))
     swarm.add(zora.Group("columns"))
-    margin = 0.15
-    tan_tilt = math.tan(math.radians(cols["max_tilt_deg"]))
+    margin = reach.PATH_MARGIN
     # neighbouring bearing circles overlap so that three of them leave no gap: centres
     # sqrt(3) radii apart in a hexagonal arrangement
     model.add(PairRepeller(tops, stiffness=push, scale=math.sqrt(3) / 2, name="tops-apart"))
@@ -111,10 +111,9 @@ def twister(habitat: str = "", path_width: float = 3.0, seed: int = 0, dt: float
                                name="paths"))
         # a top right above a path could not lean its foot far enough off it (held a
         # margin further off, so that its foot has room between the tilt and the path)
-        lean = plan.height * tan_tilt
-        top_reach = np.maximum(half + cols["max_diameter"] / 2 + 2 * margin - lean, 0.0)
-        model.add(LineRepeller(tops, pts, st, line_reach=top_reach, stiffness=push,
-                               clearance=np.maximum(half - lean + margin, 0.0),
+        model.add(LineRepeller(tops, pts, st, line_reach=reach.top_path_reach(plan),
+                               reach=reach.PATH_PUSH_REACH, stiffness=push,
+                               clearance=reach.top_path_clearance(plan),
                                clearance_factor=half_d, name="paths-under"))
     model.add(CellPull(swarm))
     model.add(zora.ViscousDrag(tops, coefficient=drag, name="tops-drag"))

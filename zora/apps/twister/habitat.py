@@ -210,7 +210,30 @@ def from_dict(data: Any, path: str = "<habitat>") -> Habitat:
         columns[key] = _number(value, f"columns.{key}", path, *limits[key])
     if columns["min_diameter"] > columns["max_diameter"]:
         raise HabitatError(f"{path}: columns: min_diameter exceeds max_diameter")
-    return Habitat(outline, height, openings, joints, paths, columns)
+    habitat = Habitat(outline, height, openings, joints, paths, columns)
+    _check_room(habitat, path)
+    return habitat
+
+
+#: the share of the slab a run aims to carry (``metrics.measure``'s targets)
+CARRIED_AIM = 0.99
+
+
+def _check_room(habitat: Habitat, path: str) -> None:
+    """Refuse a habitat where no column can stand; note one whose slab cannot be carried
+    to ``CARRIED_AIM`` by any columns under its rules."""
+    from zora.apps.twister import reach
+
+    room = reach.reach(habitat)
+    if room.stand_area <= 0:
+        raise HabitatError(f"{path}: no column can stand under the slab: "
+                           f"{reach.why_no_room(habitat)}")
+    if room.carried_max < CARRIED_AIM and room.uncovered_at is not None:
+        x, y = room.uncovered_at
+        habitat.notes.append(
+            f"{path}: at most {100 * room.carried_max:.1f} % of the slab can be carried "
+            f"(the aim is {100 * CARRIED_AIM:g} %): no column may stand near enough to reach "
+            f"({x:.3g}, {y:.3g}) under the rules on edges, openings, joints and paths")
 
 
 def _list(value: Any, where: str, path: str) -> list:

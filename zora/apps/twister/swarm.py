@@ -80,8 +80,11 @@ import math
 from typing import Any
 
 import numpy as np
+import shapely
+import shapely.ops
 
 import zora
+from zora.apps.twister import reach
 from zora.apps.twister.cells import cell_sums
 from zora.physics.alignment import AxisSpring
 
@@ -281,6 +284,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         super().__init__(name or "swarm", **props)
         self._cache: tuple[int, list[Column], np.ndarray, np.ndarray] | None = None
         self._samples: tuple[float, np.ndarray] | None = None
+        self._region: tuple[Any, Any] | None = None  # the habitat, where a top may stand
+        self._room_grid: tuple[Any, Any] | None = None  # the habitat, its reach.RoomGrid
         self._resized = 0
         self._goals: tuple | None = None
 
@@ -361,7 +366,15 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         # bare (up to the tolerance) keeps its size, so it does not dither at the edge
         shrink = ((pressure > v["shrink_above"]) & (uncovered <= 0.0) & (d > dmin) & ~held
                   & (not short))
+        room = self._room(bodies.col("pos")[top_rows, :2], dmin, dmax)
+        if room is not None:  # where the slab is narrow: no larger than fits, shrink if so
+            tight = (d > room + 1e-9) & ~held
+            grow &= d < room
+            shrink |= tight
         d_new = np.clip(d + dt * (v["grow_rate"] * grow - v["shrink_rate"] * shrink), dmin, dmax)
+        if room is not None:
+            d_new = np.where(grow, np.minimum(d_new, room),
+                             np.where(tight, np.maximum(d_new, room), d_new))
         d_new = np.where(held | (grow == shrink), d, d_new)
         changed = np.flatnonzero(d_new != d)
         for k in changed.tolist():
@@ -373,7 +386,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         self._limit_tilt(top_rows, foot_rows, held)
         # during a trial and after it succeeded, a column that cannot cover its cell is
         # the trial's answer (the forest goes back to the checkpoint)
-        wants_split = (d_new >= dmax) & lacking & ~held
+        largest = dmax if room is None else room  # where narrow: as large as it fits
+        wants_split = (d_new >= largest) & lacking & ~held
         split = wants_split & (len(v["checkpoint"]) == 0)
         die = (d_new <= dmin) & (spare | (pressure > v["die_above"])) & ~lacking & ~held
         gone: list[np.ndarray] = []
@@ -601,8 +615,11 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
 
     def _stuck(self, cols: list[Column], uncovered: np.ndarray) -> np.ndarray:
         """Per column of ``cols``: stuck (``stuck_columns``) at its own diameter."""
+        v = self._values
+        tops = self.model.world.bodies.col("pos")[self.column_list()[1], :2]
+        room = self._room(tops, v["min_diameter"], v["max_diameter"])
         return stuck_columns(uncovered, np.array([c._values["diameter"] for c in cols]),
-                             self._values["max_diameter"])
+                             v["max_diameter"] if room is None else room)
 
     def _room_to_mend(self, cols: list[Column]) -> bool:
         """Whether the mends so far leave room for one more (``mend_share``)."""
@@ -654,10 +671,16 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         return any(math.hypot(*(point - other)) < reach for other in others)
 
     def slab_samples(self) -> np.ndarray:
-        """Grid points (m) on the slab, ``sample_spacing`` apart (derived from the habitat)."""
+        """Grid points (m) on the slab, ``sample_spacing`` apart, that some column could
+        carry under the swarm's rules (derived from the habitat). Slab no column may reach
+        (beside a wide path, say) is no column's load: counted, it would have the columns
+        beside it split and die for ever; ``metrics.measure`` still counts it as bare."""
         spacing = self._values["sample_spacing"]
         if self._samples is None or self._samples[0] != spacing:
-            self._samples = (spacing, self.model.find("habitat").plan().sample(spacing))
+            plan = self.model.find("habitat").plan()
+            samples = plan.sample(spacing)
+            region = reach.swarm_carriable(plan)
+            self._samples = (spacing, samples[shapely.contains_xy(region, samples)])
         return self._samples[1]
 
     def _sense(self, cols: list[Column], tops: np.ndarray, d: np.ndarray) -> None:
@@ -687,6 +710,38 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 if there and (was[0] != point[0] or was[1] != point[1]):
                     col.set_property(key, (point[0], point[1], 0.0))
 
+    def _room(self, tops: np.ndarray, dmin: float, dmax: float) -> np.ndarray | None:
+        """Per top at plan ``tops`` (N, 2): the largest diameter (m) it has room for
+        (``reach.RoomGrid``, at least ``dmin``), or None where the habitat caps nothing."""
+        plan = self.model.find("habitat").plan()
+        if self._room_grid is None or self._room_grid[0] is not plan:
+            self._room_grid = (plan, reach.room_grid(plan))
+        grid = self._room_grid[1]
+        if grid is None or not len(tops):
+            return None
+        return np.clip(grid.at(tops), dmin, dmax)
+
+    def _standing_near(self, point: np.ndarray, hole: np.ndarray,
+                       step: float) -> np.ndarray | None:
+        """Where a new top of the smallest column goes instead of plan ``point`` (m), or
+        None: ``point`` lies where no top may stand (under a wide path, say), and the hard
+        limits would push it back to a place more than ``step`` (m) further from ``hole``
+        than the place nearest ``hole`` where it may stand, which it goes to. Without
+        this, slab beyond a wide path would never get a column."""
+        plan = self.model.find("habitat").plan()
+        if self._region is None or self._region[0] is not plan:
+            region = reach.swarm_top_region(plan, self._values["min_diameter"])
+            self._region = (plan, region.buffer(-1e-6))  # off the very edge of the limits
+        region = self._region[1]
+        if region.is_empty or shapely.contains_xy(region, *point):
+            return None
+        target = shapely.Point(*hole)
+        pushed = shapely.ops.nearest_points(region, shapely.Point(*point))[0]
+        nearest = shapely.ops.nearest_points(region, target)[0]
+        if pushed.distance(target) <= nearest.distance(target) + step:
+            return None
+        return np.array([nearest.x, nearest.y])
+
     def _split(self, col: Column, bodies: Any, top_row: int, foot_row: int) -> None:
         """Two columns of the smallest size: one in its place, one towards its hole."""
         dmin = self._values["min_diameter"]
@@ -699,6 +754,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             angle = self.model.rng.uniform(0.0, 2 * math.pi)
             towards, length = np.array([math.cos(angle), math.sin(angle)]), 1.0
         step = towards / length * min(length, 2 * reach)
+        landing = self._standing_near(top + step, top + towards, 2 * reach)
+        if landing is not None:  # beyond a path, say: where it may stand nearest its hole
+            step = landing - top
         self.remove_column(col)
         self.add_column(top, dmin, foot)
         self.add_column(top + step, dmin, foot + step)
@@ -802,9 +860,11 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
             ax.add_patch(Polygon(opening, closed=True, color="white"))
         for joint in plan.joints:
             ax.plot(*joint.T, "--", color="#66a", lw=0.6)
-        for path in plan.paths:
-            ax.plot(*path.centreline.T, color="#f0b060", lw=path.width * 1.2, alpha=0.5,
-                    solid_capstyle="butt")
+        for path in plan.paths:  # at its width in metres (a line width is in points)
+            band = shapely.LineString(path.centreline).buffer(path.width / 2, cap_style="flat")
+            for piece in getattr(band, "geoms", [band]):
+                ax.add_patch(Polygon(np.asarray(piece.exterior.coords), closed=True,
+                                     color="#f0b060", alpha=0.5, lw=0))
         t = column_table(self.model)
         circles = [Circle(xy, r) for xy, r in zip(t["top"][:, :2], t["bearing_radius"],
                                                     strict=True)]
