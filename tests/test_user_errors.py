@@ -184,7 +184,17 @@ def test_argument_errors_are_the_subcommands(capsys, argv, message):
         main(argv)
     err = capsys.readouterr().err
     assert info.value.code == EXIT_USAGE
-    assert f"zora {argv[0]}: error: {message}" in err and f"usage: zora {argv[0]}" in err
+    assert f"zora {argv[0]}: error: {message}" in err and f"zora {argv[0]} --help" in err
+    assert one_line(err)  # no usage block before it
+
+
+@pytest.mark.parametrize("argv", [["frobnicate"], ["run"], ["run", "twister", "--steps", "x"],
+                                  ["sweep", "twister", "--workers", "many"]])
+def test_every_argument_error_is_one_line(capsys, argv):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert info.value.code == EXIT_USAGE and one_line(err) and ": error: " in err
 
 
 def test_version(capsys):

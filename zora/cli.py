@@ -16,7 +16,7 @@ import math
 import os
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 EXIT_FAILED = 1
 EXIT_USAGE = 2
@@ -46,6 +46,15 @@ def _json_safe(value: Any) -> Any:
     if hasattr(value, "tolist"):
         return value.tolist()
     return value
+
+
+def _print_targets(targets: list[Any], metrics: dict[str, Any]) -> None:
+    """The model's targets, each met, NOT MET or - (not measured)."""
+    if targets:
+        print("targets:")
+        for t in targets:
+            met = t.met(metrics)
+            print(f"  {t!s:34} {'-' if met is None else 'met' if met else 'NOT MET'}")
 
 
 def _print_summary(title: str, rows: dict[str, Any]) -> None:
@@ -144,7 +153,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     }
     if args.out:
         summary["saved"] = args.out
+    targets = model.targets()
     if args.json:
+        summary["targets"] = [{"target": str(t), "met": t.met(summary)} for t in targets]
         print(json.dumps({k: _json_safe(v) for k, v in summary.items()}))
     else:
         if args.until_stable and not result.stable:
@@ -152,6 +163,7 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"(raise --max-steps or --tolerance)", file=sys.stderr)
         _print_summary(f"{name}: {'settled' if result.stable else 'ran'} "
                        f"{result.steps} steps", summary)
+        _print_targets(targets, summary)
     for note in model.notes():  # advice that the run's result gives (settled frames)
         if note not in noted:
             print(f"zora run: note: {note}", file=sys.stderr)
@@ -323,11 +335,7 @@ def cmd_info(args: argparse.Namespace) -> int:
             print("time step (s, per substep):")
             for key, value in step.items():
                 print(f"  {key:19} {value if isinstance(value, str) else f'{value:.4g}'}")
-            if targets:
-                print("targets:")
-                for t in targets:
-                    met = t.met(metrics)
-                    print(f"  {t!s:34} {'-' if met is None else 'met' if met else 'NOT MET'}")
+            _print_targets(targets, metrics)
             print("components (name = value  (kind, unit, range)  doc):")
             print("\n".join(format_component(tree, 1)))
         return 0
@@ -403,11 +411,18 @@ def _build(args: argparse.Namespace) -> tuple[str, Any, list[str]]:
     return name, model, notes
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser with its errors in one line (``--help`` shows the usage)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from zora._version import __version__
     from zora.sweep.plan import MAX_RUNS
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="zora", description="Self-organising, agent-based simulations for design.",
         epilog="exit status: 0 done; 1 the simulation failed (diverged, degenerate, not "
                "settled, every sweep run failed); 2 bad input; 3 an error in Python code "
@@ -415,7 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"zora {__version__}")
     parser.add_argument("--traceback", action="store_true", help=TRACEBACK_HELP)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS,
                         help=TRACEBACK_HELP)
 
