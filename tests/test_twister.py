@@ -187,6 +187,9 @@ def test_exports(small, tmp_path, capsys):
         (lambda d: d.update(paths=[{"centreline": [[0, 0], [1, 1]], "width": -1}]),
          "outside"),
         (lambda d: d.update(columns={"max_diameter": 0.1}), "min_diameter exceeds"),
+        (lambda d: d.update(joints=[[[10, 10], [10, 10]]]), "the line has no length"),
+        (lambda d: d.update(paths=[{"centreline": [[3, 4], [3, 4], [3, 4]], "width": 2}]),
+         "centreline: the line has no length"),
     ],
 )
 def test_bad_habitats_are_rejected_in_one_line(tmp_path, capsys, change, message):

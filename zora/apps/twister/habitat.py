@@ -137,6 +137,15 @@ def _points(value: Any, where: str, path: str, minimum: int) -> np.ndarray:
     return arr
 
 
+def _line(value: Any, where: str, path: str) -> np.ndarray:
+    """A polyline of at least two points that has a length (a joint, a path's centreline)."""
+    points = _points(value, where, path, 2)
+    if not np.any(np.linalg.norm(np.diff(points, axis=0), axis=1) > 0):
+        raise HabitatError(f"{path}: {where}: the line has no length (its points all lie at "
+                           f"({points[0, 0]:.6g}, {points[0, 1]:.6g}))")
+    return points
+
+
 def _simple(points: np.ndarray, where: str, path: str) -> None:
     """Refuse a polygon whose sides cross or touch each other, naming the place."""
     poly = Polygon(points)
@@ -193,14 +202,14 @@ def from_dict(data: Any, path: str = "<habitat>") -> Habitat:
             if _segments_cross(opening, openings[j]) or \
                     point_in_polygon(opening[:1], openings[j]).all():
                 raise HabitatError(f"{path}: openings[{i}]: overlaps openings[{j}]")
-    joints = [_points(j, f"joints[{i}]", path, 2)
+    joints = [_line(j, f"joints[{i}]", path)
               for i, j in enumerate(_list(top.get("joints", []), "joints", path))]
     paths = []
     for i, p in enumerate(_list(top.get("paths", []), "paths", path)):
         p = _only(p, {"centreline", "width"}, f"paths[{i}]", path)
         if "centreline" not in p or "width" not in p:
             raise HabitatError(f"{path}: paths[{i}]: 'centreline' and 'width' are required")
-        paths.append(Path2D(_points(p["centreline"], f"paths[{i}].centreline", path, 2),
+        paths.append(Path2D(_line(p["centreline"], f"paths[{i}].centreline", path),
                             _number(p["width"], f"paths[{i}].width", path, 0.1, 50.0)))
     columns = dict(COLUMN_KEYS)
     given = _only(top.get("columns", {}), set(COLUMN_KEYS), "columns", path)
