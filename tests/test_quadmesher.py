@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import re
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -535,8 +536,10 @@ def test_small_openings_get_a_note_and_the_run_goes_on(capsys):
     small = [k for k, c in enumerate(scene.openings)
              if min(np.linalg.norm(c - np.roll(c, -1, axis=0), axis=1)) < 2 * scene.edge_length]
     notes = scene.notes()
-    assert small and [int(n.split("]")[0].split("[")[1]) for n in notes] == small
-    assert all("edge lengths; under 2" in n for n in notes)
+    # one note names them all (the built-in's four small windows were four lines)
+    assert len(small) > 1 and len(notes) == 1
+    assert [int(k) for k in re.findall(r"openings\[(\d+)\]", notes[0])] == small
+    assert "edge lengths; under 2, their frames" in notes[0]
     scene.edge_length = 0.2
     assert scene.notes() == []
     assert main(["run", "quadmesher", "--steps", "2"]) == 0

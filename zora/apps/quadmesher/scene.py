@@ -87,16 +87,26 @@ class Scene:
                        f"above the floor line; under 1, no row of quads fits between "
                        f"them and a side or the floor may not be followed (raise the "
                        f"opening or use shorter edges)")
+        small = {}  # opening: its shortest side (edge lengths), for those under 2
         for k, corners in enumerate(self.openings):
             a = corners - self.centre
             b = np.roll(corners, -1, axis=0) - self.centre
             cos = (a * b).sum(axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
             edges = self.radius * np.arccos(np.clip(cos, -1, 1)) / h
             if edges.min() < 2.0:
-                shortest = math.floor(edges.min() * 10) / 10
-                out.append(f"openings[{k}]: shortest side {shortest:.1f} edge lengths; under 2, "
-                           f"its frames come out irregular (a larger opening or shorter "
-                           f"edges frame it better)")
+                small[k] = math.floor(edges.min() * 10) / 10
+        if len(small) == 1:
+            (k, shortest), = small.items()
+            out.append(f"openings[{k}]: shortest side {shortest:.1f} edge lengths; under 2, "
+                       f"its frames come out irregular (a larger opening or shorter "
+                       f"edges frame it better)")
+        elif small:  # one note for them all
+            names = [f"openings[{k}]" for k in small]
+            low, high = min(small.values()), max(small.values())
+            sides = f"{low:.1f}" if low == high else f"{low:.1f}-{high:.1f}"
+            out.append(f"{', '.join(names[:-1])} and {names[-1]}: shortest sides {sides} "
+                       f"edge lengths; under 2, their frames come out irregular (larger "
+                       f"openings or shorter edges frame them better)")
         return out
 
     def misfit_notes(self, edge_length: float | None = None) -> list[str]:
