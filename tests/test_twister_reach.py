@@ -137,3 +137,17 @@ def test_a_narrow_slab_settles_with_every_rule_kept(tmp_path):
     assert model.find("swarm").settled() and m["violations"] == 0
     assert max(c.diameter for c in model.find("swarm").column_list()[0]) <= 0.5
 
+
+
+def test_the_room_follows_the_swarms_own_limits(tmp_path):
+    # 0.8 m wide: room for 0.8 m, so a swarm allowed 1 m columns (--set swarm.max_diameter)
+    # may grow past the habitat's 0.6 m there, up to what fits
+    plan = tmp_path / "strip.json"
+    plan.write_text(json.dumps(habitat(outline=[[0, 0], [20, 0], [20, 0.8], [0, 0.8]])))
+    model = twister(str(plan), seed=0)
+    swarm = model.find("swarm")
+    middle = np.array([[10.0, 0.4]])
+    assert swarm._room(middle, 0.25, 0.6) is None  # the habitat's 0.6 m fit: no cap
+    swarm.max_diameter = 1.0
+    cap = swarm._room(middle, 0.25, 1.0)[0]
+    assert 0.8 - 2 * reach.ROOM_SPACING <= cap <= 0.8

@@ -76,6 +76,7 @@ put clear again, and its top moves over it instead.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -283,9 +284,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     def __init__(self, name: str | None = None, **props: Any) -> None:
         super().__init__(name or "swarm", **props)
         self._cache: tuple[int, list[Column], np.ndarray, np.ndarray] | None = None
-        self._samples: tuple[float, np.ndarray] | None = None
-        self._region: tuple[Any, Any] | None = None  # the habitat, where a top may stand
-        self._room_grid: tuple[Any, Any] | None = None  # the habitat, its reach.RoomGrid
+        # what the swarm derives from the habitat and its own limits, per name: the key it
+        # was derived for and the value (``_derived``)
+        self._derived: dict[str, tuple[tuple, Any]] = {}  # key: (plan, its limits...)
         self._resized = 0
         self._goals: tuple | None = None
 
@@ -675,13 +676,25 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         carry under the swarm's rules (derived from the habitat). Slab no column may reach
         (beside a wide path, say) is no column's load: counted, it would have the columns
         beside it split and die for ever; ``metrics.measure`` still counts it as bare."""
-        spacing = self._values["sample_spacing"]
-        if self._samples is None or self._samples[0] != spacing:
-            plan = self.model.find("habitat").plan()
-            samples = plan.sample(spacing)
-            region = reach.swarm_carriable(plan)
-            self._samples = (spacing, samples[shapely.contains_xy(region, samples)])
-        return self._samples[1]
+        def samples(plan: Any) -> np.ndarray:
+            points = plan.sample(self._values["sample_spacing"])
+            return points[shapely.contains_xy(reach.swarm_carriable(plan), points)]
+
+        return self._derived_from("samples", samples)
+
+    def _derived_from(self, name: str, make: Any) -> Any:
+        """``make(plan)`` for the habitat's plan with the swarm's own column limits (which
+        ``--set swarm.max_diameter=...`` may have changed), kept until either changes."""
+        plan = self.model.find("habitat").plan()
+        v = self._values
+        limits = {key: v[key] for key in ("min_diameter", "max_diameter", "max_tilt_deg",
+                                          "bearing_radius_per_diameter")}
+        key = (v["height"], v["sample_spacing"], *limits.values())
+        kept = self._derived.get(name)
+        if kept is None or kept[0][0] is not plan or kept[0][1:] != key:
+            own = dataclasses.replace(plan, height=v["height"], columns=limits)
+            self._derived[name] = kept = ((plan, *key), make(own))
+        return kept[1]
 
     def _sense(self, cols: list[Column], tops: np.ndarray, d: np.ndarray) -> None:
         """Measure every column's cell of the slab from the slab samples: its uncovered
@@ -713,10 +726,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     def _room(self, tops: np.ndarray, dmin: float, dmax: float) -> np.ndarray | None:
         """Per top at plan ``tops`` (N, 2): the largest diameter (m) it has room for
         (``reach.RoomGrid``, at least ``dmin``), or None where the habitat caps nothing."""
-        plan = self.model.find("habitat").plan()
-        if self._room_grid is None or self._room_grid[0] is not plan:
-            self._room_grid = (plan, reach.room_grid(plan))
-        grid = self._room_grid[1]
+        grid = self._derived_from("room", reach.room_grid)
         if grid is None or not len(tops):
             return None
         return np.clip(grid.at(tops), dmin, dmax)
@@ -728,11 +738,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         limits would push it back to a place more than ``step`` (m) further from ``hole``
         than the place nearest ``hole`` where it may stand, which it goes to. Without
         this, slab beyond a wide path would never get a column."""
-        plan = self.model.find("habitat").plan()
-        if self._region is None or self._region[0] is not plan:
-            region = reach.swarm_top_region(plan, self._values["min_diameter"])
-            self._region = (plan, region.buffer(-1e-6))  # off the very edge of the limits
-        region = self._region[1]
+        region = self._derived_from("stand", lambda plan: reach.swarm_top_region(
+            plan, plan.columns["min_diameter"]).buffer(-1e-6))  # off the very edge
         if region.is_empty or shapely.contains_xy(region, *point):
             return None
         target = shapely.Point(*hole)
