@@ -65,8 +65,10 @@ GOLDEN = {
     # (they begin later: the positions after 1500 steps are the bits of trials off); and
     # when slab no column can carry without pressing into the push off a path stopped
     # being any column's load (20 of the built-in plan's 32,785 samples; with them
-    # counted again, 1f6ffa1d4382f8db, the digest before)
-    "twister": (1500, "602514483a8d8090"),
+    # counted again, 1f6ffa1d4382f8db, the digest before); and when a column came to
+    # shrink no smaller than its circle reaches the slab only it carries (a change of
+    # behaviour, with sole_reach in the state)
+    "twister": (1500, "d5764a42e322588d"),
 }
 
 

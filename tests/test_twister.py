@@ -14,6 +14,7 @@ from conftest import SMALL_HABITAT, settled_small_twister, small_habitat
 import zora
 from zora.apps.twister import twister
 from zora.apps.twister.habitat import HabitatError, read, stadsbalkon
+from zora.apps.twister.swarm import MENDS_AT_LEAST
 from zora.cli import main
 
 SMALL = SMALL_HABITAT
@@ -94,8 +95,9 @@ def test_a_small_forest_thinned_too_far_is_mended_until_carried(tmp_path):
 
 @pytest.mark.slow
 def test_a_forest_that_cannot_be_mended_goes_back_to_the_last_one_that_carried(tmp_path):
-    # the L-shaped habitat with seed 4 needs 4 mends; with one allowed (mend_share 0) it
-    # stays short, and goes back to the forest the thinning last took columns from
+    # the L-shaped habitat with seed 4 needs 4 mends; with three allowed (mend_share 0:
+    # MENDS_AT_LEAST) it stays short, and goes back to the forest the thinning last took
+    # columns from
     path = tmp_path / "l.json"
     path.write_text(json.dumps(L_HABITAT))
     m = twister(habitat=str(path), seed=4)
@@ -117,7 +119,7 @@ def test_a_forest_that_cannot_be_mended_goes_back_to_the_last_one_that_carried(t
     m.on_step(watch)
     assert m.run(until_stable=True, max_steps=20_000).stable
     metrics = m.metrics()
-    assert swarm.mends == 1 and swarm.thinning == "done"
+    assert swarm.mends == MENDS_AT_LEAST and swarm.thinning == "done"
     assert seen["restored"] == [True]
     assert metrics["carried_share"] >= 0.99 and metrics["violations"] == 0, metrics
 

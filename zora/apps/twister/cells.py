@@ -31,6 +31,7 @@ class CellSums:
     sole: np.ndarray  # samples only the column's own circle covers
     loss: np.ndarray  # samples no neighbour could reach
     bare_total: int  # samples of the whole slab no circle covers
+    needed: np.ndarray  # the farthest sample only the column's own circle covers (m; 0: none)
 
 
 @njit(cache=True)
@@ -79,7 +80,7 @@ def _sums(samples, tops, dist, idx, radius, reach0, slack):  # pragma: no cover
                 break
         if orphan:
             loss[idx[p, 0]] += 1
-    return size, sums, bare, sole, loss, bare_total
+    return size, sums, bare, sole, loss, bare_total, needed
 
 
 def cell_sums(samples: np.ndarray, tops: np.ndarray, radius: np.ndarray,
@@ -89,10 +90,10 @@ def cell_sums(samples: np.ndarray, tops: np.ndarray, radius: np.ndarray,
     largest bearing radius) plus what it spares: ``reach`` less its farthest sole
     sample, at most ``slack`` times ``reach``."""
     dist, idx = k_nearest(samples, tops, min(NEIGHBOURS, len(tops)))
-    size, sums, bare, sole, loss, bare_total = _sums(
+    size, sums, bare, sole, loss, bare_total, needed = _sums(
         np.ascontiguousarray(samples, dtype=np.float64), np.ascontiguousarray(tops[:, :2]),
         dist, idx, np.ascontiguousarray(radius, dtype=np.float64), float(reach), float(slack))
     with np.errstate(invalid="ignore", divide="ignore"):
         centre = sums[:, :2] / size[:, None]
         hole = sums[:, 2:] / bare[:, None]
-    return CellSums(size, centre, bare, hole, sole, loss, int(bare_total))
+    return CellSums(size, centre, bare, hole, sole, loss, int(bare_total), needed)

@@ -49,7 +49,8 @@ The pull goes on: the forest comes to rest where it and the pushes balance.
 A forest thinned too far can come to rest short of cover, its last holes each beside a
 column at the largest size: no move closes one without opening another. It is then
 **mended**: the column with the most bare slab of those splits, one at a time, until the
-slab is carried (up to ``mend_share`` of the columns in all). Once no mend is left, no
+slab is carried (up to ``mend_share`` of the columns in all, and at least
+``MENDS_AT_LEAST``). Once no mend is left, no
 top moves towards bare slab any more (such moves only open other holes, and the forest
 would never come to rest); one that cannot be mended goes back to ``carried_forest``, as
 it stood before the thinning last took columns out of a forest that carried the slab,
@@ -94,6 +95,8 @@ NEAR_LIMIT = 0.002  # share of the slab above thin_carried within which a thinni
 SENSING_MARGIN = 0.0005  # the columns sense the slab on a coarser grid than the metrics
 # (0.35 m, not 0.25 m), which reads up to this much higher: a thinned forest is mended
 # until it carries thin_carried plus this
+MENDS_AT_LEAST = 3  # mends a forest of any size may make (10 % of 9 columns is none: one
+# such forest came to rest at 98.2 % carried on a 20 x 10 m slab, one split short)
 _NO_PULL = (np.zeros(0, np.int64), np.zeros((0, 2)), 0.0)  # no top is pulled
 #: the columns of ``ColumnSwarm.checkpoint``: a column's uid, its top's and foot's
 #: position and velocity, then its properties
@@ -142,6 +145,10 @@ class Column(zora.Group, type_name="twister.Column"):
     tried = zora.Property("bool", False, readonly=True,
                           doc="taken out on trial once the thinning was done, and put "
                               "back: the slab was not carried without it")
+    sole_reach = zora.Property("float", 0.0, unit="m", min=0.0, readonly=True,
+                               doc="how far from its top the farthest slab lies that only "
+                                   "its circle carries, at the last measurement: it "
+                                   "shrinks no smaller than its circle reaches there")
 
     def __init__(self, top: zora.Particle | None = None, foot: zora.Particle | None = None,
                  diameter: float = 0.25, fixed: bool = False, name: str | None = None,
@@ -251,8 +258,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     mend_share = zora.Property("float", 0.1, min=0.0, max=1.0,
                                doc="once thinned, a calm forest still short of cover splits "
                                    "its most bare column at the largest size, up to this "
-                                   "share of its columns in all (a guard against a "
-                                   "runaway; 5 % left a forest of 66 columns at 98.8 %)")
+                                   "share of its columns in all, and at least three times "
+                                   "(a guard against a runaway; 5 % left a forest of 66 "
+                                   "columns at 98.8 %)")
     mends = zora.Property("int", 0, min=0, readonly=True,
                           doc="columns split so far to mend a forest thinned too far")
     thin_trials = zora.Property("int", 3, min=0, max=1000,
@@ -365,14 +373,20 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         grow = (bare | (pressure < v["grow_below"])) & (d < dmax) & ~held
         # a column shrinks only while its cell is wholly carried: one with a little of it
         # bare (up to the tolerance) keeps its size, so it does not dither at the edge
+        # nor while its circle reaches no further than the slab only it carries: it would
+        # shrink until the next measurement (a second) and leave that slab bare, and at the
+        # carried limit a forest then shrank and grew by turns for ever
+        ratio = v["bearing_radius_per_diameter"]
+        keep = np.array([c._values["sole_reach"] for c in cols]) / ratio
         shrink = ((pressure > v["shrink_above"]) & (uncovered <= 0.0) & (d > dmin) & ~held
-                  & (not short))
+                  & (not short) & (d > keep))
         room = self._room(bodies.col("pos")[top_rows, :2], dmin, dmax)
         if room is not None:  # where the slab is narrow: no larger than fits, shrink if so
             tight = (d > room + 1e-9) & ~held
             grow &= d < room
             shrink |= tight
         d_new = np.clip(d + dt * (v["grow_rate"] * grow - v["shrink_rate"] * shrink), dmin, dmax)
+        d_new = np.where(shrink & ~grow, np.maximum(d_new, np.minimum(keep, d)), d_new)
         if room is not None:
             d_new = np.where(grow, np.minimum(d_new, room),
                              np.where(tight, np.maximum(d_new, room), d_new))
@@ -587,6 +601,9 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                 col.set_property(key, bool(value) if key == "tried" else value)
             col.set_property("hole", (row[at["hole_x"]], row[at["hole_y"]], 0.0))
             col.set_property("cell_centre", (row[at["cell_x"]], row[at["cell_y"]], 0.0))
+            # not in the checkpoint: none shrinks until its cell is measured again
+            col.set_property("sole_reach", self._values["bearing_radius_per_diameter"]
+                             * float(row[at["diameter"]]))
 
     def _mend(self, cols: list[Column], top_rows: np.ndarray, foot_rows: np.ndarray) -> bool:
         """Split the column with the most bare slab of those that cannot grow, if the
@@ -625,7 +642,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     def _room_to_mend(self, cols: list[Column]) -> bool:
         """Whether the mends so far leave room for one more (``mend_share``)."""
         v = self._values
-        return v["mends"] < max(1, math.floor(v["mend_share"] * len(cols)))
+        return v["mends"] < max(MENDS_AT_LEAST, math.floor(v["mend_share"] * len(cols)))
 
     def _mendable(self, cols: list[Column]) -> bool:
         """Whether a column is stuck and the mends so far leave room for one more."""
@@ -717,6 +734,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
                                ("sole_load", sums.sole[k])):
                 if values[key] != count * cell:
                     col.set_property(key, float(count * cell))
+            if values["sole_reach"] != sums.needed[k]:
+                col.set_property("sole_reach", float(sums.needed[k]))
             for key, there, point in (("hole", sums.bare[k], sums.hole[k]),
                                       ("cell_centre", sums.size[k], sums.centre[k])):
                 was = values[key]
