@@ -151,3 +151,16 @@ def test_the_room_follows_the_swarms_own_limits(tmp_path):
     swarm.max_diameter = 1.0
     cap = swarm._room(middle, 0.25, 1.0)[0]
     assert 0.8 - 2 * reach.ROOM_SPACING <= cap <= 0.8
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_small_forest_settles_with_the_slab_carried(tmp_path, seed):
+    # 20 x 10 m, nine or ten columns: with the one mend 10 % of them allowed, seeds 0 and
+    # 1 came to rest at 98.7 % and 98.2 %; at the 99 % line a shrink that opened the slab
+    # only it carried made such a forest shrink and grow by turns for ever
+    plan = tmp_path / "small.json"
+    plan.write_text(json.dumps(habitat(outline=[[0, 0], [20, 0], [20, 10], [0, 10]])))
+    model = twister(str(plan), seed=seed)
+    assert model.run(until_stable=True, max_steps=40_000).stable
+    m = measure(model)
+    assert m["carried_share"] >= 0.99 and m["violations"] == 0, m
