@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import shapely
 
 import zora
 from zora.apps.catalog import build_model
@@ -304,6 +305,15 @@ def test_applications_draw_with_their_own_renderers():
     _, twister = build_model("twister")
     kinds = [type(x).__name__ for x in renderers_of(twister)]
     assert kinds[:2] == ["HabitatRenderer", "SwarmRenderer"]
+    # each path on the ground as the outline of its width (it was its centreline only)
+    ground = renderers_of(twister)[0].segments()
+    ground = ground[ground[:, 0, 2] == 0.0].reshape(-1, 3)[:, :2]
+    plan = twister.find("habitat").plan()
+    off = [shapely.distance(shapely.LineString(p.centreline), shapely.points(ground))
+           for p in plan.paths]
+    widths = np.array([p.width / 2 for p in plan.paths])
+    assert len(ground) > 4 * len(plan.paths)
+    assert np.allclose(np.min(np.abs(np.array(off) - widths[:, None]), axis=0), 0, atol=1e-6)
     swarm = renderers_of(twister)[1]
     cols, _table, _ = swarm.read()
     swarm._cols = cols

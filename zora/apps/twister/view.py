@@ -112,19 +112,27 @@ class SwarmRenderer(Renderer):
 
 
 class HabitatRenderer(Lines):
-    """The slab outline and openings at slab height, joints dashed, paths on the ground."""
+    """The slab outline and openings at slab height, joints, and each path on the ground as
+    the outline of its width."""
 
     color = (90, 90, 110)
     static = True
-    meaning = "slab edge and openings, joints, paths (on the ground)"
+    meaning = "slab edge and openings, joints, paths (on the ground, at their width)"
 
     def segments(self) -> np.ndarray:
+        import shapely
+
         plan = self.component.plan()
+        bands = []
+        for p in plan.paths:
+            band = shapely.LineString(p.centreline).buffer(p.width / 2, cap_style="flat")
+            bands += [np.asarray(piece.exterior.coords)[:-1, :2]
+                      for piece in getattr(band, "geoms", [band])]
         parts = []
         for ring, z, closed in ([(plan.outline, plan.height, True)]
                                 + [(o, plan.height, True) for o in plan.openings]
                                 + [(j, plan.height, False) for j in plan.joints]
-                                + [(p.centreline, 0.0, False) for p in plan.paths]):
+                                + [(b, 0.0, True) for b in bands]):
             pts = np.c_[ring, np.full(len(ring), z)]
             if closed:
                 pts = np.vstack([pts, pts[:1]])
