@@ -164,3 +164,23 @@ def test_a_small_forest_settles_with_the_slab_carried(tmp_path, seed):
     assert model.run(until_stable=True, max_steps=40_000).stable
     m = measure(model)
     assert m["carried_share"] >= 0.99 and m["violations"] == 0, m
+
+
+def test_zora_validate_reads_a_habitat_or_a_scene_as_a_run_would(tmp_path, capsys):
+    wide = tmp_path / "wide.json"
+    wide.write_text(json.dumps(habitat([([[15, -5], [15, 35]], 14.0)])))
+    assert main(["validate", str(wide)]) == 0
+    out, err = capsys.readouterr()
+    assert out == "ok (habitat)\n" and "zora validate: note:" in err and "at most" in err
+    none = tmp_path / "none.json"
+    none.write_text(json.dumps(habitat([([[15, -5], [15, 35]], 50.0)])))
+    assert main(["validate", str(none)]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no column can stand" in err and str(none) in err
+    assert main(["validate", "examples/scenes/lantern.json"]) == 0
+    assert capsys.readouterr().out == "ok (scene)\n"
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"radius": -1}')
+    assert main(["validate", str(bad)]) == EXIT_USAGE
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(bad) in err

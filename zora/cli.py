@@ -238,9 +238,37 @@ def cmd_view(args: argparse.Namespace) -> int:
                  steps_per_frame=args.steps_per_frame, title=name, lighting=args.lighting)
 
 
+def _validate_plan(path: str) -> int:
+    """Read a habitat (DXF, or JSON with a slab) or a scene (any other JSON) as a run
+    would, print its notes and ok; a file that cannot be used raises its one-line error."""
+    from zora.io.jsonread import read_json
+
+    if path.lower().endswith(".dxf"):
+        kind = "habitat"
+    else:
+        from zora.core.errors import ZoraError
+
+        data = read_json(path, ZoraError)
+        kind = "habitat" if isinstance(data, dict) and "slab" in data else "scene"
+    if kind == "habitat":
+        from zora.apps.twister.habitat import read
+
+        notes = read(path).notes
+    else:
+        from zora.apps.quadmesher.scene import read as read_scene
+
+        notes = read_scene(path).notes()
+    for note in notes:
+        print(f"zora validate: note: {note}", file=sys.stderr)
+    print(f"ok ({kind})")
+    return 0
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from zora.io import validate_file
 
+    if args.file.lower().endswith((".json", ".dxf")):
+        return _validate_plan(args.file)
     problems = validate_file(args.file)
     if not problems:
         print("ok")
@@ -502,7 +530,9 @@ def build_parser() -> argparse.ArgumentParser:
     _model_options(p)
     p.set_defaults(func=cmd_view)
 
-    p = subcommand("validate", help="check a saved model file; prints ok or the errors")
+    p = subcommand("validate", help="check a saved model file, a Twister habitat (.json "
+                                    "with a slab, .dxf) or a QuadMesher scene (.json) as "
+                                    "a run would read it; prints ok or the errors")
     p.add_argument("file")
     p.set_defaults(func=cmd_validate)
 
