@@ -241,23 +241,20 @@ def cmd_view(args: argparse.Namespace) -> int:
 def _validate_plan(path: str) -> int:
     """Read a habitat (DXF, or JSON with a slab) or a scene (any other JSON) as a run
     would, print its notes and ok; a file that cannot be used raises its one-line error."""
-    from zora.io.jsonread import read_json
+    from zora.apps.twister import habitat
 
     if path.lower().endswith(".dxf"):
-        kind = "habitat"
+        kind, notes = "habitat", habitat.read_dxf(path).notes
     else:
+        from zora.apps.quadmesher import scene
         from zora.core.errors import ZoraError
+        from zora.io.jsonread import read_json
 
         data = read_json(path, ZoraError)
-        kind = "habitat" if isinstance(data, dict) and "slab" in data else "scene"
-    if kind == "habitat":
-        from zora.apps.twister.habitat import read
-
-        notes = read(path).notes
-    else:
-        from zora.apps.quadmesher.scene import read as read_scene
-
-        notes = read_scene(path).notes()
+        if isinstance(data, dict) and "slab" in data:
+            kind, notes = "habitat", habitat.from_dict(data, path).notes
+        else:
+            kind, notes = "scene", scene.from_dict(data, path).notes()
     for note in notes:
         print(f"zora validate: note: {note}", file=sys.stderr)
     print(f"ok ({kind})")

@@ -23,10 +23,15 @@ class Habitat(zora.Component, type_name="twister.Habitat"):
 
     spec = zora.Property("str", "{}", doc="the habitat in the JSON habitat format")
 
-    def __init__(self, spec: str = "{}", name: str | None = None, **props: Any) -> None:
+    def __init__(self, spec: str = "{}", name: str | None = None,
+                 plan: habitats.Habitat | None = None, **props: Any) -> None:
+        """``plan``: the habitat ``spec`` was written from, if at hand (not parsed and
+        checked again)."""
         self._plan: tuple[str, habitats.Habitat] | None = None
         self._notes: list[str] = []
         super().__init__(name or "habitat", spec=spec, **props)
+        if plan is not None:
+            self._plan = (spec, plan)
 
     def notes(self) -> list[str]:
         """Advice from reading the habitat file (units assumed, ...)."""
@@ -74,7 +79,7 @@ def twister(habitat: str = "", path_width: float = 3.0, seed: int = 0, dt: float
     plan = habitats.read(habitat, path_width) if habitat else habitats.stadsbalkon()
     cols = plan.columns
     model = zora.Model("twister", dt=dt, seed=seed, tolerance=1e-4)
-    model.add(Habitat(plan.to_json())).add_notes(plan.notes)
+    model.add(Habitat(plan.to_json(), plan=plan)).add_notes(plan.notes)
     swarm = model.add(ColumnSwarm(min_diameter=cols["min_diameter"],
                                   max_diameter=cols["max_diameter"],
                                   bearing_radius_per_diameter=cols["bearing_radius_per_diameter"],

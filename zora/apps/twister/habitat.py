@@ -46,6 +46,15 @@ class Path2D:
     centreline: np.ndarray
     width: float
 
+    def outlines(self) -> list[np.ndarray]:
+        """The outline (K, 2) of the ground the path takes at its width, ends cut square
+        (a ring without its closing point; more than one if the path crosses itself)."""
+        from shapely.geometry import LineString
+
+        band = LineString(self.centreline).buffer(self.width / 2, cap_style="flat")
+        return [np.asarray(piece.exterior.coords)[:-1, :2]
+                for piece in getattr(band, "geoms", [band])]
+
 
 @dataclass
 class Habitat:

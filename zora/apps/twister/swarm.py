@@ -88,6 +88,7 @@ import shapely.ops
 import zora
 from zora.apps.twister import reach
 from zora.apps.twister.cells import cell_sums
+from zora.apps.twister.habitat import CARRIED_AIM
 from zora.physics.alignment import AxisSpring
 
 NEAR_LIMIT = 0.002  # share of the slab above thin_carried within which a thinning with
@@ -243,7 +244,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     carried = zora.Property("float", 0.0, min=0.0, max=1.0, readonly=True,
                             doc="share of the slab samples some bearing circle carries, at "
                                 "the last measurement")
-    thin_carried = zora.Property("float", 0.99, min=0.0, max=1.0,
+    thin_carried = zora.Property("float", CARRIED_AIM, min=0.0, max=1.0,
                                  doc="columns are removed only while at least this share of "
                                      "the slab is carried")
     thin_loss = zora.Property("float", 9.0, unit="m^2", min=0.0,
@@ -869,7 +870,7 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
     def targets(self) -> list[zora.Target]:
         """The slab carried (99 %), no rule broken, at most 1.2 times the columns of the
         covering bound."""
-        return [zora.Target("carried_share", "min", 0.99),
+        return [zora.Target("carried_share", "min", CARRIED_AIM),
                 zora.Target("violations", "max", 0),
                 zora.Target("economy", "max", 1.2)]
 
@@ -887,10 +888,8 @@ class ColumnSwarm(zora.Group, type_name="twister.Swarm"):
         for joint in plan.joints:
             ax.plot(*joint.T, "--", color="#66a", lw=0.6)
         for path in plan.paths:  # at its width in metres (a line width is in points)
-            band = shapely.LineString(path.centreline).buffer(path.width / 2, cap_style="flat")
-            for piece in getattr(band, "geoms", [band]):
-                ax.add_patch(Polygon(np.asarray(piece.exterior.coords), closed=True,
-                                     color="#f0b060", alpha=0.5, lw=0))
+            for ring in path.outlines():
+                ax.add_patch(Polygon(ring, closed=True, color="#f0b060", alpha=0.5, lw=0))
         t = column_table(self.model)
         circles = [Circle(xy, r) for xy, r in zip(t["top"][:, :2], t["bearing_radius"],
                                                     strict=True)]

@@ -120,14 +120,8 @@ class HabitatRenderer(Lines):
     meaning = "slab edge and openings, joints, paths (on the ground, at their width)"
 
     def segments(self) -> np.ndarray:
-        import shapely
-
         plan = self.component.plan()
-        bands = []
-        for p in plan.paths:
-            band = shapely.LineString(p.centreline).buffer(p.width / 2, cap_style="flat")
-            bands += [np.asarray(piece.exterior.coords)[:-1, :2]
-                      for piece in getattr(band, "geoms", [band])]
+        bands = [ring for p in plan.paths for ring in p.outlines()]
         parts = []
         for ring, z, closed in ([(plan.outline, plan.height, True)]
                                 + [(o, plan.height, True) for o in plan.openings]
